@@ -1,0 +1,1 @@
+//! DEM engine (being written).

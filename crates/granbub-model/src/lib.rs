@@ -1,0 +1,1 @@
+//! Analytic model (placeholder, being written).
