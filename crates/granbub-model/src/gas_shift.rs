@@ -1,0 +1,210 @@
+//! The gas shift model: how much of the inlet gas a cluster draws in or pushes away
+//! (paper section 3, Eqs. 3.1 and 3.3; appendix A).
+//!
+//! Unknowns: U_c* = u_c/U (cluster) and U_b* = u_b/U (bulk). With r = Re_b/k, δ = 1 − W*:
+//!
+//! * continuity (Eq. 3.1): 1 = (1 − W*) U_b* + W* U_c*
+//! * equal Ergun pressure drop (Eq. 3.3): 0 = (U_b* − U_c*/d*²) + r (U_b*² − U_c*²/d*)
+//!
+//! Substituting U_b* = (1 − W* U_c*)/δ and multiplying by δ² gives A U_c*² − B U_c* + C = 0 with
+//!
+//! * A = r (W*² − δ²/d*)
+//! * B = W* δ + δ²/d*² + 2 r W*  (> 0)
+//! * C = δ + r  (> 0)
+//!
+//! and discriminant B² − 4AC = δ² [ (W* + δ/d*²)² + (4r/d*)(W*/d* + δ + r) ], a sum of positive
+//! terms (no cancellation). The quadratic is positive at U_c* = 0 and negative at U_c* = 1/W*
+//! (where U_b* = 0), so exactly one root lies in the physical interval 0 < U_c* < 1/W*; it is the
+//! smaller root, U_c* = 2C / (B + δ sqrt(Q)), which is evaluated without cancellation for all
+//! d* > 0, 0 ≤ W* < 1, Re_b > 0, 0 < ε < 1 (and gives U_c* = 1 at W* = 1).
+//!
+//! W* = 0 (App. B, Eq. B.1): U_b* = 1 and (r/d*) U_c*² + U_c*/d*² − (1 + r) = 0, which is the
+//! same formula with δ = 1 (App. B's printed closed form, Eq. B.2, has typos; we do not use it).
+
+use crate::ergun;
+use crate::error::{check_d_star, check_eps, check_w_star, positive, ModelError, Param};
+
+/// Solution of the gas shift model (Eqs. 3.1 and 3.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GasShift {
+    /// U_c* = u_c/U, gas velocity through the cluster relative to the inlet velocity.
+    pub u_c_star: f64,
+    /// U_b* = u_b/U, gas velocity through the bulk beside the cluster relative to the inlet.
+    pub u_b_star: f64,
+}
+
+/// Scale-free residuals of the two model equations at a [`GasShift`] solution.
+///
+/// Each is the equation's left-minus-right side divided by the sum of the absolute values of its
+/// terms, so 1e-15 means "satisfied to rounding".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Residuals {
+    /// Relative residual of continuity, Eq. 3.1.
+    pub continuity: f64,
+    /// Relative residual of the pressure balance, Eq. 3.3.
+    pub pressure: f64,
+}
+
+/// Solves Eqs. 3.1 and 3.3 for (U_c*, U_b*) in closed form; inputs are *not* validated
+/// (see [`try_solve`]). `eps` enters through k = 150(1 − ε)/1.75.
+pub fn solve(d_star: f64, w_star: f64, re_b: f64, eps: f64) -> GasShift {
+    solve_with_r(d_star, w_star, re_b / ergun::k(eps))
+}
+
+/// Like [`solve`], with r = Re_b/k given directly (Eq. 3.3).
+pub fn solve_with_r(d_star: f64, w_star: f64, r: f64) -> GasShift {
+    if d_star == 1.0 {
+        // Same particles: no gas shift (Eq. 3.3 is satisfied by U_c* = U_b* = 1).
+        return GasShift {
+            u_c_star: 1.0,
+            u_b_star: 1.0,
+        };
+    }
+    let w = w_star;
+    let delta = 1.0 - w;
+    let inv_d = 1.0 / d_star;
+    let inv_d2 = inv_d * inv_d;
+    let c = delta + r;
+    let b = w * delta + delta * delta * inv_d2 + 2.0 * r * w;
+    let p = w + delta * inv_d2;
+    let q = p * p + 4.0 * r * inv_d * (w * inv_d + delta + r);
+    let u_c = 2.0 * c / (b + delta * q.sqrt());
+    let u_b = if w == 0.0 {
+        1.0 // Eq. 3.1 with W* = 0, exactly.
+    } else {
+        // U_b* from Eq. 3.3 as a quadratic in U_b*: r U_b*² + U_b* − S = 0 (S ≥ 0), stable root.
+        let s = u_c * inv_d2 + r * u_c * u_c * inv_d;
+        2.0 * s / (1.0 + (1.0 + 4.0 * r * s).sqrt())
+    };
+    GasShift {
+        u_c_star: u_c,
+        u_b_star: u_b,
+    }
+}
+
+/// Validating version of [`solve`]: d* > 0, 0 ≤ W* < 1, Re_b > 0, 0 < ε < 1, all finite.
+pub fn try_solve(d_star: f64, w_star: f64, re_b: f64, eps: f64) -> Result<GasShift, ModelError> {
+    check_d_star(d_star)?;
+    check_w_star(w_star)?;
+    positive(Param::ReB, re_b)?;
+    check_eps(eps)?;
+    Ok(solve(d_star, w_star, re_b, eps))
+}
+
+impl GasShift {
+    /// Residuals of Eq. 3.1 (continuity) and Eq. 3.3 (equal Ergun pressure drop) at this solution.
+    pub fn residuals(&self, d_star: f64, w_star: f64, re_b: f64, eps: f64) -> Residuals {
+        let (uc, ub) = (self.u_c_star, self.u_b_star);
+        let r = re_b / ergun::k(eps);
+        // Eq. 3.1: 1 = (1 − W*) U_b* + W* U_c*
+        let t1 = (1.0 - w_star) * ub;
+        let t2 = w_star * uc;
+        let continuity = (t1 + t2 - 1.0) / (t1.abs() + t2.abs() + 1.0);
+        // Eq. 3.3: 0 = (U_b* − U_c*/d*²) + (Re_b/k)(U_b*² − U_c*²/d*)
+        let terms = [
+            ub,
+            -uc / (d_star * d_star),
+            r * ub * ub,
+            -r * uc * uc / d_star,
+        ];
+        let sum: f64 = terms.iter().sum();
+        let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+        let pressure = if scale > 0.0 { sum / scale } else { sum };
+        Residuals {
+            continuity,
+            pressure,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fluidization;
+
+    fn paper_re_b() -> f64 {
+        fluidization::re_mf(3.402e5, 0.4)
+    }
+
+    #[test]
+    fn paper_gas_shift_numbers() {
+        // Section 3 / physics.md §5: W* = 0.15, Re_b = 88.75.
+        let small = solve(0.5, 0.15, 88.75, 0.4);
+        let large = solve(1.5, 0.15, 88.75, 0.4);
+        assert!((small.u_c_star - 0.5320).abs() < 1e-4, "{small:?}");
+        assert!((large.u_c_star - 1.2935).abs() < 1e-4, "{large:?}");
+        // Gas pushed out of the fine cluster goes through the bulk and vice versa.
+        assert!(small.u_b_star > 1.0 && large.u_b_star < 1.0);
+        let re = paper_re_b();
+        assert!((solve(0.5, 0.15, re, 0.4).u_c_star - 0.5320).abs() < 1e-4);
+    }
+
+    #[test]
+    fn w_star_zero_is_exact_bulk_flow() {
+        let gs = solve(0.7, 0.0, 88.75, 0.4);
+        assert_eq!(gs.u_b_star, 1.0);
+        // (r/d*) U_c*² + U_c*/d*² − (1 + r) = 0
+        let r = 88.75 / ergun::k(0.4);
+        let f = r / 0.7 * gs.u_c_star.powi(2) + gs.u_c_star / 0.49 - (1.0 + r);
+        assert!(f.abs() < 1e-13, "{f}");
+    }
+
+    #[test]
+    fn same_particles_no_shift() {
+        for w in [0.0, 0.15, 0.9] {
+            let gs = solve(1.0, w, 88.75, 0.4);
+            assert_eq!((gs.u_c_star, gs.u_b_star), (1.0, 1.0));
+            let near = solve(1.0 + 1e-9, w, 88.75, 0.4);
+            assert!((near.u_c_star - 1.0).abs() < 1e-8 && near.u_c_star > 1.0);
+        }
+    }
+
+    #[test]
+    fn extreme_inputs_stay_physical() {
+        for &d in &[1e-4, 0.01, 0.4, 2.5, 100.0, 1e4] {
+            for &w in &[0.0, 1e-12, 0.5, 1.0 - 1e-12] {
+                for &re in &[1e-6, 1.0, 88.75, 1e6] {
+                    let gs = solve(d, w, re, 0.4);
+                    assert!(gs.u_c_star > 0.0 && gs.u_c_star.is_finite(), "{d} {w} {re}");
+                    assert!(
+                        gs.u_b_star >= 0.0 && gs.u_b_star.is_finite(),
+                        "{d} {w} {re}"
+                    );
+                    assert!(w * gs.u_c_star <= 1.0 + 1e-12);
+                    let res = gs.residuals(d, w, re, 0.4);
+                    assert!(res.continuity.abs() < 1e-12, "{d} {w} {re} {res:?}");
+                    assert!(res.pressure.abs() < 1e-12, "{d} {w} {re} {res:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn try_solve_rejects_bad_inputs() {
+        assert_eq!(
+            try_solve(0.0, 0.1, 88.75, 0.4).unwrap_err().param(),
+            Param::DStar
+        );
+        assert_eq!(
+            try_solve(1.0, 1.0, 88.75, 0.4).unwrap_err().param(),
+            Param::WStar
+        );
+        assert_eq!(
+            try_solve(1.0, -0.1, 88.75, 0.4).unwrap_err().param(),
+            Param::WStar
+        );
+        assert_eq!(
+            try_solve(1.0, 0.1, 0.0, 0.4).unwrap_err().param(),
+            Param::ReB
+        );
+        assert_eq!(
+            try_solve(1.0, 0.1, 88.75, 1.0).unwrap_err().param(),
+            Param::Eps
+        );
+        assert_eq!(
+            try_solve(f64::NAN, 0.1, 88.75, 0.4).unwrap_err().param(),
+            Param::DStar
+        );
+        assert!(try_solve(1.5, 0.15, 88.75, 0.4).is_ok());
+    }
+}
