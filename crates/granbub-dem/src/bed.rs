@@ -1,0 +1,1 @@
+//! Bed builder (placeholder, being written).

@@ -1,0 +1,53 @@
+//! Deterministic data parallelism helpers.
+//!
+//! Work is split into chunks of a **fixed** size ([`CHUNK`]) that does not depend on the number of
+//! threads; every reduction combines per-chunk results in chunk order. Together with "each contact
+//! computed once, stored, then summed per particle in list order" this makes results bitwise
+//! identical for any thread count.
+
+/// Particles (or rows) per work chunk.
+pub const CHUNK: usize = 512;
+
+/// Number of chunks covering `n` items.
+#[inline]
+pub fn n_chunks(n: usize) -> usize {
+    n.div_ceil(CHUNK)
+}
+
+/// Range of chunk `c` for `n` items.
+#[inline]
+pub fn chunk_range(c: usize, n: usize) -> std::ops::Range<usize> {
+    let a = c * CHUNK;
+    a..((a + CHUNK).min(n))
+}
+
+/// A raw pointer to a slice that several threads write through at **disjoint** indices.
+#[derive(Clone, Copy)]
+pub struct SharedMut<T> {
+    ptr: *mut T,
+    len: usize,
+}
+
+unsafe impl<T: Send> Send for SharedMut<T> {}
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+
+impl<T> SharedMut<T> {
+    pub fn new(s: &mut [T]) -> Self {
+        SharedMut {
+            ptr: s.as_mut_ptr(),
+            len: s.len(),
+        }
+    }
+
+    /// A mutable sub-slice.
+    ///
+    /// # Safety
+    /// No two live sub-slices obtained from the same `SharedMut` may overlap, and the source slice
+    /// must outlive them and not be accessed otherwise meanwhile.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn slice(&self, r: std::ops::Range<usize>) -> &mut [T] {
+        assert!(r.start <= r.end && r.end <= self.len);
+        std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.end - r.start)
+    }
+}

@@ -1,0 +1,565 @@
+//! The DEM time loop: velocity Verlet for translation and rotation (LIGGGHTS/LAMMPS `nve/sphere`),
+//! Hertz-Mindlin contacts between particles and with the walls, gravity (or g_eff(t) in the box
+//! frame) and an external per-particle force (gas drag and pressure force from the coupling).
+//!
+//! One step, like LAMMPS: (1) v += dt/2 F/m, ω += dt/2 T/I, x += dt v; (2) rebuild the neighbour list
+//! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, stored, then summed
+//! per particle in list order (deterministic for any thread count); (4) v += dt/2 F/m, ω += dt/2 T/I.
+
+use crate::contact::{hertz_mindlin, ContactGeometry, NormalForceMode};
+use crate::container::BoxContainer;
+use crate::error::DemError;
+use crate::material::MaterialTable;
+use crate::neighbour::NeighbourList;
+use crate::parallel::{chunk_range, n_chunks, SharedMut};
+use crate::particles::Particles;
+use crate::timestep::{self, TimeStep};
+use crate::vec3::Vec3;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Settings of a DEM system.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemConfig {
+    /// Gravity vector \[m/s²\] (default (0, −9.81, 0): y is vertical).
+    pub gravity: Vec3,
+    /// Time step (default 0.15 of the smallest Rayleigh time).
+    pub time_step: TimeStep,
+    /// Verlet skin \[m\] (default 0.3 mm, as the benchmark).
+    pub skin: f64,
+    /// Re-sort particles by cell every this many neighbour-list builds (0 = never).
+    pub resort_every: u64,
+    /// Normal-force convention (default: LIGGGHTS, unclipped).
+    pub normal_mode: NormalForceMode,
+    /// Worker threads (None = rayon's global pool).
+    pub threads: Option<usize>,
+    /// Overlap guard: stop when an overlap exceeds this fraction of the smaller radius.
+    pub max_overlap_ratio: f64,
+}
+
+impl Default for DemConfig {
+    fn default() -> Self {
+        DemConfig {
+            gravity: [0.0, -9.81, 0.0],
+            time_step: TimeStep::default(),
+            skin: 0.3e-3,
+            resort_every: 4,
+            normal_mode: NormalForceMode::Unclipped,
+            threads: None,
+            max_overlap_ratio: 0.25,
+        }
+    }
+}
+
+/// Stored result of one pair contact: force on i, n × F_t and δ/2 (for the lever arms R − δ/2).
+#[derive(Debug, Clone, Copy, Default)]
+struct PairOut {
+    f: Vec3,
+    t: Vec3,
+    half_delta: f64,
+}
+
+/// Diagnostics of the last force evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepStats {
+    /// Largest overlap divided by the smaller radius of its pair (or the particle radius at a wall).
+    pub max_overlap_ratio: f64,
+    /// Number of particle-particle contacts (δ > 0).
+    pub contacts: usize,
+}
+
+/// A DEM system: particles, materials, container and the state of the time loop.
+pub struct DemSystem {
+    pub particles: Particles,
+    pub materials: MaterialTable,
+    pub container: BoxContainer,
+    pub config: DemConfig,
+    /// Time step \[s\].
+    pub dt: f64,
+    /// Steps done; the time is `step as f64 * dt` (no accumulated round-off).
+    pub step: u64,
+    pub neighbours: NeighbourList,
+    /// Tangential history of the wall contacts, one slot per axis (x, y, z): a particle touches at
+    /// most one wall of each axis.
+    pub wall_history: Vec<[Vec3; 3]>,
+    /// Force the particles exert on each wall at the last force evaluation (see
+    /// [`crate::container::WALL_NAMES`]); the bottom's y component is −(weight carried).
+    pub wall_load: [Vec3; 6],
+    pub stats: StepStats,
+    pair_out: Vec<PairOut>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    initialized: bool,
+}
+
+impl DemSystem {
+    /// Creates a system; resolves and checks the time step against the smallest Rayleigh time.
+    pub fn new(
+        particles: Particles,
+        materials: MaterialTable,
+        container: BoxContainer,
+        config: DemConfig,
+    ) -> Result<Self, DemError> {
+        let n = particles.len();
+        for i in 0..n {
+            if particles.material[i] as usize >= materials.len() {
+                return Err(DemError::invalid("particle.material", particles.material[i], "no such material"));
+            }
+            if !particles.position[i].iter().all(|x| x.is_finite()) || !(particles.radius[i] > 0.0) {
+                return Err(DemError::invalid("particle", i, "position must be finite and radius > 0"));
+            }
+        }
+        if container.wall_material.iter().any(|&m| m as usize >= materials.len()) {
+            return Err(DemError::invalid("container.wall_material", "", "no such material"));
+        }
+        container.validate(2.0 * particles.max_radius())?;
+        if !(config.skin.is_finite() && config.skin > 0.0) {
+            return Err(DemError::invalid("skin", config.skin, "must be > 0 m (default 0.3 mm)"));
+        }
+        let t_r = Self::smallest_rayleigh_time(&particles, &materials);
+        let dt = timestep::resolve(config.time_step, t_r)?;
+        let pool = match config.threads {
+            Some(t) => Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t.max(1))
+                    .build()
+                    .map_err(|e| DemError::invalid("threads", t, &e.to_string()))?,
+            )),
+            None => None,
+        };
+        Ok(DemSystem {
+            wall_history: vec![[[0.0; 3]; 3]; n],
+            neighbours: NeighbourList::new(config.skin),
+            particles,
+            materials,
+            container,
+            config,
+            dt,
+            step: 0,
+            wall_load: [[0.0; 3]; 6],
+            stats: StepStats::default(),
+            pair_out: Vec::new(),
+            pool,
+            initialized: false,
+        })
+    }
+
+    /// Smallest Rayleigh time over all particles (physics.md §3).
+    pub fn smallest_rayleigh_time(p: &Particles, m: &MaterialTable) -> f64 {
+        (0..p.len())
+            .map(|i| timestep::rayleigh_time(p.radius[i], &m.materials[p.material[i] as usize]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Current time \[s\].
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    fn with_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(p) => p.install(|| f(self)),
+            None => f(self),
+        }
+    }
+
+    /// Builds the lists and evaluates the forces at the current time without moving anything
+    /// (history is not advanced, like LAMMPS's setup).
+    pub fn setup(&mut self) -> Result<(), DemError> {
+        self.with_pool(|s| {
+            s.rebuild();
+            s.compute_forces::<false>(s.time());
+        });
+        self.initialized = true;
+        self.check_overlap()
+    }
+
+    /// Advances `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), DemError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// One velocity-Verlet step.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        if !self.initialized {
+            self.setup()?;
+        }
+        let r = self.with_pool(|s| {
+            let max_d2 = s.initial_integrate();
+            if !max_d2.is_finite() {
+                return Err(s.nonfinite_error());
+            }
+            if s.neighbours.needs_rebuild(max_d2) {
+                s.rebuild();
+            }
+            let t = (s.step + 1) as f64 * s.dt;
+            s.compute_forces::<true>(t);
+            s.step += 1;
+            Ok(())
+        });
+        r?;
+        self.check_overlap()
+    }
+
+    fn check_overlap(&self) -> Result<(), DemError> {
+        if !(self.stats.max_overlap_ratio <= self.config.max_overlap_ratio) {
+            return Err(DemError::BlowUp {
+                step: self.step,
+                time: self.time(),
+                what: format!(
+                    "overlap {:.1} % of a radius exceeds the guard {:.1} % (time step too large, particles inserted overlapping, or a force blow-up)",
+                    100.0 * self.stats.max_overlap_ratio,
+                    100.0 * self.config.max_overlap_ratio
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    fn nonfinite_error(&self) -> DemError {
+        let p = &self.particles;
+        let i = (0..p.len())
+            .find(|&i| !p.position[i].iter().chain(p.velocity[i].iter()).all(|x| x.is_finite()))
+            .unwrap_or(0);
+        DemError::BlowUp {
+            step: self.step,
+            time: self.time(),
+            what: format!("non-finite position or velocity of particle id {}", p.id.get(i).copied().unwrap_or(0)),
+        }
+    }
+
+    /// (1) Half kick and drift; returns the largest squared displacement since the last build.
+    fn initial_integrate(&mut self) -> f64 {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let n = self.particles.len();
+        let p = &mut self.particles;
+        let xb = &self.neighbours.x_build;
+        let have_xb = xb.len() == n;
+        let pos = SharedMut::new(&mut p.position);
+        let vel = SharedMut::new(&mut p.velocity);
+        let om = SharedMut::new(&mut p.omega);
+        let (force, torque, inv_m, inv_i) = (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia);
+        (0..n_chunks(n))
+            .into_par_iter()
+            .map(|c| {
+                let r = chunk_range(c, n);
+                // SAFETY: chunks are disjoint ranges of the particle arrays.
+                let (x, v, w) = unsafe { (pos.slice(r.clone()), vel.slice(r.clone()), om.slice(r.clone())) };
+                let mut m2 = 0.0f64;
+                for (k, i) in r.enumerate() {
+                    let a = half * inv_m[i];
+                    let b = half * inv_i[i];
+                    for d in 0..3 {
+                        v[k][d] += a * force[i][d];
+                        w[k][d] += b * torque[i][d];
+                        x[k][d] += dt * v[k][d];
+                    }
+                    if have_xb {
+                        let dx = [x[k][0] - xb[i][0], x[k][1] - xb[i][1], x[k][2] - xb[i][2]];
+                        let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                        if !(d2 <= m2) {
+                            m2 = if d2.is_nan() { f64::INFINITY } else { d2 };
+                        }
+                    }
+                }
+                m2
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// (2) Rebuilds the neighbour list, re-sorting the particles by cell every `resort_every` builds.
+    fn rebuild(&mut self) {
+        let rmax = self.particles.max_radius();
+        let resort = self.config.resort_every > 0 && self.neighbours.builds % self.config.resort_every == 0;
+        if resort {
+            let order = self.neighbours.cell_order(&self.particles.position, rmax);
+            self.particles.permute(&order);
+            let wh: Vec<[Vec3; 3]> = order.iter().map(|&o| self.wall_history[o as usize]).collect();
+            self.wall_history = wh;
+            self.neighbours
+                .build(&self.particles.position, &self.particles.radius, rmax, Some(&order));
+        } else {
+            self.neighbours.build(&self.particles.position, &self.particles.radius, rmax, None);
+        }
+        self.pair_out.resize(self.neighbours.n_pairs(), PairOut::default());
+    }
+
+    /// (3)+(4) Forces at time `t`: pairs, then per particle: gather, walls, gravity, external force;
+    /// with `KICK` also the final half kick.
+    fn compute_forces<const KICK: bool>(&mut self, t: f64) {
+        let dt = self.dt;
+        let mode = self.config.normal_mode;
+        let n = self.particles.len();
+        let p = &mut self.particles;
+        let nl = &mut self.neighbours;
+        let mats = &self.materials;
+
+        // --- pairs: each once, stored ---
+        let (pos, vel, om, rad, mass, mat) = (&p.position, &p.velocity, &p.omega, &p.radius, &p.mass, &p.material);
+        let row_start = &nl.row_start;
+        let slots = SharedMut::new(&mut nl.pairs);
+        let outs = SharedMut::new(&mut self.pair_out);
+        let pair_stats: Vec<(f64, usize)> = (0..n_chunks(n))
+            .into_par_iter()
+            .map(|c| {
+                let r = chunk_range(c, n);
+                let pr = row_start[r.start] as usize..row_start[r.end] as usize;
+                let base = pr.start;
+                // SAFETY: the pair ranges of disjoint row chunks are disjoint.
+                let (slot, out) = unsafe { (slots.slice(pr.clone()), outs.slice(pr)) };
+                let mut max_ov = 0.0f64;
+                let mut contacts = 0usize;
+                for i in r {
+                    let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
+                    for q in row_start[i] as usize - base..row_start[i + 1] as usize - base {
+                        let s = &mut slot[q];
+                        let j = s.j as usize;
+                        let d = [xi[0] - pos[j][0], xi[1] - pos[j][1], xi[2] - pos[j][2]];
+                        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                        let rj = rad[j];
+                        let rsum = ri + rj;
+                        if r2 >= rsum * rsum {
+                            s.history = [0.0; 3];
+                            out[q] = PairOut::default();
+                            continue;
+                        }
+                        contacts += 1;
+                        let dist = r2.sqrt();
+                        let inv = 1.0 / dist;
+                        let delta = rsum - dist;
+                        let en = [d[0] * inv, d[1] * inv, d[2] * inv];
+                        let mj = mass[j];
+                        let g = ContactGeometry {
+                            en,
+                            delta,
+                            r_star: ri * rj / rsum,
+                            m_star: mi * mj / (mi + mj),
+                        };
+                        let hd = 0.5 * delta;
+                        let (cri, crj) = (ri - hd, rj - hd);
+                        let vj = vel[j];
+                        let wj = om[j];
+                        let v_rel = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                        let w_rel = [
+                            cri * wi[0] + crj * wj[0],
+                            cri * wi[1] + crj * wj[1],
+                            cri * wi[2] + crj * wj[2],
+                        ];
+                        let pp = mats.pair(mti, mat[j]);
+                        let mut h = s.history;
+                        let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
+                        if KICK {
+                            s.history = h;
+                        }
+                        out[q] = PairOut {
+                            f: cf.force,
+                            t: cf.n_cross_ft,
+                            half_delta: hd,
+                        };
+                        let ov = delta / ri.min(rj);
+                        if ov > max_ov {
+                            max_ov = ov;
+                        }
+                    }
+                }
+                (max_ov, contacts)
+            })
+            .collect();
+
+        // --- per particle: gather, walls, body forces, final kick ---
+        let half = 0.5 * dt;
+        let cont = &self.container;
+        let g_eff = cont.effective_gravity(self.config.gravity, t);
+        let wall_off = cont.wall_offset(t);
+        let v_wall = cont.wall_velocity(t);
+        let mut wall_pos = [cont.lo[0], cont.hi[0], cont.lo[1] + wall_off, cont.hi[1] + wall_off, cont.lo[2], cont.hi[2]];
+        if !cont.lid {
+            wall_pos[3] = f64::INFINITY;
+        }
+        let wall_mat = cont.wall_material;
+        let pair_out = &self.pair_out;
+        let (rev_start, rev_pair) = (&nl.rev_start, &nl.rev_pair);
+        let force = SharedMut::new(&mut p.force);
+        let torque = SharedMut::new(&mut p.torque);
+        let vel = SharedMut::new(&mut p.velocity);
+        let om = SharedMut::new(&mut p.omega);
+        let whist = SharedMut::new(&mut self.wall_history);
+        let (pos, rad, mass, mat, inv_m, inv_i, ext) =
+            (&p.position, &p.radius, &p.mass, &p.material, &p.inv_mass, &p.inv_inertia, &p.external_force);
+        let chunk_stats: Vec<([Vec3; 6], f64)> = (0..n_chunks(n))
+            .into_par_iter()
+            .map(|c| {
+                let r = chunk_range(c, n);
+                // SAFETY: disjoint particle ranges per chunk.
+                let (f_out, t_out, v, w, wh) = unsafe {
+                    (
+                        force.slice(r.clone()),
+                        torque.slice(r.clone()),
+                        vel.slice(r.clone()),
+                        om.slice(r.clone()),
+                        whist.slice(r.clone()),
+                    )
+                };
+                let mut loads = [[0.0; 3]; 6];
+                let mut max_ov = 0.0f64;
+                for (k, i) in r.enumerate() {
+                    let ri = rad[i];
+                    let mi = mass[i];
+                    let mut f = [
+                        ext[i][0] + mi * g_eff[0],
+                        ext[i][1] + mi * g_eff[1],
+                        ext[i][2] + mi * g_eff[2],
+                    ];
+                    let mut tq = [0.0; 3];
+                    for o in &pair_out[row_start[i] as usize..row_start[i + 1] as usize] {
+                        let lever = ri - o.half_delta;
+                        for d in 0..3 {
+                            f[d] += o.f[d];
+                            tq[d] -= lever * o.t[d];
+                        }
+                    }
+                    for &pidx in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
+                        let o = &pair_out[pidx as usize];
+                        let lever = ri - o.half_delta;
+                        for d in 0..3 {
+                            f[d] -= o.f[d];
+                            tq[d] -= lever * o.t[d];
+                        }
+                    }
+                    // walls: one slot of history per axis
+                    let xi = pos[i];
+                    for axis in 0..3 {
+                        let lo_gap = xi[axis] - wall_pos[2 * axis];
+                        let hi_gap = wall_pos[2 * axis + 1] - xi[axis];
+                        let (wall, gap, sign) = if lo_gap <= hi_gap {
+                            (2 * axis, lo_gap, 1.0)
+                        } else {
+                            (2 * axis + 1, hi_gap, -1.0)
+                        };
+                        if gap >= ri {
+                            wh[k][axis] = [0.0; 3];
+                            continue;
+                        }
+                        let delta = ri - gap;
+                        let mut en = [0.0; 3];
+                        en[axis] = sign;
+                        let g = ContactGeometry {
+                            en,
+                            delta,
+                            r_star: ri,
+                            m_star: mi,
+                        };
+                        let cri = ri - 0.5 * delta;
+                        let vi = v[k];
+                        let v_rel = [vi[0] - v_wall[0], vi[1] - v_wall[1], vi[2] - v_wall[2]];
+                        let w_rel = [cri * w[k][0], cri * w[k][1], cri * w[k][2]];
+                        let pp = mats.pair(mat[i], wall_mat[wall]);
+                        let mut h = wh[k][axis];
+                        let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
+                        if KICK {
+                            wh[k][axis] = h;
+                        }
+                        for d in 0..3 {
+                            f[d] += cf.force[d];
+                            tq[d] -= cri * cf.n_cross_ft[d];
+                            loads[wall][d] -= cf.force[d];
+                        }
+                        let ov = delta / ri;
+                        if ov > max_ov {
+                            max_ov = ov;
+                        }
+                    }
+                    f_out[k] = f;
+                    t_out[k] = tq;
+                    if KICK {
+                        let a = half * inv_m[i];
+                        let b = half * inv_i[i];
+                        for d in 0..3 {
+                            v[k][d] += a * f[d];
+                            w[k][d] += b * tq[d];
+                        }
+                    }
+                }
+                (loads, max_ov)
+            })
+            .collect();
+
+        let mut loads = [[0.0; 3]; 6];
+        let mut max_ov = 0.0f64;
+        for (l, m) in &chunk_stats {
+            for w in 0..6 {
+                for d in 0..3 {
+                    loads[w][d] += l[w][d];
+                }
+            }
+            max_ov = max_ov.max(*m);
+        }
+        let mut contacts = 0;
+        for &(m, c) in &pair_stats {
+            max_ov = max_ov.max(m);
+            contacts += c;
+        }
+        self.wall_load = loads;
+        self.stats = StepStats {
+            max_overlap_ratio: max_ov,
+            contacts,
+        };
+    }
+
+    /// Mean number of neighbour-list partners per particle (full count, i.e. 2 × pairs / N).
+    pub fn neighbours_per_particle(&self) -> f64 {
+        2.0 * self.neighbours.n_pairs() as f64 / self.particles.len().max(1) as f64
+    }
+
+    /// Bytes per particle: particle arrays, lists with history, stored pair forces, wall history.
+    pub fn bytes_per_particle(&self) -> f64 {
+        let n = self.particles.len().max(1);
+        let total = Particles::bytes_per_particle() * n
+            + self.neighbours.bytes()
+            + self.pair_out.capacity() * std::mem::size_of::<PairOut>()
+            + self.wall_history.capacity() * std::mem::size_of::<[Vec3; 3]>();
+        total as f64 / n as f64
+    }
+
+    /// Mean kinetic energy per particle \[J\] (fixed-order sum).
+    pub fn mean_kinetic_energy(&self) -> f64 {
+        self.particles.kinetic_energy() / self.particles.len().max(1) as f64
+    }
+
+    /// FNV-1a hash of the complete dynamic state (positions, velocities, spins, forces, ids and all
+    /// contact history), for bitwise reproducibility checks.
+    pub fn state_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf29ce484222325;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x100000001b3);
+            }
+        };
+        let p = &self.particles;
+        for i in 0..p.len() {
+            eat(p.id[i] as u64);
+            for a in [p.position[i], p.velocity[i], p.omega[i], p.force[i], p.torque[i]] {
+                for x in a {
+                    eat(x.to_bits());
+                }
+            }
+            for s in &self.wall_history[i] {
+                for x in s {
+                    eat(x.to_bits());
+                }
+            }
+        }
+        for s in &self.neighbours.pairs {
+            eat(s.j as u64);
+            for x in s.history {
+                eat(x.to_bits());
+            }
+        }
+        eat(self.step);
+        h
+    }
+}
