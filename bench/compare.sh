@@ -1,0 +1,152 @@
+#!/usr/bin/env bash
+# Side-by-side DEM throughput: granbub vs LIGGGHTS 3.8.0 (and LAMMPS) on the same settled bed.
+#
+# usage: bench/compare.sh [20k] [100k]        (default: 20k 100k)
+# env:   STEPS   timed steps per code (default 2000)
+#        WARM    untimed steps before the timed run, peers only (default 500; granbub does its own warm-up)
+#        NP      MPI ranks for the peers = --threads for granbub (default 2)
+#        LAMMPS  1 = also run LAMMPS (default 1), 0 = skip
+#        GRANBUB path of the granbub binary (default target/release/granbub)
+#        GRANBUB_ARGS extra arguments for 'granbub bench dem' (default none)
+#        KEEP    1 = keep the temporary directory with logs (default 0)
+#
+# Beds: bench/peers/data/bed_N.data.gz, else ../shared/bench/data/bed_N.data.gz (next to the repo),
+# else $SHARED_BENCH/data/bed_N.data.gz; the LIGGGHTS container mesh box_N.stl is looked up the same way.
+# Peers run the vibrated bed (A = 1 mm, f = 10 Hz, dt = 0.1/6500 s); throughput = N * steps / loop time of
+# the timed run ("Loop time of X on P procs for S steps with N atoms", the last one in the log).
+# Exits non-zero when granbub is missing or its bench fails (the peer numbers are still printed).
+set -euo pipefail
+
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+ROOT="$(cd "$HERE/.." && pwd)"
+PEERS="$HERE/peers"
+STEPS="${STEPS:-2000}"
+WARM="${WARM:-500}"
+NP="${NP:-2}"
+LAMMPS="${LAMMPS:-1}"
+GRANBUB="${GRANBUB:-$ROOT/target/release/granbub}"
+GRANBUB_ARGS="${GRANBUB_ARGS:-}"
+KEEP="${KEEP:-0}"
+SIZES=("$@")
+[ ${#SIZES[@]} -eq 0 ] && SIZES=(20k 100k)
+
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+MPIRUN=(mpirun -np "$NP")
+[ "$(id -u)" = 0 ] && MPIRUN=(mpirun --allow-run-as-root -np "$NP")
+
+TMP="$(mktemp -d "${TMPDIR:-/tmp}/granbub-compare.XXXXXX")"
+cleanup() { if [ "$KEEP" = 1 ]; then echo "logs kept in $TMP"; else rm -rf "$TMP"; fi; }
+trap cleanup EXIT
+RESULTS="$TMP/results.tsv"        # code tag N steps wall_s pss status
+: > "$RESULTS"
+
+find_input() {   # find_input FILE -> path or empty
+    local f
+    for f in "$PEERS/data/$1" "$ROOT/../shared/bench/data/$1" "${SHARED_BENCH:-/nonexistent}/data/$1"; do
+        if [ -f "$f" ]; then echo "$f"; return 0; fi
+    done
+    return 0
+}
+
+# "Loop time of X on P procs for S steps with N atoms" (last one) -> "X S N"
+loop_time() {
+    grep -E "^Loop time of [0-9.eE+-]+ on [0-9]+ procs for [0-9]+ steps with [0-9]+ atoms" "$1" | tail -1 |
+        sed -E 's/^Loop time of ([0-9.eE+-]+) on [0-9]+ procs for ([0-9]+) steps with ([0-9]+) atoms.*/\1 \2 \3/'
+}
+
+record_peer() {  # record_peer CODE TAG LOG
+    local lt
+    lt="$(loop_time "$3" || true)"
+    if [ -z "$lt" ]; then
+        echo "  $1: no 'Loop time' line in $3" >&2
+        printf '%s\t%s\t-\t-\t-\t-\tfailed\n' "$1" "$2" >> "$RESULTS"
+        return 0
+    fi
+    read -r wall steps natoms <<< "$lt"
+    python3 -c 'import sys; w,s,n=float(sys.argv[1]),int(sys.argv[2]),int(sys.argv[3]); print("%s\t%s\t%d\t%d\t%.6g\t%.6g\tok" % (sys.argv[4], sys.argv[5], n, s, w, n*s/w))' \
+        "$wall" "$steps" "$natoms" "$1" "$2" >> "$RESULTS"
+}
+
+GB_FAILED=0
+echo "CPU: $(lscpu | sed -n 's/^Model name:[[:space:]]*//p' | head -1), $(nproc) cores visible; load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "steps = $STEPS (peers: + $WARM untimed warm-up steps), ranks/threads = $NP, vibrated bed"
+
+for TAG in "${SIZES[@]}"; do
+    BEDGZ="$(find_input "bed_$TAG.data.gz")"
+    STL="$(find_input "box_$TAG.stl")"
+    if [ -z "$BEDGZ" ] || [ -z "$STL" ]; then
+        echo "bed_$TAG.data.gz or box_$TAG.stl not found (bench/peers/data, ../shared/bench/data, \$SHARED_BENCH/data)" >&2
+        exit 2
+    fi
+    BED="$TMP/bed_$TAG.data"
+    zcat "$BEDGZ" > "$BED"
+    echo "== $TAG: $BEDGZ"
+
+    echo "  LIGGGHTS ($NP ranks) ..."
+    ( cd "$TMP" && "${MPIRUN[@]}" liggghts -in "$PEERS/liggghts/in.liggghts" -var data "$BED" -var stl "$STL" \
+        -var vib 1 -var warm "$WARM" -var steps "$STEPS" -log "$TMP/liggghts_$TAG.log" \
+        > "$TMP/liggghts_$TAG.out" 2>&1 ) || echo "  LIGGGHTS exited non-zero (see $TMP/liggghts_$TAG.out)" >&2
+    record_peer LIGGGHTS "$TAG" "$TMP/liggghts_$TAG.log"
+
+    if [ "$LAMMPS" = 1 ]; then
+        echo "  LAMMPS ($NP ranks) ..."
+        ( cd "$PEERS" && "${MPIRUN[@]}" lmp -in in.run_data.lmp -var data "$BED" -var mode vib \
+            -var warm "$WARM" -var steps "$STEPS" -log "$TMP/lammps_$TAG.log" \
+            > "$TMP/lammps_$TAG.out" 2>&1 ) || echo "  LAMMPS exited non-zero (see $TMP/lammps_$TAG.out)" >&2
+        record_peer LAMMPS "$TAG" "$TMP/lammps_$TAG.log"
+    fi
+
+    echo "  granbub ($NP threads) ..."
+    if [ ! -x "$GRANBUB" ]; then
+        echo "  granbub missing: $GRANBUB (build it with: cargo build --release)" >&2
+        printf 'granbub\t%s\t-\t-\t-\t-\tmissing\n' "$TAG" >> "$RESULTS"
+        GB_FAILED=1
+    # shellcheck disable=SC2086
+    elif "$GRANBUB" bench dem --bed "$BED" --steps "$STEPS" --threads "$NP" --json $GRANBUB_ARGS \
+            > "$TMP/granbub_$TAG.json" 2> "$TMP/granbub_$TAG.err" &&
+         python3 - "$TMP/granbub_$TAG.json" "$TAG" >> "$RESULTS" <<'EOF'
+import json, sys
+text = open(sys.argv[1]).read()
+obj = json.loads(text[text.index("{"):text.rindex("}") + 1])      # tolerate log lines around the object
+n, s, w = int(obj["particles"]), int(obj["steps"]), float(obj["wall_seconds"])
+pss = float(obj.get("particle_steps_per_second", n * s / w))
+print("granbub\t%s\t%d\t%d\t%.6g\t%.6g\tok" % (sys.argv[2], n, s, w, pss))
+extra = {k: obj[k] for k in ("threads", "neighbours_per_particle", "bytes_per_particle") if k in obj}
+open(sys.argv[1] + ".extra", "w").write("granbub %s: %s\n" % (sys.argv[2], json.dumps(extra)))
+EOF
+    then :
+    else
+        echo "  granbub bench failed; stderr tail:" >&2
+        tail -5 "$TMP/granbub_$TAG.err" >&2 || true
+        printf 'granbub\t%s\t-\t-\t-\t-\tfailed\n' "$TAG" >> "$RESULTS"
+        GB_FAILED=1
+    fi
+done
+
+echo
+python3 - "$RESULTS" <<'EOF'
+import sys
+rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1]) if l.strip()]
+print("%-9s %5s %8s %6s %9s %14s  %s" % ("code", "bed", "N", "steps", "wall s", "particle-st/s", "granbub / best peer"))
+best, natoms = {}, {}
+for code, tag, n, s, w, pss, status in rows:
+    if code != "granbub" and status == "ok":
+        best[tag] = max(best.get(tag, 0.0), float(pss))
+        natoms[tag] = n
+for code, tag, n, s, w, pss, status in rows:
+    if status != "ok":
+        print("%-9s %5s %8s %6s %9s %14s  %s" % (code, tag, "-", "-", "-", "-", status))
+        continue
+    ratio = ""
+    if code == "granbub":
+        ratio = "%.2f" % (float(pss) / best[tag]) if tag in best else "(no peer)"
+        if tag in natoms and natoms[tag] != n:
+            ratio += "  (WARNING: granbub N %s != peer N %s)" % (n, natoms[tag])
+    print("%-9s %5s %8s %6s %9.3f %14.4g  %s" % (code, tag, n, s, float(w), float(pss), ratio))
+EOF
+cat "$TMP"/granbub_*.json.extra 2>/dev/null || true
+echo "load average at end: $(cut -d' ' -f1-3 /proc/loadavg) (shared machine: compare within one run, as ratios)"
+if [ "$GB_FAILED" = 1 ]; then
+    echo "granbub missing or its bench failed: only peer numbers above" >&2
+    exit 1
+fi
