@@ -97,8 +97,10 @@ pub fn insert_lattice(spec: &BedSpec, container: &BoxContainer) -> Result<Partic
 /// When a bed counts as settled.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SettleOptions {
-    /// Mean kinetic energy per particle below which the bed is settled \[J\]; `None`: the energy of
-    /// a particle of mean mass moving at 1 mm/s (the LAMMPS benchmark's criterion).
+    /// Mean translational kinetic energy per particle below which the bed is settled \[J\]; `None`:
+    /// the energy of a particle of mean mass moving at 1 mm/s (the LAMMPS benchmark's criterion).
+    /// Rotation is left out: a caged particle without contacts (a rattler) keeps its spin forever
+    /// in this contact model (no rolling resistance), as in LAMMPS's `ke`.
     pub ke_threshold: Option<f64>,
     /// Check every this many steps.
     pub check_every: u64,
@@ -127,8 +129,8 @@ pub struct SettleReport {
     pub solid_fraction: f64,
 }
 
-/// Runs the system (vibration switched off) until the mean kinetic energy per particle is below the
-/// threshold.
+/// Runs the system (vibration switched off) until the mean translational kinetic energy per particle
+/// is below the threshold.
 pub fn settle(sys: &mut DemSystem, opts: &SettleOptions) -> Result<SettleReport, DemError> {
     let vib = sys.container.vibration.take();
     let n = sys.particles.len().max(1);
@@ -141,7 +143,7 @@ pub fn settle(sys: &mut DemSystem, opts: &SettleOptions) -> Result<SettleReport,
             break Err(e);
         }
         steps += opts.check_every;
-        let ke = sys.mean_kinetic_energy();
+        let ke = sys.particles.translational_kinetic_energy() / n as f64;
         if ke < threshold {
             let (h, phi) = packed_height(&sys.particles, &sys.container);
             break Ok(SettleReport {

@@ -132,6 +132,16 @@ impl Particles {
         e
     }
 
+    /// Translational kinetic energy Σ m v²/2 \[J\] (fixed-order sum).
+    pub fn translational_kinetic_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for i in 0..self.len() {
+            let v = self.velocity[i];
+            e += 0.5 * self.mass[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        }
+        e
+    }
+
     /// Total linear momentum (fixed-order sum).
     pub fn momentum(&self) -> Vec3 {
         let mut p = [0.0; 3];
