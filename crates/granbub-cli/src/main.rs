@@ -1,1 +1,48 @@
-fn main() {}
+//! `granbub`: the analytic model of granular bubbles and droplets (Metzger et al., JFM 2022)
+//! on the command line.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+mod error;
+
+/// granbub — granular bubbles and droplets in a vibrated, aerated bed (Metzger et al., JFM 2022).
+///
+/// A cluster of particles (diameter d_c, density ρ_c, width W_c) inside a bed of other particles
+/// (d_b, ρ_b, bed width W) rises or sinks depending on d* = d_c/d_b, Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g)
+/// and W* = W_c/W. Defaults are the paper's: ε = 0.4, d_b = 1.16 mm, ρ_b = 6000 kg/m³, air
+/// (ρ_g = 1.2 kg/m³, ν = 1.5e-5 m²/s), Ar_b = 3.402e5, Re_b = Re_mf,b = 88.75.
+#[derive(Debug, Parser)]
+#[command(name = "granbub", version, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Gas shift, neutral buoyancy limit and regime of one cluster (or a curve over d*).
+    Model(cmd::model::ModelArgs),
+    /// Draw the regime map (paper Fig. 4) to a .png or .svg file.
+    Map(cmd::map::MapArgs),
+    /// Draw the model curves of paper Fig. 3 (gas shift, neutral buoyancy) to a .png or .svg file.
+    Plot(cmd::plot::PlotArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model(args) => cmd::model::run(args),
+        Command::Map(args) => cmd::map::run(args),
+        Command::Plot(args) => cmd::plot::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}

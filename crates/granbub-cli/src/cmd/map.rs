@@ -1,0 +1,67 @@
+//! `granbub map`: the regime map (paper Fig. 4) as a figure.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use granbub_model::error::check_w_star;
+use granbub_model::RegimeMap;
+use granbub_plot::{parse_cone_csv, parse_points_csv, ImageFormat};
+
+use super::model::PhysicsArgs;
+use crate::error::{CliError, CliResult};
+
+/// `granbub map`.
+#[derive(Debug, Args)]
+pub struct MapArgs {
+    /// Output image; the format follows the extension: .png (1200×900 px) or .svg.
+    #[arg(long, short)]
+    pub out: PathBuf,
+
+    /// Relative cluster width W* = W_c / W, in [0, 1); the solid neutral buoyancy line and the
+    /// region borders are for this width; the default is the paper's.
+    #[arg(long, default_value_t = 0.15, allow_negative_numbers = true)]
+    pub w_star: f64,
+
+    /// Observed clusters to overlay: CSV with header d_star,drho,regime,source, where regime is
+    /// one of rising_bubble, rising_finger, disintegrating_bubble, sinking_droplet, stagnant_cone
+    /// and source is sim (symbol in the regime's colour) or exp (black symbol).
+    #[arg(long)]
+    pub points: Option<PathBuf>,
+
+    /// Upper limit of the stagnant cone regime (purple; the paper has no formula for it): CSV with
+    /// header d_star,drho_upper, rows with increasing d* and drho_upper >= 1, linearly interpolated.
+    #[arg(long)]
+    pub cone: Option<PathBuf>,
+
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+}
+
+/// Reads an input file named by `flag`; a missing/unreadable file is a usage error.
+pub fn read_input(flag: &str, path: &Path) -> CliResult<String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| CliError::usage(format!("cannot read {flag} '{}': {e}", path.display())))
+}
+
+/// Runs `granbub map`.
+pub fn run(args: MapArgs) -> CliResult {
+    ImageFormat::from_path(&args.out)?;
+    check_w_star(args.w_star)?;
+    let resolved = args.physics.resolve()?;
+    let points = match &args.points {
+        Some(p) => parse_points_csv(&read_input("--points", p)?)
+            .map_err(|e| CliError::usage(format!("invalid --points '{}': {e}", p.display())))?,
+        None => Vec::new(),
+    };
+    let cone = match &args.cone {
+        Some(p) => Some(
+            parse_cone_csv(&read_input("--cone", p)?)
+                .map_err(|e| CliError::usage(format!("invalid --cone '{}': {e}", p.display())))?,
+        ),
+        None => None,
+    };
+    let map = RegimeMap::new(resolved.inputs, args.w_star, cone)?;
+    granbub_plot::regime_map(&args.out, &map, &points)?;
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}

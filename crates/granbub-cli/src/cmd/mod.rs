@@ -1,0 +1,5 @@
+//! Subcommands, one module each (`granbub <module> ...`).
+
+pub mod map;
+pub mod model;
+pub mod plot;

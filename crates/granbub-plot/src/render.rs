@@ -1,0 +1,200 @@
+//! Output format from the file extension and atomic writing (temp file + rename).
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// Errors of the figure functions.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The output path does not end in `.png` or `.svg`.
+    #[error(
+        "cannot write '{0}': unsupported image format, use a file name ending in .png or .svg"
+    )]
+    UnsupportedFormat(PathBuf),
+    /// A model input is invalid (e.g. W* outside [0, 1)).
+    #[error(transparent)]
+    Model(#[from] granbub_model::ModelError),
+    /// Writing the file failed.
+    #[error("cannot write '{path}': {source}")]
+    Io {
+        /// The file that could not be written.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Drawing failed inside plotters.
+    #[error("drawing '{path}' failed: {message}")]
+    Draw {
+        /// The file being drawn.
+        path: PathBuf,
+        /// plotters' message.
+        message: String,
+    },
+}
+
+impl PlotError {
+    /// True for errors caused by the caller's input (bad extension, invalid parameter) rather than
+    /// by the system (I/O, drawing): front ends map these to a usage error.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, PlotError::UnsupportedFormat(_) | PlotError::Model(_))
+    }
+}
+
+/// Image format, chosen from the output file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// Raster PNG.
+    Png,
+    /// Vector SVG.
+    Svg,
+}
+
+impl ImageFormat {
+    /// `.png` → PNG, `.svg` → SVG (case-insensitive); anything else is an error.
+    pub fn from_path(path: &Path) -> Result<Self, PlotError> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("png") => Ok(ImageFormat::Png),
+            Some("svg") => Ok(ImageFormat::Svg),
+            _ => Err(PlotError::UnsupportedFormat(path.to_path_buf())),
+        }
+    }
+}
+
+/// Figure size in pixels (PNG) or SVG user units.
+pub const SIZE: (u32, u32) = (1200, 900);
+
+/// A figure that can be drawn on any plotters backend.
+pub trait Figure {
+    /// Draws the figure on `root`; errors are plotters' messages.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Converts a plotters error into a message.
+pub(crate) fn msg<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Renders `fig` to `out` atomically: the image is written to a hidden temp file in the same
+/// directory and renamed over `out` only when complete, so on any error no (partial) `out`
+/// exists (and an existing `out` is left untouched).
+pub fn render<F: Figure>(out: &Path, fig: &F) -> Result<(), PlotError> {
+    let format = ImageFormat::from_path(out)?;
+    crate::font::register();
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| PlotError::UnsupportedFormat(out.to_path_buf()))?;
+    let ext = if format == ImageFormat::Png {
+        "png"
+    } else {
+        "svg"
+    };
+    let tmp = dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id()));
+    let result = write_to(&tmp, out, format, fig).and_then(|()| {
+        std::fs::rename(&tmp, out).map_err(|source| PlotError::Io {
+            path: out.to_path_buf(),
+            source,
+        })
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn write_to<F: Figure>(
+    tmp: &Path,
+    out: &Path,
+    format: ImageFormat,
+    fig: &F,
+) -> Result<(), PlotError> {
+    let draw_err = |message: String| PlotError::Draw {
+        path: out.to_path_buf(),
+        message,
+    };
+    let io_err = |source: std::io::Error| PlotError::Io {
+        path: out.to_path_buf(),
+        source,
+    };
+    match format {
+        ImageFormat::Png => {
+            // Fail early with a clear I/O error if the directory is not writable.
+            std::fs::File::create(tmp).map_err(io_err)?;
+            let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
+            fig.draw(&root).map_err(draw_err)?;
+            root.present().map_err(|e| draw_err(e.to_string()))?;
+        }
+        ImageFormat::Svg => {
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+                fig.draw(&root).map_err(draw_err)?;
+                root.present().map_err(|e| draw_err(e.to_string()))?;
+            }
+            std::fs::write(tmp, svg).map_err(io_err)?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn format_from_extension() {
+        assert_eq!(
+            ImageFormat::from_path(Path::new("a/b.PNG")).unwrap(),
+            ImageFormat::Png
+        );
+        assert_eq!(
+            ImageFormat::from_path(Path::new("b.svg")).unwrap(),
+            ImageFormat::Svg
+        );
+        for bad in ["b.jpg", "b", "b.png.txt"] {
+            let e = ImageFormat::from_path(Path::new(bad)).unwrap_err();
+            assert!(
+                e.is_input_error() && e.to_string().contains(".png or .svg"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn renders_atomically() {
+        let dir = std::env::temp_dir().join(format!("granbub-plot-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let map = granbub_model::RegimeMap::paper();
+        let png = dir.join("map.png");
+        crate::regime_map(&png, &map, &[]).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        let svg = dir.join("map.svg");
+        crate::regime_map(&svg, &map, &[]).unwrap();
+        assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "no temp files left: {names:?}");
+        let bad = crate::gas_shift_figure(
+            &dir.join("gs.svg"),
+            &granbub_model::ModelInputs::paper(),
+            &[1.5],
+        );
+        assert!(matches!(bad, Err(PlotError::Model(_))));
+        assert!(!dir.join("gs.svg").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
