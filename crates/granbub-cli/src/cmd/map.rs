@@ -60,6 +60,18 @@ pub fn run(args: MapArgs) -> CliResult {
         ),
         None => None,
     };
+    let (x0, x1) = granbub_plot::figures::D_STAR_RANGE;
+    let (y0, y1) = granbub_plot::figures::DELTA_RHO_RANGE;
+    let outside = points
+        .iter()
+        .filter(|p| !(p.d_star >= x0 && p.d_star <= x1 && p.delta_rho >= y0 && p.delta_rho <= y1))
+        .count();
+    if outside > 0 {
+        eprintln!(
+            "warning: {outside} of {} points lie outside the map ({x0} <= d* <= {x1}, {y0} <= Δρ* <= {y1}) and are not drawn",
+            points.len()
+        );
+    }
     let map = RegimeMap::new(resolved.inputs, args.w_star, cone)?;
     granbub_plot::regime_map(&args.out, &map, &points)?;
     eprintln!("wrote {}", args.out.display());
