@@ -29,6 +29,8 @@ enum Command {
     Map(cmd::map::MapArgs),
     /// Draw the model curves of paper Fig. 3 (gas shift, neutral buoyancy) to a .png or .svg file.
     Plot(cmd::plot::PlotArgs),
+    /// Benchmarks: `granbub bench dem` times the DEM engine (particle-steps per second).
+    Bench(cmd::bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
         Command::Model(args) => cmd::model::run(args),
         Command::Map(args) => cmd::map::run(args),
         Command::Plot(args) => cmd::plot::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -88,7 +88,11 @@ pub fn insert_lattice(spec: &BedSpec, container: &BoxContainer) -> Result<Partic
         let i = p.push(pos, 0.5 * d, spec.density, spec.material, spec.phase);
         let s = spec.initial_speed;
         if s > 0.0 {
-            p.velocity[i] = [rng.gen_range(-s..=s), rng.gen_range(-s..=s), rng.gen_range(-s..=s)];
+            p.velocity[i] = [
+                rng.gen_range(-s..=s),
+                rng.gen_range(-s..=s),
+                rng.gen_range(-s..=s),
+            ];
         }
     }
     Ok(p)
@@ -188,6 +192,10 @@ pub fn packed_height(p: &Particles, c: &BoxContainer) -> (f64, f64) {
     }
     let filled: Vec<f64> = top.into_iter().filter(|v| v.is_finite()).collect();
     let h = filled.iter().sum::<f64>() / filled.len() as f64;
-    let vol: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    let vol: f64 = p
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
     (h, vol / (w * t * h))
 }

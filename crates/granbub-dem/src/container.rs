@@ -108,10 +108,18 @@ impl BoxContainer {
         }
         if let Some(v) = self.vibration {
             if !(v.amplitude.is_finite() && v.amplitude >= 0.0) {
-                return Err(DemError::invalid("vibration.amplitude", v.amplitude, "must be >= 0 m"));
+                return Err(DemError::invalid(
+                    "vibration.amplitude",
+                    v.amplitude,
+                    "must be >= 0 m",
+                ));
             }
             if !(v.frequency.is_finite() && v.frequency >= 0.0) {
-                return Err(DemError::invalid("vibration.frequency", v.frequency, "must be >= 0 Hz"));
+                return Err(DemError::invalid(
+                    "vibration.frequency",
+                    v.frequency,
+                    "must be >= 0 Hz",
+                ));
             }
         }
         Ok(())

@@ -15,7 +15,9 @@ pub struct SizeDistribution {
 impl SizeDistribution {
     /// A single size.
     pub fn monodisperse(d: f64) -> Self {
-        SizeDistribution { classes: vec![(d, 1.0)] }
+        SizeDistribution {
+            classes: vec![(d, 1.0)],
+        }
     }
 
     /// The paper's distribution around the mean diameter `d`: 60 % d, 20 % 0.9 d, 20 % 1.1 d by mass.
@@ -27,20 +29,36 @@ impl SizeDistribution {
 
     pub fn new(classes: Vec<(f64, f64)>) -> Result<Self, DemError> {
         if classes.is_empty() {
-            return Err(DemError::invalid("size_distribution", "[]", "needs at least one class"));
+            return Err(DemError::invalid(
+                "size_distribution",
+                "[]",
+                "needs at least one class",
+            ));
         }
         let mut sum = 0.0;
         for (k, &(d, w)) in classes.iter().enumerate() {
             if !(d.is_finite() && d > 0.0) {
-                return Err(DemError::invalid(&format!("size_distribution[{k}].diameter"), d, "must be > 0 m"));
+                return Err(DemError::invalid(
+                    &format!("size_distribution[{k}].diameter"),
+                    d,
+                    "must be > 0 m",
+                ));
             }
             if !(w.is_finite() && w > 0.0) {
-                return Err(DemError::invalid(&format!("size_distribution[{k}].mass_fraction"), w, "must be > 0"));
+                return Err(DemError::invalid(
+                    &format!("size_distribution[{k}].mass_fraction"),
+                    w,
+                    "must be > 0",
+                ));
             }
             sum += w;
         }
         if (sum - 1.0).abs() > 1e-6 {
-            return Err(DemError::invalid("size_distribution", sum, "mass fractions must sum to 1"));
+            return Err(DemError::invalid(
+                "size_distribution",
+                sum,
+                "mass fractions must sum to 1",
+            ));
         }
         Ok(SizeDistribution { classes })
     }
@@ -62,7 +80,10 @@ impl SizeDistribution {
     }
 
     pub fn min_diameter(&self) -> f64 {
-        self.classes.iter().map(|c| c.0).fold(f64::INFINITY, f64::min)
+        self.classes
+            .iter()
+            .map(|c| c.0)
+            .fold(f64::INFINITY, f64::min)
     }
 
     pub fn max_diameter(&self) -> f64 {
@@ -76,8 +97,11 @@ impl SizeDistribution {
         let nf = self.number_fractions();
         let mut counts: Vec<usize> = nf.iter().map(|f| (f * n as f64).floor() as usize).collect();
         let mut rest = n - counts.iter().sum::<usize>();
-        let mut rema: Vec<(usize, f64)> =
-            nf.iter().enumerate().map(|(k, f)| (k, f * n as f64 - counts[k] as f64)).collect();
+        let mut rema: Vec<(usize, f64)> = nf
+            .iter()
+            .enumerate()
+            .map(|(k, f)| (k, f * n as f64 - counts[k] as f64))
+            .collect();
         rema.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap().then(a.0.cmp(&b.0)));
         for (k, _) in rema {
             if rest == 0 {
@@ -119,7 +143,10 @@ mod tests {
             for &(d, w) in &dist.classes {
                 let m: f64 = ds.iter().filter(|&&x| x == d).map(|x| x.powi(3)).sum();
                 let frac = m / total;
-                assert!((frac - w).abs() / w < 0.01, "n={n} d={d}: mass fraction {frac} vs {w}");
+                assert!(
+                    (frac - w).abs() / w < 0.01,
+                    "n={n} d={d}: mass fraction {frac} vs {w}"
+                );
             }
         }
     }

@@ -17,12 +17,13 @@
 //! - [`neighbour`]: cell lists, Verlet lists with skin, history carry-over and re-sorting;
 //! - [`timestep`]: Rayleigh and Hertz time scales and the time-step guard;
 //! - [`system`]: the time loop (velocity Verlet, `nve/sphere`);
-//! - [`bed`]: building and settling a bed;
+//! - [`bed`]: building and settling a bed; [`benchmark`]: the throughput benchmark bed;
 //! - [`io`]: VTK output and LAMMPS/LIGGGHTS data import.
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
 pub mod bed;
+pub mod benchmark;
 pub mod contact;
 pub mod container;
 pub mod distribution;

@@ -37,19 +37,42 @@ impl Material {
     pub fn validate(&self, name: &str) -> Result<(), DemError> {
         let f = |k: &str| format!("{name}.{k}");
         if !(self.youngs_modulus.is_finite() && self.youngs_modulus > 0.0) {
-            return Err(DemError::invalid(&f("youngs_modulus"), self.youngs_modulus, "must be > 0 Pa"));
+            return Err(DemError::invalid(
+                &f("youngs_modulus"),
+                self.youngs_modulus,
+                "must be > 0 Pa",
+            ));
         }
-        if !(self.poisson_ratio.is_finite() && self.poisson_ratio > -1.0 && self.poisson_ratio < 0.5) {
-            return Err(DemError::invalid(&f("poisson_ratio"), self.poisson_ratio, "must be in (-1, 0.5)"));
+        if !(self.poisson_ratio.is_finite()
+            && self.poisson_ratio > -1.0
+            && self.poisson_ratio < 0.5)
+        {
+            return Err(DemError::invalid(
+                &f("poisson_ratio"),
+                self.poisson_ratio,
+                "must be in (-1, 0.5)",
+            ));
         }
         if !(self.restitution.is_finite() && self.restitution > 0.0 && self.restitution <= 1.0) {
-            return Err(DemError::invalid(&f("restitution"), self.restitution, "must be in (0, 1]"));
+            return Err(DemError::invalid(
+                &f("restitution"),
+                self.restitution,
+                "must be in (0, 1]",
+            ));
         }
         if !(self.friction.is_finite() && self.friction >= 0.0) {
-            return Err(DemError::invalid(&f("friction"), self.friction, "must be >= 0"));
+            return Err(DemError::invalid(
+                &f("friction"),
+                self.friction,
+                "must be >= 0",
+            ));
         }
         if !(self.density.is_finite() && self.density > 0.0) {
-            return Err(DemError::invalid(&f("density"), self.density, "must be > 0 kg/m3"));
+            return Err(DemError::invalid(
+                &f("density"),
+                self.density,
+                "must be > 0 kg/m3",
+            ));
         }
         Ok(())
     }
@@ -105,7 +128,11 @@ pub struct MaterialTable {
 impl MaterialTable {
     pub fn new(materials: Vec<Material>) -> Result<Self, DemError> {
         if materials.is_empty() || materials.len() > 255 {
-            return Err(DemError::invalid("materials", materials.len(), "need 1..255 materials"));
+            return Err(DemError::invalid(
+                "materials",
+                materials.len(),
+                "need 1..255 materials",
+            ));
         }
         for (k, m) in materials.iter().enumerate() {
             m.validate(&format!("materials[{k}]"))?;
@@ -117,7 +144,11 @@ impl MaterialTable {
                 pairs.push(PairParams::mix(a, b));
             }
         }
-        Ok(MaterialTable { materials, n, pairs })
+        Ok(MaterialTable {
+            materials,
+            n,
+            pairs,
+        })
     }
 
     #[inline(always)]

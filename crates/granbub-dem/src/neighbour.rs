@@ -67,7 +67,9 @@ impl Grid {
         // keep the number of cells bounded (particles flying apart must not exhaust memory)
         let max_cells = (4 * pos.len()).max(1000) as f64;
         loop {
-            let n: f64 = (0..3).map(|k| ((hi[k] - lo[k]) / cell).floor() + 1.0).product();
+            let n: f64 = (0..3)
+                .map(|k| ((hi[k] - lo[k]) / cell).floor() + 1.0)
+                .product();
             if n <= max_cells {
                 break;
             }
@@ -159,7 +161,13 @@ impl NeighbourList {
     /// Builds the list for the current positions. `old_of_new[i]` is the index that particle i had at
     /// the previous build (identity if the particles were not re-sorted); history of pairs that
     /// persist is carried over (negated where the pair's orientation flipped).
-    pub fn build(&mut self, pos: &[Vec3], radius: &[f64], max_radius: f64, old_of_new: Option<&[u32]>) {
+    pub fn build(
+        &mut self,
+        pos: &[Vec3],
+        radius: &[f64],
+        max_radius: f64,
+        old_of_new: Option<&[u32]>,
+    ) {
         let n = pos.len();
         let skin = self.skin;
         let grid = Grid::new(pos, 2.0 * max_radius + skin);
@@ -191,7 +199,9 @@ impl NeighbourList {
                         for cz in lo[2]..=hi[2] {
                             let a = grid.index([lo[0], cy, cz]);
                             let b = grid.index([hi[0], cy, cz]);
-                            for &j in &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize] {
+                            for &j in
+                                &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize]
+                            {
                                 let j = j as usize;
                                 if j <= i {
                                     continue;
@@ -210,7 +220,13 @@ impl NeighbourList {
                     out[start..].sort_unstable_by_key(|s| s.j);
                     if have_old {
                         for s in &mut out[start..] {
-                            s.history = carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
+                            s.history = carried_history(
+                                i,
+                                s.j as usize,
+                                old_of_new,
+                                old_row_start,
+                                old_pairs,
+                            );
                         }
                     }
                     counts.push((out.len() - start) as u32);
@@ -269,7 +285,10 @@ impl NeighbourList {
             + (self.pairs.capacity() + self.old_pairs.capacity()) * s
             + self.rev_pair.capacity() * u
             + self.x_build.capacity() * std::mem::size_of::<Vec3>()
-            + (self.cell_start.capacity() + self.cell_particles.capacity() + self.cell_of.capacity()) * u
+            + (self.cell_start.capacity()
+                + self.cell_particles.capacity()
+                + self.cell_of.capacity())
+                * u
     }
 
     /// Max squared displacement since the last build, computed in parallel (max is exact).
@@ -283,7 +302,11 @@ impl NeighbourList {
             .map(|c| {
                 let mut m = 0.0f64;
                 for i in chunk_range(c, pos.len()) {
-                    let d = [pos[i][0] - xb.0[i][0], pos[i][1] - xb.0[i][1], pos[i][2] - xb.0[i][2]];
+                    let d = [
+                        pos[i][0] - xb.0[i][0],
+                        pos[i][1] - xb.0[i][1],
+                        pos[i][2] - xb.0[i][2],
+                    ];
                     let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                     if !(d2 <= m) {
                         m = if d2.is_nan() { f64::INFINITY } else { d2 };
@@ -310,7 +333,11 @@ fn carried_history(
         Some(m) => (m[i] as usize, m[j] as usize),
         None => (i, j),
     };
-    let (a, b, sign) = if oi < oj { (oi, oj, 1.0) } else { (oj, oi, -1.0) };
+    let (a, b, sign) = if oi < oj {
+        (oi, oj, 1.0)
+    } else {
+        (oj, oi, -1.0)
+    };
     let row = &old_pairs[old_row_start[a] as usize..old_row_start[a + 1] as usize];
     match row.binary_search_by_key(&(b as u32), |s| s.j) {
         Ok(k) => {

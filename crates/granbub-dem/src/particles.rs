@@ -18,6 +18,14 @@ pub struct Particles {
     pub torque: Vec<Vec3>,
     /// External force added to every force evaluation (e.g. gas drag), \[N\].
     pub external_force: Vec<Vec3>,
+    /// Gas drag coefficient C_d \[kg/s\] set by the coupling: the drag F_d = C_d (u_f − v) is
+    /// evaluated at every DEM step with the current particle velocity (physics.md §4).
+    pub drag_coefficient: Vec<f64>,
+    /// Interstitial gas velocity u_f at the particle \[m/s\] (set by the coupling).
+    pub fluid_velocity: Vec<Vec3>,
+    /// Drag impulse Σ F_d dt accumulated since the coupling last reset it \[N s\]: the gas receives
+    /// exactly its negative (Newton's third law across the coupling).
+    pub drag_impulse: Vec<Vec3>,
     /// Radius R \[m\].
     pub radius: Vec<f64>,
     /// Mass m \[kg\].
@@ -48,7 +56,14 @@ impl Particles {
     }
 
     /// Adds a particle of radius `r` and density `rho` at rest; returns its storage index.
-    pub fn push(&mut self, position: Vec3, radius: f64, density: f64, material: u8, phase: u8) -> usize {
+    pub fn push(
+        &mut self,
+        position: Vec3,
+        radius: f64,
+        density: f64,
+        material: u8,
+        phase: u8,
+    ) -> usize {
         let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         let inertia = 0.4 * mass * radius * radius;
         let id = self.position.len() as u32;
@@ -58,6 +73,9 @@ impl Particles {
         self.force.push([0.0; 3]);
         self.torque.push([0.0; 3]);
         self.external_force.push([0.0; 3]);
+        self.drag_coefficient.push(0.0);
+        self.fluid_velocity.push([0.0; 3]);
+        self.drag_impulse.push([0.0; 3]);
         self.radius.push(radius);
         self.mass.push(mass);
         self.inv_mass.push(1.0 / mass);
@@ -85,6 +103,9 @@ impl Particles {
         filter(&mut self.force, &mask);
         filter(&mut self.torque, &mask);
         filter(&mut self.external_force, &mask);
+        filter(&mut self.drag_coefficient, &mask);
+        filter(&mut self.fluid_velocity, &mask);
+        filter(&mut self.drag_impulse, &mask);
         filter(&mut self.radius, &mask);
         filter(&mut self.mass, &mask);
         filter(&mut self.inv_mass, &mask);
@@ -106,6 +127,9 @@ impl Particles {
         apply(&mut self.force, order);
         apply(&mut self.torque, order);
         apply(&mut self.external_force, order);
+        apply(&mut self.drag_coefficient, order);
+        apply(&mut self.fluid_velocity, order);
+        apply(&mut self.drag_impulse, order);
         apply(&mut self.radius, order);
         apply(&mut self.mass, order);
         apply(&mut self.inv_mass, order);
@@ -117,7 +141,7 @@ impl Particles {
 
     /// Bytes held per particle by this store.
     pub fn bytes_per_particle() -> usize {
-        6 * std::mem::size_of::<Vec3>() + 4 * 8 + 2 + 4
+        9 * std::mem::size_of::<Vec3>() + 5 * 8 + 2 + 4
     }
 
     /// Total kinetic energy, translational + rotational \[J\] (fixed-order sum).

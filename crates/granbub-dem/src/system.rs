@@ -1,6 +1,7 @@
 //! The DEM time loop: velocity Verlet for translation and rotation (LIGGGHTS/LAMMPS `nve/sphere`),
 //! Hertz-Mindlin contacts between particles and with the walls, gravity (or g_eff(t) in the box
-//! frame) and an external per-particle force (gas drag and pressure force from the coupling).
+//! frame), an external per-particle force (the gas pressure-gradient force from the coupling) and the
+//! gas drag F_d = C_d (u_f − v) with the current particle velocity at every step.
 //!
 //! One step, like LAMMPS: (1) v += dt/2 F/m, ω += dt/2 T/I, x += dt v; (2) rebuild the neighbour list
 //! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, stored, then summed
@@ -51,12 +52,12 @@ impl Default for DemConfig {
     }
 }
 
-/// Stored result of one pair contact: force on i, n × F_t and δ/2 (for the lever arms R − δ/2).
+/// Stored result of one pair contact for its partner j: the force on i (j receives −f) and the
+/// torque on j, T_j = −(R_j − δ/2)(n × F_t). The row particle i sums its own share directly.
 #[derive(Debug, Clone, Copy, Default)]
 struct PairOut {
     f: Vec3,
-    t: Vec3,
-    half_delta: f64,
+    t_j: Vec3,
 }
 
 /// Diagnostics of the last force evaluation.
@@ -102,18 +103,39 @@ impl DemSystem {
         let n = particles.len();
         for i in 0..n {
             if particles.material[i] as usize >= materials.len() {
-                return Err(DemError::invalid("particle.material", particles.material[i], "no such material"));
+                return Err(DemError::invalid(
+                    "particle.material",
+                    particles.material[i],
+                    "no such material",
+                ));
             }
-            if !particles.position[i].iter().all(|x| x.is_finite()) || !(particles.radius[i] > 0.0) {
-                return Err(DemError::invalid("particle", i, "position must be finite and radius > 0"));
+            if !particles.position[i].iter().all(|x| x.is_finite()) || !(particles.radius[i] > 0.0)
+            {
+                return Err(DemError::invalid(
+                    "particle",
+                    i,
+                    "position must be finite and radius > 0",
+                ));
             }
         }
-        if container.wall_material.iter().any(|&m| m as usize >= materials.len()) {
-            return Err(DemError::invalid("container.wall_material", "", "no such material"));
+        if container
+            .wall_material
+            .iter()
+            .any(|&m| m as usize >= materials.len())
+        {
+            return Err(DemError::invalid(
+                "container.wall_material",
+                "",
+                "no such material",
+            ));
         }
         container.validate(2.0 * particles.max_radius())?;
         if !(config.skin.is_finite() && config.skin > 0.0) {
-            return Err(DemError::invalid("skin", config.skin, "must be > 0 m (default 0.3 mm)"));
+            return Err(DemError::invalid(
+                "skin",
+                config.skin,
+                "must be > 0 m (default 0.3 mm)",
+            ));
         }
         let t_r = Self::smallest_rayleigh_time(&particles, &materials);
         let dt = timestep::resolve(config.time_step, t_r)?;
@@ -221,12 +243,20 @@ impl DemSystem {
     fn nonfinite_error(&self) -> DemError {
         let p = &self.particles;
         let i = (0..p.len())
-            .find(|&i| !p.position[i].iter().chain(p.velocity[i].iter()).all(|x| x.is_finite()))
+            .find(|&i| {
+                !p.position[i]
+                    .iter()
+                    .chain(p.velocity[i].iter())
+                    .all(|x| x.is_finite())
+            })
             .unwrap_or(0);
         DemError::BlowUp {
             step: self.step,
             time: self.time(),
-            what: format!("non-finite position or velocity of particle id {}", p.id.get(i).copied().unwrap_or(0)),
+            what: format!(
+                "non-finite position or velocity of particle id {}",
+                p.id.get(i).copied().unwrap_or(0)
+            ),
         }
     }
 
@@ -247,7 +277,13 @@ impl DemSystem {
             .map(|c| {
                 let r = chunk_range(c, n);
                 // SAFETY: chunks are disjoint ranges of the particle arrays.
-                let (x, v, w) = unsafe { (pos.slice(r.clone()), vel.slice(r.clone()), om.slice(r.clone())) };
+                let (x, v, w) = unsafe {
+                    (
+                        pos.slice(r.clone()),
+                        vel.slice(r.clone()),
+                        om.slice(r.clone()),
+                    )
+                };
                 let mut m2 = 0.0f64;
                 for (k, i) in r.enumerate() {
                     let a = half * inv_m[i];
@@ -273,18 +309,28 @@ impl DemSystem {
     /// (2) Rebuilds the neighbour list, re-sorting the particles by cell every `resort_every` builds.
     fn rebuild(&mut self) {
         let rmax = self.particles.max_radius();
-        let resort = self.config.resort_every > 0 && self.neighbours.builds % self.config.resort_every == 0;
+        let resort =
+            self.config.resort_every > 0 && self.neighbours.builds % self.config.resort_every == 0;
         if resort {
             let order = self.neighbours.cell_order(&self.particles.position, rmax);
             self.particles.permute(&order);
-            let wh: Vec<[Vec3; 3]> = order.iter().map(|&o| self.wall_history[o as usize]).collect();
+            let wh: Vec<[Vec3; 3]> = order
+                .iter()
+                .map(|&o| self.wall_history[o as usize])
+                .collect();
             self.wall_history = wh;
-            self.neighbours
-                .build(&self.particles.position, &self.particles.radius, rmax, Some(&order));
+            self.neighbours.build(
+                &self.particles.position,
+                &self.particles.radius,
+                rmax,
+                Some(&order),
+            );
         } else {
-            self.neighbours.build(&self.particles.position, &self.particles.radius, rmax, None);
+            self.neighbours
+                .build(&self.particles.position, &self.particles.radius, rmax, None);
         }
-        self.pair_out.resize(self.neighbours.n_pairs(), PairOut::default());
+        self.pair_out
+            .resize(self.neighbours.n_pairs(), PairOut::default());
     }
 
     /// (3)+(4) Forces at time `t`: pairs, then per particle: gather, walls, gravity, external force;
@@ -297,33 +343,56 @@ impl DemSystem {
         let nl = &mut self.neighbours;
         let mats = &self.materials;
 
-        // --- pairs: each once, stored ---
-        let (pos, vel, om, rad, mass, mat) = (&p.position, &p.velocity, &p.omega, &p.radius, &p.mass, &p.material);
+        // --- pairs: each once; the row particle i sums its share, j's share is stored ---
+        let (pos, vel, om, rad, mass, mat) = (
+            &p.position,
+            &p.velocity,
+            &p.omega,
+            &p.radius,
+            &p.mass,
+            &p.material,
+        );
         let row_start = &nl.row_start;
         let slots = SharedMut::new(&mut nl.pairs);
         let outs = SharedMut::new(&mut self.pair_out);
+        let row_force = SharedMut::new(&mut p.force);
+        let row_torque = SharedMut::new(&mut p.torque);
         let pair_stats: Vec<(f64, usize)> = (0..n_chunks(n))
             .into_par_iter()
             .map(|c| {
                 let r = chunk_range(c, n);
                 let pr = row_start[r.start] as usize..row_start[r.end] as usize;
                 let base = pr.start;
-                // SAFETY: the pair ranges of disjoint row chunks are disjoint.
-                let (slot, out) = unsafe { (slots.slice(pr.clone()), outs.slice(pr)) };
+                // SAFETY: the pair ranges of disjoint row chunks are disjoint, and so are the rows.
+                let (slot, out, fr, tr) = unsafe {
+                    (
+                        slots.slice(pr.clone()),
+                        outs.slice(pr),
+                        row_force.slice(r.clone()),
+                        row_torque.slice(r.clone()),
+                    )
+                };
+                let r0 = r.start;
                 let mut max_ov = 0.0f64;
                 let mut contacts = 0usize;
                 for i in r {
-                    let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
-                    for q in row_start[i] as usize - base..row_start[i + 1] as usize - base {
-                        let s = &mut slot[q];
+                    let (xi, vi, wi, ri, mi, mti) =
+                        (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
+                    let mut fi = [0.0; 3];
+                    let mut ti = [0.0; 3];
+                    let q = row_start[i] as usize - base..row_start[i + 1] as usize - base;
+                    for (s, o) in slot[q.clone()].iter_mut().zip(out[q].iter_mut()) {
                         let j = s.j as usize;
-                        let d = [xi[0] - pos[j][0], xi[1] - pos[j][1], xi[2] - pos[j][2]];
+                        debug_assert!(j < n);
+                        // SAFETY: list entries are particle indices < n (built by NeighbourList::build
+                        // for the current particle count).
+                        let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
+                        let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
                         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                        let rj = rad[j];
                         let rsum = ri + rj;
                         if r2 >= rsum * rsum {
                             s.history = [0.0; 3];
-                            out[q] = PairOut::default();
+                            *o = PairOut::default();
                             continue;
                         }
                         contacts += 1;
@@ -331,39 +400,54 @@ impl DemSystem {
                         let inv = 1.0 / dist;
                         let delta = rsum - dist;
                         let en = [d[0] * inv, d[1] * inv, d[2] * inv];
-                        let mj = mass[j];
+                        // SAFETY: as above, j < n.
+                        let (mj, vj, wj, mtj) = unsafe {
+                            (
+                                *mass.get_unchecked(j),
+                                *vel.get_unchecked(j),
+                                *om.get_unchecked(j),
+                                *mat.get_unchecked(j),
+                            )
+                        };
+                        // R* = R_i R_j/(R_i+R_j) and m* = m_i m_j/(m_i+m_j) with one division
+                        let msum = mi + mj;
+                        let x = 1.0 / (rsum * msum);
                         let g = ContactGeometry {
                             en,
                             delta,
-                            r_star: ri * rj / rsum,
-                            m_star: mi * mj / (mi + mj),
+                            r_star: ri * rj * msum * x,
+                            m_star: mi * mj * rsum * x,
                         };
                         let hd = 0.5 * delta;
                         let (cri, crj) = (ri - hd, rj - hd);
-                        let vj = vel[j];
-                        let wj = om[j];
                         let v_rel = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
                         let w_rel = [
                             cri * wi[0] + crj * wj[0],
                             cri * wi[1] + crj * wj[1],
                             cri * wi[2] + crj * wj[2],
                         ];
-                        let pp = mats.pair(mti, mat[j]);
+                        let pp = mats.pair(mti, mtj);
                         let mut h = s.history;
                         let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
                         if KICK {
                             s.history = h;
                         }
-                        out[q] = PairOut {
+                        let nt = cf.n_cross_ft;
+                        for k in 0..3 {
+                            fi[k] += cf.force[k];
+                            ti[k] -= cri * nt[k];
+                        }
+                        *o = PairOut {
                             f: cf.force,
-                            t: cf.n_cross_ft,
-                            half_delta: hd,
+                            t_j: [-crj * nt[0], -crj * nt[1], -crj * nt[2]],
                         };
                         let ov = delta / ri.min(rj);
                         if ov > max_ov {
                             max_ov = ov;
                         }
                     }
+                    fr[i - r0] = fi;
+                    tr[i - r0] = ti;
                 }
                 (max_ov, contacts)
             })
@@ -375,7 +459,14 @@ impl DemSystem {
         let g_eff = cont.effective_gravity(self.config.gravity, t);
         let wall_off = cont.wall_offset(t);
         let v_wall = cont.wall_velocity(t);
-        let mut wall_pos = [cont.lo[0], cont.hi[0], cont.lo[1] + wall_off, cont.hi[1] + wall_off, cont.lo[2], cont.hi[2]];
+        let mut wall_pos = [
+            cont.lo[0],
+            cont.hi[0],
+            cont.lo[1] + wall_off,
+            cont.hi[1] + wall_off,
+            cont.lo[2],
+            cont.hi[2],
+        ];
         if !cont.lid {
             wall_pos[3] = f64::INFINITY;
         }
@@ -387,20 +478,30 @@ impl DemSystem {
         let vel = SharedMut::new(&mut p.velocity);
         let om = SharedMut::new(&mut p.omega);
         let whist = SharedMut::new(&mut self.wall_history);
-        let (pos, rad, mass, mat, inv_m, inv_i, ext) =
-            (&p.position, &p.radius, &p.mass, &p.material, &p.inv_mass, &p.inv_inertia, &p.external_force);
+        let impulse = SharedMut::new(&mut p.drag_impulse);
+        let (pos, rad, mass, mat, inv_m, inv_i, ext) = (
+            &p.position,
+            &p.radius,
+            &p.mass,
+            &p.material,
+            &p.inv_mass,
+            &p.inv_inertia,
+            &p.external_force,
+        );
+        let (drag_c, fluid_v) = (&p.drag_coefficient, &p.fluid_velocity);
         let chunk_stats: Vec<([Vec3; 6], f64)> = (0..n_chunks(n))
             .into_par_iter()
             .map(|c| {
                 let r = chunk_range(c, n);
                 // SAFETY: disjoint particle ranges per chunk.
-                let (f_out, t_out, v, w, wh) = unsafe {
+                let (f_out, t_out, v, w, wh, imp) = unsafe {
                     (
                         force.slice(r.clone()),
                         torque.slice(r.clone()),
                         vel.slice(r.clone()),
                         om.slice(r.clone()),
                         whist.slice(r.clone()),
+                        impulse.slice(r.clone()),
                     )
                 };
                 let mut loads = [[0.0; 3]; 6];
@@ -408,25 +509,30 @@ impl DemSystem {
                 for (k, i) in r.enumerate() {
                     let ri = rad[i];
                     let mi = mass[i];
-                    let mut f = [
-                        ext[i][0] + mi * g_eff[0],
-                        ext[i][1] + mi * g_eff[1],
-                        ext[i][2] + mi * g_eff[2],
-                    ];
-                    let mut tq = [0.0; 3];
-                    for o in &pair_out[row_start[i] as usize..row_start[i + 1] as usize] {
-                        let lever = ri - o.half_delta;
-                        for d in 0..3 {
-                            f[d] += o.f[d];
-                            tq[d] -= lever * o.t[d];
-                        }
-                    }
+                    let mut f = f_out[k];
+                    let mut tq = t_out[k];
                     for &pidx in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
-                        let o = &pair_out[pidx as usize];
-                        let lever = ri - o.half_delta;
+                        debug_assert!((pidx as usize) < pair_out.len());
+                        // SAFETY: reverse entries are indices of existing pairs (NeighbourList::build).
+                        let o = unsafe { pair_out.get_unchecked(pidx as usize) };
                         for d in 0..3 {
                             f[d] -= o.f[d];
-                            tq[d] -= lever * o.t[d];
+                            tq[d] += o.t_j[d];
+                        }
+                    }
+                    for d in 0..3 {
+                        f[d] += ext[i][d] + mi * g_eff[d];
+                    }
+                    let cd = drag_c[i];
+                    if cd != 0.0 {
+                        // gas drag with the current particle velocity: F_d = C_d (u_f − v)
+                        let uf = fluid_v[i];
+                        for d in 0..3 {
+                            let fd = cd * (uf[d] - v[k][d]);
+                            f[d] += fd;
+                            if KICK {
+                                imp[k][d] += fd * dt;
+                            }
                         }
                     }
                     // walls: one slot of history per axis
@@ -542,7 +648,13 @@ impl DemSystem {
         let p = &self.particles;
         for i in 0..p.len() {
             eat(p.id[i] as u64);
-            for a in [p.position[i], p.velocity[i], p.omega[i], p.force[i], p.torque[i]] {
+            for a in [
+                p.position[i],
+                p.velocity[i],
+                p.omega[i],
+                p.force[i],
+                p.torque[i],
+            ] {
                 for x in a {
                     eat(x.to_bits());
                 }

@@ -39,7 +39,11 @@ pub fn resolve(ts: TimeStep, t_r: f64) -> Result<f64, DemError> {
     let dt = match ts {
         TimeStep::RayleighFraction(f) => {
             if !(f.is_finite() && f > 0.0) {
-                return Err(DemError::invalid("rayleigh_fraction", f, "must be > 0 (default 0.15)"));
+                return Err(DemError::invalid(
+                    "rayleigh_fraction",
+                    f,
+                    "must be > 0 (default 0.15)",
+                ));
             }
             f * t_r
         }
@@ -79,8 +83,13 @@ mod tests {
 
     #[test]
     fn refuses_large_dt_and_names_limit() {
-        let err = resolve(TimeStep::Fixed(1e-4), 1e-4).unwrap_err().to_string();
-        assert!(err.contains("largest allowed is 0.3 T_R = 3.0000e-5 s"), "{err}");
+        let err = resolve(TimeStep::Fixed(1e-4), 1e-4)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("largest allowed is 0.3 T_R = 3.0000e-5 s"),
+            "{err}"
+        );
         assert!(resolve(TimeStep::Fixed(2.9e-5), 1e-4).is_ok());
         assert!(resolve(TimeStep::RayleighFraction(0.31), 1e-4).is_err());
     }

@@ -68,7 +68,11 @@ pub fn hertz_mindlin(
     let gamma_t = gamma_n * p.tangential_damping_ratio;
     let ft = tangential::history(history, v_t, en, k_t, gamma_t, p.friction, f_n.abs(), dt);
     ContactForce {
-        force: [f_n * en[0] + ft[0], f_n * en[1] + ft[1], f_n * en[2] + ft[2]],
+        force: [
+            f_n * en[0] + ft[0],
+            f_n * en[1] + ft[1],
+            f_n * en[2] + ft[2],
+        ],
         n_cross_ft: cross(en, ft),
         f_n,
     }

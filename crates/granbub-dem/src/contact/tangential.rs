@@ -1,7 +1,7 @@
 //! Tangential sub-model: Mindlin-type spring with history and a Coulomb cap (LIGGGHTS
 //! `tangential history`, physics.md §3).
 
-use crate::vec3::{dot, norm, scale, sub, Vec3};
+use crate::vec3::{dot, scale, sub, Vec3};
 
 /// Updates the tangential history ξ and returns the tangential force on particle i.
 ///
@@ -20,24 +20,28 @@ pub fn history(
     f_n_abs: f64,
     dt: f64,
 ) -> Vec3 {
-    let mut s = [xi[0] + v_t[0] * dt, xi[1] + v_t[1] * dt, xi[2] + v_t[2] * dt];
+    let mut s = [
+        xi[0] + v_t[0] * dt,
+        xi[1] + v_t[1] * dt,
+        xi[2] + v_t[2] * dt,
+    ];
     let sn = dot(s, en);
     s = sub(s, scale(en, sn));
-    let s_mag = norm(s);
-    let mut ft = scale(s, -k_t);
-    let ft_shear = k_t * s_mag;
+    let s2 = dot(s, s);
     let ft_friction = friction * f_n_abs;
-    if ft_shear > ft_friction {
-        if s_mag != 0.0 {
-            let ratio = ft_friction / ft_shear;
-            ft = scale(ft, ratio);
-            s = scale(ft, -1.0 / k_t);
+    // k_t|ξ| > μ|F_n|, compared squared (no square root while sticking)
+    let ft = if k_t * k_t * s2 > ft_friction * ft_friction {
+        if s2 != 0.0 {
+            // scale F_t to μ|F_n|; ξ = −F_t/k_t is ξ scaled by the same ratio
+            let ratio = ft_friction / (k_t * s2.sqrt());
+            s = scale(s, ratio);
+            scale(s, -k_t)
         } else {
-            ft = [0.0; 3];
+            [0.0; 3]
         }
     } else {
-        ft = sub(ft, scale(v_t, gamma_t));
-    }
+        sub(scale(s, -k_t), scale(v_t, gamma_t))
+    };
     *xi = s;
     ft
 }

@@ -1,0 +1,146 @@
+//! The DEM throughput benchmark bed (`../shared/bench/README.md`): the paper's bulk material and
+//! size distribution in a box 10 mm deep (W = 60 mm for 20 000 particles, 134 mm for 100 000, i.e.
+//! W = 60 mm · sqrt(N/20 000)), open top, settled, then the whole box vibrated at A = 1 mm,
+//! f = 10 Hz as moving walls (like LIGGGHTS's `move/mesh wiggle` and LAMMPS's moving region),
+//! dt = 0.1/6500 s, skin 0.3 mm, neighbour check every step.
+
+use crate::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions, SettleReport};
+use crate::container::{BoxContainer, Vibration, VibrationFrame};
+use crate::distribution::SizeDistribution;
+use crate::error::DemError;
+use crate::io::lammps_data::LammpsData;
+use crate::material::{Material, MaterialTable};
+use crate::particles::Particles;
+use crate::system::{DemConfig, DemSystem};
+use crate::timestep::TimeStep;
+use std::time::Instant;
+
+/// Benchmark time step: one 10 Hz period is exactly 6500 steps (15.1 % of the smallest T_R).
+pub const DT: f64 = 0.1 / 6500.0;
+/// Box depth \[m\].
+pub const DEPTH: f64 = 0.010;
+
+/// Box width for `n` particles: 60 mm for 20 000, scaled with sqrt(N) (134 mm for 100 000).
+pub fn width_for(n: usize) -> f64 {
+    0.060 * (n as f64 / 20_000.0).sqrt()
+}
+
+fn config(threads: usize) -> DemConfig {
+    DemConfig {
+        time_step: TimeStep::Fixed(DT),
+        skin: 0.3e-3,
+        threads: Some(threads),
+        ..Default::default()
+    }
+}
+
+/// Builds and settles the benchmark bed of `n` particles (seeded).
+pub fn build_bed(
+    n: usize,
+    threads: usize,
+    seed: u64,
+) -> Result<(DemSystem, SettleReport), DemError> {
+    let w = width_for(n);
+    let d = 1.16e-3;
+    let est_h = 1.3 * n as f64 * SizeDistribution::paper(d).mean_volume() / (0.6 * w * DEPTH);
+    let container = BoxContainer::open_top(w, 2.0 * est_h + 0.02, DEPTH, 0);
+    let spec = BedSpec {
+        fill: Fill::Count(n),
+        distribution: SizeDistribution::paper(d),
+        density: 6000.0,
+        material: 0,
+        phase: 0,
+        seed,
+        initial_speed: 0.05,
+    };
+    let p = insert_lattice(&spec, &container)?;
+    let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
+    let mut sys = DemSystem::new(p, mats, container, config(threads))?;
+    let rep = settle(&mut sys, &SettleOptions::default())?;
+    Ok((sys, rep))
+}
+
+/// A bed from a LAMMPS/LIGGGHTS data file (the shared benchmark beds): the container is the data
+/// box less the margins that `in.settle.lmp` adds (1 mm on the sides, 2 mm below), i.e. the region
+/// `block 0 W 0 T 0 zhi` of the peer inputs; LAMMPS z up is our y.
+pub fn bed_from_data(data: &LammpsData, threads: usize) -> Result<DemSystem, DemError> {
+    let lo = [
+        data.box_lo[0] + 0.001,
+        data.box_lo[1] + 0.002,
+        data.box_lo[2] + 0.001,
+    ];
+    let hi = [
+        data.box_hi[0] - 0.001,
+        data.box_hi[1],
+        data.box_hi[2] - 0.001,
+    ];
+    let mut c = BoxContainer::open_top(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 0);
+    c.lo = lo;
+    c.hi = hi;
+    let mut p = Particles::new();
+    for k in 0..data.len() {
+        let i = p.push(
+            data.position[k],
+            0.5 * data.diameter[k],
+            data.density[k],
+            0,
+            0,
+        );
+        p.id[i] = data.id[k];
+        p.velocity[i] = data.velocity[k];
+        p.omega[i] = data.omega[k];
+    }
+    let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
+    DemSystem::new(p, mats, c, config(threads))
+}
+
+/// Result of a timed run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BenchReport {
+    pub particles: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub neighbours_per_particle: f64,
+    pub contacts_per_particle: f64,
+    pub bytes_per_particle: f64,
+    pub neighbour_builds: u64,
+    pub vibrated: bool,
+}
+
+/// Times `steps` steps after `warm` warm-up steps; `vibrate` moves the walls (lab frame).
+pub fn time_steps(
+    sys: &mut DemSystem,
+    warm: u64,
+    steps: u64,
+    vibrate: bool,
+) -> Result<BenchReport, DemError> {
+    if vibrate {
+        sys.container.vibration = Some(Vibration::paper());
+        sys.container.frame = VibrationFrame::Lab;
+    } else {
+        sys.container.vibration = None;
+    }
+    sys.run(warm)?;
+    let b0 = sys.neighbours.builds;
+    let t = Instant::now();
+    sys.run(steps)?;
+    let wall = t.elapsed().as_secs_f64();
+    let n = sys.particles.len();
+    Ok(BenchReport {
+        particles: n,
+        steps,
+        threads: sys
+            .config
+            .threads
+            .unwrap_or_else(rayon::current_num_threads),
+        wall_seconds: wall,
+        particle_steps_per_second: n as f64 * steps as f64 / wall,
+        neighbours_per_particle: sys.neighbours_per_particle(),
+        contacts_per_particle: 2.0 * sys.stats.contacts as f64 / n.max(1) as f64,
+        bytes_per_particle: sys.bytes_per_particle(),
+        neighbour_builds: sys.neighbours.builds - b0,
+        vibrated: vibrate,
+    })
+}
