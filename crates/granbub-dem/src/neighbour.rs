@@ -5,9 +5,8 @@
 //! The list holds each pair once (i < j) as CSR rows; a reverse CSR lets every particle gather the
 //! forces of the pairs where it is `j`, so that summation order is fixed (deterministic).
 
-use crate::parallel::{chunk_range, n_chunks};
+use crate::parallel::{chunk_range, map_chunks};
 use crate::vec3::Vec3;
-use rayon::prelude::*;
 
 /// One candidate pair of the half list: the partner `j` and the tangential history ξ of the contact
 /// as seen from the row particle i (ξ_ji = −ξ_ij).
@@ -138,10 +137,9 @@ impl NeighbourList {
         let n = pos.len();
         let nc = grid.n_cells();
         self.cell_of.resize(n, 0);
-        self.cell_of
-            .par_iter_mut()
-            .zip(pos.par_iter())
-            .for_each(|(c, p)| *c = grid.index(grid.coords(*p)) as u32);
+        for (c, p) in self.cell_of.iter_mut().zip(pos) {
+            *c = grid.index(grid.coords(*p)) as u32;
+        }
         self.cell_start.clear();
         self.cell_start.resize(nc + 1, 0);
         for &c in &self.cell_of {
@@ -182,58 +180,50 @@ impl NeighbourList {
         let cell_particles = &self.cell_particles;
         let old_row_start = &self.old_row_start;
         let old_pairs = &self.old_pairs;
-        let chunks: Vec<(Vec<u32>, Vec<PairSlot>)> = (0..n_chunks(n))
-            .into_par_iter()
-            .map(|c| {
-                let r = chunk_range(c, n);
-                let mut counts = Vec::with_capacity(r.len());
-                let mut out: Vec<PairSlot> = Vec::with_capacity(r.len() * 8);
-                for i in r {
-                    let start = out.len();
-                    let pi = pos[i];
-                    let ri = radius[i];
-                    let ci = grid.coords(pi);
-                    let lo = ci.map(|x| x.saturating_sub(1));
-                    let hi = [0, 1, 2].map(|k| (ci[k] + 1).min(grid.dims[k] - 1));
-                    for cy in lo[1]..=hi[1] {
-                        for cz in lo[2]..=hi[2] {
-                            let a = grid.index([lo[0], cy, cz]);
-                            let b = grid.index([hi[0], cy, cz]);
-                            for &j in
-                                &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize]
-                            {
-                                let j = j as usize;
-                                if j <= i {
-                                    continue;
-                                }
-                                let d = [pos[j][0] - pi[0], pos[j][1] - pi[1], pos[j][2] - pi[2]];
-                                let cut = ri + radius[j] + skin;
-                                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
-                                    out.push(PairSlot {
-                                        j: j as u32,
-                                        history: [0.0; 3],
-                                    });
-                                }
+        let chunks: Vec<(Vec<u32>, Vec<PairSlot>)> = map_chunks(n, |c| {
+            let r = chunk_range(c, n);
+            let mut counts = Vec::with_capacity(r.len());
+            let mut out: Vec<PairSlot> = Vec::with_capacity(r.len() * 8);
+            for i in r {
+                let start = out.len();
+                let pi = pos[i];
+                let ri = radius[i];
+                let ci = grid.coords(pi);
+                let lo = ci.map(|x| x.saturating_sub(1));
+                let hi = [0, 1, 2].map(|k| (ci[k] + 1).min(grid.dims[k] - 1));
+                for cy in lo[1]..=hi[1] {
+                    for cz in lo[2]..=hi[2] {
+                        let a = grid.index([lo[0], cy, cz]);
+                        let b = grid.index([hi[0], cy, cz]);
+                        for &j in
+                            &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize]
+                        {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let d = [pos[j][0] - pi[0], pos[j][1] - pi[1], pos[j][2] - pi[2]];
+                            let cut = ri + radius[j] + skin;
+                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
+                                out.push(PairSlot {
+                                    j: j as u32,
+                                    history: [0.0; 3],
+                                });
                             }
                         }
                     }
-                    out[start..].sort_unstable_by_key(|s| s.j);
-                    if have_old {
-                        for s in &mut out[start..] {
-                            s.history = carried_history(
-                                i,
-                                s.j as usize,
-                                old_of_new,
-                                old_row_start,
-                                old_pairs,
-                            );
-                        }
-                    }
-                    counts.push((out.len() - start) as u32);
                 }
-                (counts, out)
-            })
-            .collect();
+                out[start..].sort_unstable_by_key(|s| s.j);
+                if have_old {
+                    for s in &mut out[start..] {
+                        s.history =
+                            carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
+                    }
+                }
+                counts.push((out.len() - start) as u32);
+            }
+            (counts, out)
+        });
 
         self.row_start.clear();
         self.row_start.reserve(n + 1);
@@ -297,24 +287,23 @@ impl NeighbourList {
             return f64::INFINITY;
         }
         let xb = SharedRead(&self.x_build);
-        (0..n_chunks(pos.len()))
-            .into_par_iter()
-            .map(|c| {
-                let mut m = 0.0f64;
-                for i in chunk_range(c, pos.len()) {
-                    let d = [
-                        pos[i][0] - xb.0[i][0],
-                        pos[i][1] - xb.0[i][1],
-                        pos[i][2] - xb.0[i][2],
-                    ];
-                    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    if !(d2 <= m) {
-                        m = if d2.is_nan() { f64::INFINITY } else { d2 };
-                    }
+        map_chunks(pos.len(), |c| {
+            let mut m = 0.0f64;
+            for i in chunk_range(c, pos.len()) {
+                let d = [
+                    pos[i][0] - xb.0[i][0],
+                    pos[i][1] - xb.0[i][1],
+                    pos[i][2] - xb.0[i][2],
+                ];
+                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if !(d2 <= m) {
+                    m = if d2.is_nan() { f64::INFINITY } else { d2 };
                 }
-                m
-            })
-            .reduce(|| 0.0, f64::max)
+            }
+            m
+        })
+        .into_iter()
+        .fold(0.0, f64::max)
     }
 }
 

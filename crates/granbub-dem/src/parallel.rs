@@ -51,3 +51,20 @@ impl<T> SharedMut<T> {
         std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.end - r.start)
     }
 }
+
+/// Maps every chunk of `n` items through `f`, in parallel when there is more than one chunk, and
+/// returns the results in chunk order. A single chunk runs inline on the caller's thread (small
+/// systems then pay no thread hand-off per step).
+pub fn map_chunks<T, F>(n: usize, f: F) -> Vec<T>
+where
+    T: Send,
+    F: Fn(usize) -> T + Sync + Send,
+{
+    use rayon::prelude::*;
+    let nc = n_chunks(n);
+    if nc <= 1 {
+        (0..nc).map(f).collect()
+    } else {
+        (0..nc).into_par_iter().map(f).collect()
+    }
+}

@@ -7,16 +7,17 @@
 //! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, stored, then summed
 //! per particle in list order (deterministic for any thread count); (4) v += dt/2 F/m, ω += dt/2 T/I.
 
+use crate::contact::hertz_mindlin::{hertz_mindlin_batch, ContactBatch, LANES};
 use crate::contact::{hertz_mindlin, ContactGeometry, NormalForceMode};
 use crate::container::BoxContainer;
 use crate::error::DemError;
 use crate::material::MaterialTable;
 use crate::neighbour::NeighbourList;
-use crate::parallel::{chunk_range, n_chunks, SharedMut};
+use crate::neighbour::PairSlot;
+use crate::parallel::{chunk_range, map_chunks, n_chunks, SharedMut};
 use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
-use rayon::prelude::*;
 use std::sync::Arc;
 
 /// Settings of a DEM system.
@@ -58,6 +59,77 @@ impl Default for DemConfig {
 struct PairOut {
     f: Vec3,
     t_j: Vec3,
+}
+
+/// A partly filled [`ContactBatch`] and where each lane's result goes.
+#[derive(Default)]
+struct Lanes {
+    batch: ContactBatch,
+    /// Pair index (local to the chunk) of each lane.
+    pair: [usize; LANES],
+    /// Row (local to the chunk) of each lane.
+    row: [usize; LANES],
+    n: usize,
+}
+
+impl Lanes {
+    /// Computes the filled lanes and stores their results in list order: history, the partner's
+    /// share, and the row particle's force and torque sums. Returns the largest overlap ratio.
+    #[inline(always)]
+    fn flush<const KICK: bool>(
+        &mut self,
+        slot: &mut [PairSlot],
+        out: &mut [PairOut],
+        fr: &mut [Vec3],
+        tr: &mut [Vec3],
+        dt: f64,
+        mode: NormalForceMode,
+    ) -> f64 {
+        if self.n == 0 {
+            return 0.0;
+        }
+        let b = &mut self.batch;
+        // idle lanes repeat lane 0 (a valid contact) so that they stay finite; their results are unused
+        for l in self.n..LANES {
+            for k in 0..3 {
+                b.d[k][l] = b.d[k][0];
+                b.v_rel[k][l] = b.v_rel[k][0];
+                b.w_i[k][l] = b.w_i[k][0];
+                b.w_j[k][l] = b.w_j[k][0];
+                b.history[k][l] = b.history[k][0];
+            }
+            b.r_i[l] = b.r_i[0];
+            b.r_j[l] = b.r_j[0];
+            b.m_i[l] = b.m_i[0];
+            b.m_j[l] = b.m_j[0];
+            b.e_star[l] = b.e_star[0];
+            b.g_star[l] = b.g_star[0];
+            b.damping_factor[l] = b.damping_factor[0];
+            b.tangential_damping_ratio[l] = b.tangential_damping_ratio[0];
+            b.friction[l] = b.friction[0];
+        }
+        hertz_mindlin_batch(b, dt, mode);
+        let mut max_ov = 0.0f64;
+        for l in 0..self.n {
+            let q = self.pair[l];
+            let i = self.row[l];
+            if KICK {
+                slot[q].history = [b.history[0][l], b.history[1][l], b.history[2][l]];
+            }
+            let f = [b.force[0][l], b.force[1][l], b.force[2][l]];
+            out[q] = PairOut {
+                f,
+                t_j: [b.torque_j[0][l], b.torque_j[1][l], b.torque_j[2][l]],
+            };
+            for k in 0..3 {
+                fr[i][k] += f[k];
+                tr[i][k] += b.torque_i[k][l];
+            }
+            max_ov = max_ov.max(b.overlap_ratio[l]);
+        }
+        self.n = 0;
+        max_ov
+    }
 }
 
 /// Diagnostics of the last force evaluation.
@@ -177,10 +249,11 @@ impl DemSystem {
         self.step as f64 * self.dt
     }
 
+    /// Runs `f` inside this system's thread pool (a system of one chunk runs inline).
     fn with_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
         match self.pool.clone() {
-            Some(p) => p.install(|| f(self)),
-            None => f(self),
+            Some(p) if n_chunks(self.particles.len()) > 1 => p.install(|| f(self)),
+            _ => f(self),
         }
     }
 
@@ -272,38 +345,37 @@ impl DemSystem {
         let vel = SharedMut::new(&mut p.velocity);
         let om = SharedMut::new(&mut p.omega);
         let (force, torque, inv_m, inv_i) = (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia);
-        (0..n_chunks(n))
-            .into_par_iter()
-            .map(|c| {
-                let r = chunk_range(c, n);
-                // SAFETY: chunks are disjoint ranges of the particle arrays.
-                let (x, v, w) = unsafe {
-                    (
-                        pos.slice(r.clone()),
-                        vel.slice(r.clone()),
-                        om.slice(r.clone()),
-                    )
-                };
-                let mut m2 = 0.0f64;
-                for (k, i) in r.enumerate() {
-                    let a = half * inv_m[i];
-                    let b = half * inv_i[i];
-                    for d in 0..3 {
-                        v[k][d] += a * force[i][d];
-                        w[k][d] += b * torque[i][d];
-                        x[k][d] += dt * v[k][d];
-                    }
-                    if have_xb {
-                        let dx = [x[k][0] - xb[i][0], x[k][1] - xb[i][1], x[k][2] - xb[i][2]];
-                        let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-                        if !(d2 <= m2) {
-                            m2 = if d2.is_nan() { f64::INFINITY } else { d2 };
-                        }
+        map_chunks(n, |c| {
+            let r = chunk_range(c, n);
+            // SAFETY: chunks are disjoint ranges of the particle arrays.
+            let (x, v, w) = unsafe {
+                (
+                    pos.slice(r.clone()),
+                    vel.slice(r.clone()),
+                    om.slice(r.clone()),
+                )
+            };
+            let mut m2 = 0.0f64;
+            for (k, i) in r.enumerate() {
+                let a = half * inv_m[i];
+                let b = half * inv_i[i];
+                for d in 0..3 {
+                    v[k][d] += a * force[i][d];
+                    w[k][d] += b * torque[i][d];
+                    x[k][d] += dt * v[k][d];
+                }
+                if have_xb {
+                    let dx = [x[k][0] - xb[i][0], x[k][1] - xb[i][1], x[k][2] - xb[i][2]];
+                    let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                    if !(d2 <= m2) {
+                        m2 = if d2.is_nan() { f64::INFINITY } else { d2 };
                     }
                 }
-                m2
-            })
-            .reduce(|| 0.0, f64::max)
+            }
+            m2
+        })
+        .into_iter()
+        .fold(0.0, f64::max)
     }
 
     /// (2) Rebuilds the neighbour list, re-sorting the particles by cell every `resort_every` builds.
@@ -357,101 +429,77 @@ impl DemSystem {
         let outs = SharedMut::new(&mut self.pair_out);
         let row_force = SharedMut::new(&mut p.force);
         let row_torque = SharedMut::new(&mut p.torque);
-        let pair_stats: Vec<(f64, usize)> = (0..n_chunks(n))
-            .into_par_iter()
-            .map(|c| {
-                let r = chunk_range(c, n);
-                let pr = row_start[r.start] as usize..row_start[r.end] as usize;
-                let base = pr.start;
-                // SAFETY: the pair ranges of disjoint row chunks are disjoint, and so are the rows.
-                let (slot, out, fr, tr) = unsafe {
-                    (
-                        slots.slice(pr.clone()),
-                        outs.slice(pr),
-                        row_force.slice(r.clone()),
-                        row_torque.slice(r.clone()),
-                    )
-                };
-                let r0 = r.start;
-                let mut max_ov = 0.0f64;
-                let mut contacts = 0usize;
-                for i in r {
-                    let (xi, vi, wi, ri, mi, mti) =
-                        (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
-                    let mut fi = [0.0; 3];
-                    let mut ti = [0.0; 3];
-                    let q = row_start[i] as usize - base..row_start[i + 1] as usize - base;
-                    for (s, o) in slot[q.clone()].iter_mut().zip(out[q].iter_mut()) {
-                        let j = s.j as usize;
-                        debug_assert!(j < n);
-                        // SAFETY: list entries are particle indices < n (built by NeighbourList::build
-                        // for the current particle count).
-                        let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
-                        let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-                        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                        let rsum = ri + rj;
-                        if r2 >= rsum * rsum {
-                            s.history = [0.0; 3];
-                            *o = PairOut::default();
-                            continue;
-                        }
-                        contacts += 1;
-                        let dist = r2.sqrt();
-                        let inv = 1.0 / dist;
-                        let delta = rsum - dist;
-                        let en = [d[0] * inv, d[1] * inv, d[2] * inv];
-                        // SAFETY: as above, j < n.
-                        let (mj, vj, wj, mtj) = unsafe {
-                            (
-                                *mass.get_unchecked(j),
-                                *vel.get_unchecked(j),
-                                *om.get_unchecked(j),
-                                *mat.get_unchecked(j),
-                            )
-                        };
-                        // R* = R_i R_j/(R_i+R_j) and m* = m_i m_j/(m_i+m_j) with one division
-                        let msum = mi + mj;
-                        let x = 1.0 / (rsum * msum);
-                        let g = ContactGeometry {
-                            en,
-                            delta,
-                            r_star: ri * rj * msum * x,
-                            m_star: mi * mj * rsum * x,
-                        };
-                        let hd = 0.5 * delta;
-                        let (cri, crj) = (ri - hd, rj - hd);
-                        let v_rel = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                        let w_rel = [
-                            cri * wi[0] + crj * wj[0],
-                            cri * wi[1] + crj * wj[1],
-                            cri * wi[2] + crj * wj[2],
-                        ];
-                        let pp = mats.pair(mti, mtj);
-                        let mut h = s.history;
-                        let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
-                        if KICK {
-                            s.history = h;
-                        }
-                        let nt = cf.n_cross_ft;
-                        for k in 0..3 {
-                            fi[k] += cf.force[k];
-                            ti[k] -= cri * nt[k];
-                        }
-                        *o = PairOut {
-                            f: cf.force,
-                            t_j: [-crj * nt[0], -crj * nt[1], -crj * nt[2]],
-                        };
-                        let ov = delta / ri.min(rj);
-                        if ov > max_ov {
-                            max_ov = ov;
-                        }
+        let pair_stats: Vec<(f64, usize)> = map_chunks(n, |c| {
+            let r = chunk_range(c, n);
+            let pr = row_start[r.start] as usize..row_start[r.end] as usize;
+            let base = pr.start;
+            // SAFETY: the pair ranges of disjoint row chunks are disjoint, and so are the rows.
+            let (slot, out, fr, tr) = unsafe {
+                (
+                    slots.slice(pr.clone()),
+                    outs.slice(pr),
+                    row_force.slice(r.clone()),
+                    row_torque.slice(r.clone()),
+                )
+            };
+            let r0 = r.start;
+            let mut max_ov = 0.0f64;
+            let mut contacts = 0usize;
+            let mut lanes = Lanes::default();
+            for i in r {
+                let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
+                fr[i - r0] = [0.0; 3];
+                tr[i - r0] = [0.0; 3];
+                for q in row_start[i] as usize - base..row_start[i + 1] as usize - base {
+                    let j = slot[q].j as usize;
+                    debug_assert!(j < n);
+                    // SAFETY: list entries are particle indices < n (built by NeighbourList::build
+                    // for the current particle count).
+                    let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
+                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    let rsum = ri + rj;
+                    if r2 >= rsum * rsum {
+                        // separated: history dropped
+                        slot[q].history = [0.0; 3];
+                        out[q] = PairOut::default();
+                        continue;
                     }
-                    fr[i - r0] = fi;
-                    tr[i - r0] = ti;
+                    contacts += 1;
+                    // SAFETY: as above, j < n.
+                    let (mj, vj, wj, mtj) = unsafe {
+                        (
+                            *mass.get_unchecked(j),
+                            *vel.get_unchecked(j),
+                            *om.get_unchecked(j),
+                            *mat.get_unchecked(j),
+                        )
+                    };
+                    let b = &mut lanes.batch;
+                    let l = lanes.n;
+                    for k in 0..3 {
+                        b.d[k][l] = d[k];
+                        b.v_rel[k][l] = vi[k] - vj[k];
+                        b.w_i[k][l] = wi[k];
+                        b.w_j[k][l] = wj[k];
+                        b.history[k][l] = slot[q].history[k];
+                    }
+                    b.r_i[l] = ri;
+                    b.r_j[l] = rj;
+                    b.m_i[l] = mi;
+                    b.m_j[l] = mj;
+                    b.set_params(l, mats.pair(mti, mtj));
+                    lanes.pair[l] = q;
+                    lanes.row[l] = i - r0;
+                    lanes.n += 1;
+                    if lanes.n == LANES {
+                        max_ov = max_ov.max(lanes.flush::<KICK>(slot, out, fr, tr, dt, mode));
+                    }
                 }
-                (max_ov, contacts)
-            })
-            .collect();
+            }
+            max_ov = max_ov.max(lanes.flush::<KICK>(slot, out, fr, tr, dt, mode));
+            (max_ov, contacts)
+        });
 
         // --- per particle: gather, walls, body forces, final kick ---
         let half = 0.5 * dt;
@@ -489,109 +537,106 @@ impl DemSystem {
             &p.external_force,
         );
         let (drag_c, fluid_v) = (&p.drag_coefficient, &p.fluid_velocity);
-        let chunk_stats: Vec<([Vec3; 6], f64)> = (0..n_chunks(n))
-            .into_par_iter()
-            .map(|c| {
-                let r = chunk_range(c, n);
-                // SAFETY: disjoint particle ranges per chunk.
-                let (f_out, t_out, v, w, wh, imp) = unsafe {
-                    (
-                        force.slice(r.clone()),
-                        torque.slice(r.clone()),
-                        vel.slice(r.clone()),
-                        om.slice(r.clone()),
-                        whist.slice(r.clone()),
-                        impulse.slice(r.clone()),
-                    )
-                };
-                let mut loads = [[0.0; 3]; 6];
-                let mut max_ov = 0.0f64;
-                for (k, i) in r.enumerate() {
-                    let ri = rad[i];
-                    let mi = mass[i];
-                    let mut f = f_out[k];
-                    let mut tq = t_out[k];
-                    for &pidx in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
-                        debug_assert!((pidx as usize) < pair_out.len());
-                        // SAFETY: reverse entries are indices of existing pairs (NeighbourList::build).
-                        let o = unsafe { pair_out.get_unchecked(pidx as usize) };
-                        for d in 0..3 {
-                            f[d] -= o.f[d];
-                            tq[d] += o.t_j[d];
-                        }
-                    }
+        let chunk_stats: Vec<([Vec3; 6], f64)> = map_chunks(n, |c| {
+            let r = chunk_range(c, n);
+            // SAFETY: disjoint particle ranges per chunk.
+            let (f_out, t_out, v, w, wh, imp) = unsafe {
+                (
+                    force.slice(r.clone()),
+                    torque.slice(r.clone()),
+                    vel.slice(r.clone()),
+                    om.slice(r.clone()),
+                    whist.slice(r.clone()),
+                    impulse.slice(r.clone()),
+                )
+            };
+            let mut loads = [[0.0; 3]; 6];
+            let mut max_ov = 0.0f64;
+            for (k, i) in r.enumerate() {
+                let ri = rad[i];
+                let mi = mass[i];
+                let mut f = f_out[k];
+                let mut tq = t_out[k];
+                for &pidx in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
+                    debug_assert!((pidx as usize) < pair_out.len());
+                    // SAFETY: reverse entries are indices of existing pairs (NeighbourList::build).
+                    let o = unsafe { pair_out.get_unchecked(pidx as usize) };
                     for d in 0..3 {
-                        f[d] += ext[i][d] + mi * g_eff[d];
+                        f[d] -= o.f[d];
+                        tq[d] += o.t_j[d];
                     }
-                    let cd = drag_c[i];
-                    if cd != 0.0 {
-                        // gas drag with the current particle velocity: F_d = C_d (u_f − v)
-                        let uf = fluid_v[i];
-                        for d in 0..3 {
-                            let fd = cd * (uf[d] - v[k][d]);
-                            f[d] += fd;
-                            if KICK {
-                                imp[k][d] += fd * dt;
-                            }
-                        }
-                    }
-                    // walls: one slot of history per axis
-                    let xi = pos[i];
-                    for axis in 0..3 {
-                        let lo_gap = xi[axis] - wall_pos[2 * axis];
-                        let hi_gap = wall_pos[2 * axis + 1] - xi[axis];
-                        let (wall, gap, sign) = if lo_gap <= hi_gap {
-                            (2 * axis, lo_gap, 1.0)
-                        } else {
-                            (2 * axis + 1, hi_gap, -1.0)
-                        };
-                        if gap >= ri {
-                            wh[k][axis] = [0.0; 3];
-                            continue;
-                        }
-                        let delta = ri - gap;
-                        let mut en = [0.0; 3];
-                        en[axis] = sign;
-                        let g = ContactGeometry {
-                            en,
-                            delta,
-                            r_star: ri,
-                            m_star: mi,
-                        };
-                        let cri = ri - 0.5 * delta;
-                        let vi = v[k];
-                        let v_rel = [vi[0] - v_wall[0], vi[1] - v_wall[1], vi[2] - v_wall[2]];
-                        let w_rel = [cri * w[k][0], cri * w[k][1], cri * w[k][2]];
-                        let pp = mats.pair(mat[i], wall_mat[wall]);
-                        let mut h = wh[k][axis];
-                        let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
+                }
+                for d in 0..3 {
+                    f[d] += ext[i][d] + mi * g_eff[d];
+                }
+                let cd = drag_c[i];
+                if cd != 0.0 {
+                    // gas drag with the current particle velocity: F_d = C_d (u_f − v)
+                    let uf = fluid_v[i];
+                    for d in 0..3 {
+                        let fd = cd * (uf[d] - v[k][d]);
+                        f[d] += fd;
                         if KICK {
-                            wh[k][axis] = h;
-                        }
-                        for d in 0..3 {
-                            f[d] += cf.force[d];
-                            tq[d] -= cri * cf.n_cross_ft[d];
-                            loads[wall][d] -= cf.force[d];
-                        }
-                        let ov = delta / ri;
-                        if ov > max_ov {
-                            max_ov = ov;
-                        }
-                    }
-                    f_out[k] = f;
-                    t_out[k] = tq;
-                    if KICK {
-                        let a = half * inv_m[i];
-                        let b = half * inv_i[i];
-                        for d in 0..3 {
-                            v[k][d] += a * f[d];
-                            w[k][d] += b * tq[d];
+                            imp[k][d] += fd * dt;
                         }
                     }
                 }
-                (loads, max_ov)
-            })
-            .collect();
+                // walls: one slot of history per axis
+                let xi = pos[i];
+                for axis in 0..3 {
+                    let lo_gap = xi[axis] - wall_pos[2 * axis];
+                    let hi_gap = wall_pos[2 * axis + 1] - xi[axis];
+                    let (wall, gap, sign) = if lo_gap <= hi_gap {
+                        (2 * axis, lo_gap, 1.0)
+                    } else {
+                        (2 * axis + 1, hi_gap, -1.0)
+                    };
+                    if gap >= ri {
+                        wh[k][axis] = [0.0; 3];
+                        continue;
+                    }
+                    let delta = ri - gap;
+                    let mut en = [0.0; 3];
+                    en[axis] = sign;
+                    let g = ContactGeometry {
+                        en,
+                        delta,
+                        r_star: ri,
+                        m_star: mi,
+                    };
+                    let cri = ri - 0.5 * delta;
+                    let vi = v[k];
+                    let v_rel = [vi[0] - v_wall[0], vi[1] - v_wall[1], vi[2] - v_wall[2]];
+                    let w_rel = [cri * w[k][0], cri * w[k][1], cri * w[k][2]];
+                    let pp = mats.pair(mat[i], wall_mat[wall]);
+                    let mut h = wh[k][axis];
+                    let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
+                    if KICK {
+                        wh[k][axis] = h;
+                    }
+                    for d in 0..3 {
+                        f[d] += cf.force[d];
+                        tq[d] -= cri * cf.n_cross_ft[d];
+                        loads[wall][d] -= cf.force[d];
+                    }
+                    let ov = delta / ri;
+                    if ov > max_ov {
+                        max_ov = ov;
+                    }
+                }
+                f_out[k] = f;
+                t_out[k] = tq;
+                if KICK {
+                    let a = half * inv_m[i];
+                    let b = half * inv_i[i];
+                    for d in 0..3 {
+                        v[k][d] += a * f[d];
+                        w[k][d] += b * tq[d];
+                    }
+                }
+            }
+            (loads, max_ov)
+        });
 
         let mut loads = [[0.0; 3]; 6];
         let mut max_ov = 0.0f64;
