@@ -48,7 +48,10 @@ fn settled_bed() -> DemSystem {
         ..Default::default()
     };
     let rep = settle(&mut sys, &opts).unwrap();
-    assert!(rep.solid_fraction > 0.5 && rep.solid_fraction < 0.66, "{rep:?}");
+    assert!(
+        rep.solid_fraction > 0.5 && rep.solid_fraction < 0.66,
+        "{rep:?}"
+    );
     sys
 }
 
@@ -61,7 +64,10 @@ fn bottom_wall_carries_the_weight_static_and_vibrated() {
     let mut sys = settled_bed();
     let w = weight(&sys);
     let f = -sys.wall_load[BOTTOM][1];
-    assert!((f - w).abs() / w < 0.01, "static: bottom force {f} vs weight {w}");
+    assert!(
+        (f - w).abs() / w < 0.01,
+        "static: bottom force {f} vs weight {w}"
+    );
 
     // vibrated, lab frame, average over two whole periods after one period of transient
     sys.container.vibration = Some(Vibration::paper());
@@ -81,7 +87,10 @@ fn bottom_wall_carries_the_weight_static_and_vibrated() {
         sum += -sys.wall_load[BOTTOM][1];
     }
     let mean = sum / (2 * PERIOD_STEPS) as f64;
-    assert!((mean - w).abs() / w < 0.02, "vibrated: period-averaged bottom force {mean} vs weight {w}");
+    assert!(
+        (mean - w).abs() / w < 0.02,
+        "vibrated: period-averaged bottom force {mean} vs weight {w}"
+    );
 }
 
 #[test]
@@ -113,9 +122,20 @@ fn lab_frame_and_box_frame_vibration_agree() {
         for _ in 0..40 {
             sys.run(PERIOD_STEPS / 20).unwrap();
             let t = sys.time();
-            let yb = if frame == VibrationFrame::Lab { sys.container.box_displacement(t) } else { 0.0 };
+            let yb = if frame == VibrationFrame::Lab {
+                sys.container.box_displacement(t)
+            } else {
+                0.0
+            };
             let n = sys.particles.len() as f64;
-            heights.push(sys.particles.position.iter().map(|x| x[1] - yb).sum::<f64>() / n);
+            heights.push(
+                sys.particles
+                    .position
+                    .iter()
+                    .map(|x| x[1] - yb)
+                    .sum::<f64>()
+                    / n,
+            );
             forces.push(-sys.wall_load[BOTTOM][1]);
         }
         (heights, forces)
@@ -124,10 +144,23 @@ fn lab_frame_and_box_frame_vibration_agree() {
     let (h_box, f_box) = run(VibrationFrame::Box);
     let mut moved = 0.0f64;
     for k in 0..h_lab.len() {
-        assert!((h_lab[k] - h_box[k]).abs() / h_box[k] < 0.01, "sample {k}: mean height {} vs {}", h_lab[k], h_box[k]);
+        assert!(
+            (h_lab[k] - h_box[k]).abs() / h_box[k] < 0.01,
+            "sample {k}: mean height {} vs {}",
+            h_lab[k],
+            h_box[k]
+        );
         // force samples compared relative to the weight (the force passes near zero in free flight)
-        assert!((f_lab[k] - f_box[k]).abs() / w < 0.01, "sample {k}: bottom force {} vs {}", f_lab[k], f_box[k]);
+        assert!(
+            (f_lab[k] - f_box[k]).abs() / w < 0.01,
+            "sample {k}: bottom force {} vs {}",
+            f_lab[k],
+            f_box[k]
+        );
         moved = moved.max((f_box[k] - w).abs() / w);
     }
-    assert!(moved > 0.1, "vibration did not change the bottom force: {moved}");
+    assert!(
+        moved > 0.1,
+        "vibration did not change the bottom force: {moved}"
+    );
 }

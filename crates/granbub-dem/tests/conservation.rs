@@ -61,10 +61,18 @@ fn momentum_and_energy_conserved_in_elastic_frictionless_gas() {
     }
     let p1 = sys.particles.momentum();
     for k in 0..3 {
-        assert!((p1[k] - p0[k]).abs() / scale < 1e-12, "momentum {k}: {} -> {}", p0[k], p1[k]);
+        assert!(
+            (p1[k] - p0[k]).abs() / scale < 1e-12,
+            "momentum {k}: {} -> {}",
+            p0[k],
+            p1[k]
+        );
     }
     let e1 = sys.particles.kinetic_energy() + elastic_energy(&sys);
     assert!(((e1 - e0) / e0).abs() < 1e-3, "energy {e0} -> {e1}");
-    assert!(max_contacts > 10, "too few collisions to test anything: {max_contacts}");
+    assert!(
+        max_contacts > 10,
+        "too few collisions to test anything: {max_contacts}"
+    );
     assert!(sys.neighbours.builds > 1, "no neighbour rebuild happened");
 }

@@ -9,7 +9,12 @@ use serde_json::Value;
 
 /// LIGGGHTS frame (z up) → granbub (y up), a proper rotation: (x, y, z)_L → (x_L, z_L, −y_L).
 fn to_granbub(v: &Value) -> [f64; 3] {
-    let a: Vec<f64> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let a: Vec<f64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     [a[0], a[2], -a[1]]
 }
 
@@ -39,7 +44,13 @@ fn impacts_match_liggghts_within_one_percent() {
         let steps = inp["steps"].as_u64().unwrap();
         let mut p = Particles::new();
         for a in c["initial"].as_array().unwrap() {
-            let i = p.push(to_granbub(&a["x"]), a["radius"].as_f64().unwrap(), inp["density"].as_f64().unwrap(), 0, 0);
+            let i = p.push(
+                to_granbub(&a["x"]),
+                a["radius"].as_f64().unwrap(),
+                inp["density"].as_f64().unwrap(),
+                0,
+                0,
+            );
             p.velocity[i] = to_granbub(&a["v"]);
             p.omega[i] = to_granbub(&a["omega"]);
             assert!((p.mass[i] - a["mass"].as_f64().unwrap()).abs() < 1e-18);
@@ -54,15 +65,25 @@ fn impacts_match_liggghts_within_one_percent() {
         let mut contact_steps = 0u64;
         for _ in 0..steps {
             sys.step().unwrap();
-            if sys.particles.force.iter().any(|f| f.iter().any(|x| *x != 0.0)) {
+            if sys
+                .particles
+                .force
+                .iter()
+                .any(|f| f.iter().any(|x| *x != 0.0))
+            {
                 contact_steps += 1;
             }
         }
         let want_steps = c["contact"]["steps"].as_u64().unwrap();
         let err_t = (contact_steps as f64 - want_steps as f64).abs() / want_steps as f64;
-        assert!(err_t < 0.01, "{name}: contact steps {contact_steps} vs LIGGGHTS {want_steps}");
+        assert!(
+            err_t < 0.01,
+            "{name}: contact steps {contact_steps} vs LIGGGHTS {want_steps}"
+        );
         // velocity scale: the impact speed; spin scale: impact speed / R
-        let v0 = norm(to_granbub(&c["initial"].as_array().unwrap().last().unwrap()["v"]));
+        let v0 = norm(to_granbub(
+            &c["initial"].as_array().unwrap().last().unwrap()["v"],
+        ));
         for f in c["final"].as_array().unwrap() {
             let id = f["id"].as_u64().unwrap() as u32 - 1;
             let i = sys.particles.id.iter().position(|&x| x == id).unwrap();
@@ -75,8 +96,16 @@ fn impacts_match_liggghts_within_one_percent() {
             let sw = norm(want_w).max(0.05 * v0 / R);
             let ev = rel_err(got_v, want_v, sv);
             let ew = rel_err(got_w, want_w, sw);
-            assert!(ev < 0.01, "{name} atom {id}: v {got_v:?} vs LIGGGHTS {want_v:?} ({:.3} %)", 100.0 * ev);
-            assert!(ew < 0.01, "{name} atom {id}: omega {got_w:?} vs LIGGGHTS {want_w:?} ({:.3} %)", 100.0 * ew);
+            assert!(
+                ev < 0.01,
+                "{name} atom {id}: v {got_v:?} vs LIGGGHTS {want_v:?} ({:.3} %)",
+                100.0 * ev
+            );
+            assert!(
+                ew < 0.01,
+                "{name} atom {id}: omega {got_w:?} vs LIGGGHTS {want_w:?} ({:.3} %)",
+                100.0 * ew
+            );
             for (x, s) in [(ev, "v"), (ew, "omega"), (err_t, "contact time")] {
                 if x > worst.0 {
                     worst = (x, format!("{name} {s}"));
@@ -84,7 +113,10 @@ fn impacts_match_liggghts_within_one_percent() {
             }
         }
     }
-    eprintln!("largest relative difference to LIGGGHTS: {:.2e} ({})", worst.0, worst.1);
+    eprintln!(
+        "largest relative difference to LIGGGHTS: {:.2e} ({})",
+        worst.0, worst.1
+    );
 }
 
 #[test]

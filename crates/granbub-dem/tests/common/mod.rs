@@ -43,7 +43,11 @@ pub fn run_impact(sys: &mut DemSystem, max_steps: u64) -> u64 {
     let mut started = false;
     for _ in 0..max_steps {
         sys.step().unwrap();
-        let f = sys.particles.force.iter().any(|f| f.iter().any(|x| *x != 0.0));
+        let f = sys
+            .particles
+            .force
+            .iter()
+            .any(|f| f.iter().any(|x| *x != 0.0));
         if f {
             in_contact += 1;
             started = true;
