@@ -1,0 +1,481 @@
+//! CFD-DEM coupling (cfdemCoupling model A, physics.md §4): one gas step every N DEM steps.
+//!
+//! Per coupling interval [t_n, t_n + Δt], Δt = N dt_DEM:
+//! 1. the DEM runs N steps with the drag coefficient C_d, the interstitial gas velocity u_f and the
+//!    external force −V_p ∇p set at t_n: it applies F_d = C_d (u_f − v_p) at every DEM step with the
+//!    current particle velocity and accumulates the impulse I = Σ F_d dt;
+//! 2. ε at t_n + Δt from the particle positions (divided or centre weights, floored);
+//! 3. the gas step, with the drag implicit: the gas receives −Σ_j a_jf C_d,j (u_f^{n+1} − v̄_j) on
+//!    face f, where v̄_j = u_f,j − I_j/(C_d,j Δt) is exactly the mean particle velocity the DEM used
+//!    and a_jf the face weights (cell weights of the void fraction, split over the two faces of a
+//!    cell); gathering u to the particles with the same weights makes the total exactly
+//!    −Σ_j C_d,j (u_f,j^{n+1} − v̄_j) Δt;
+//! 4. the difference to the DEM impulse, M_j = C_d,j (u_f,j^{n+1} − u_f,j^n) Δt (the particles saw
+//!    the old gas velocity), is given to the particles as a constant external force M_j/Δt in the
+//!    next interval. Thus Σ(impulse to particles) + Σ(impulse to gas) + (pending M) = 0 exactly
+//!    (Newton's third law across the coupling, see [`MomentumLedger`]).
+//!
+//! Vibration: the DEM must run in the box frame (`VibrationFrame::Box`) and the gas uses the same
+//! g_eff(t) (exact for a rigid box; the gas equations are then those of the box frame).
+
+use crate::boundary::{is_unknown, Boundaries};
+use crate::drag::{DragInput, DragModel};
+use crate::error::CfdError;
+use crate::fields::Fields;
+use crate::grid::{Grid, DEFAULT_CELL_SIZE};
+use crate::solver::{GasSolver, GasStepReport, SolverConfig};
+use crate::void_fraction::{self, FloorReport, ParticleWeights, VoidFractionScheme};
+use crate::Gas;
+use granbub_dem::container::VibrationFrame;
+use granbub_dem::system::DemSystem;
+use rayon::prelude::*;
+
+/// Settings of a coupled run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingConfig {
+    pub gas: Gas,
+    /// Superficial inlet velocity U \[m/s\] (paper: 1.13).
+    pub inlet_velocity: f64,
+    /// Gas cell edge \[m\] (default 5 mm).
+    pub cell_size: f64,
+    /// DEM steps per gas step N (default 30: 30 × 1.7e-5 s ≈ 5e-4 s, cfdemCoupling's CFD step).
+    pub dem_steps_per_gas_step: u64,
+    pub drag: DragModel,
+    pub void_fraction: VoidFractionScheme,
+    /// Floor of ε (default 0.1).
+    pub eps_floor: f64,
+    /// More floored cells than this is an error (the packing is unphysical or the cells too small).
+    pub max_floor_cells: usize,
+    /// Apply the pressure-gradient force −V_p ∇p to the particles (model A; default true).
+    pub pressure_force: bool,
+    /// Gas solver settings; its `dt` is replaced by N dt_DEM.
+    pub solver: SolverConfig,
+}
+
+impl Default for CouplingConfig {
+    fn default() -> Self {
+        CouplingConfig {
+            gas: Gas::paper(),
+            inlet_velocity: 1.13,
+            cell_size: DEFAULT_CELL_SIZE,
+            dem_steps_per_gas_step: 30,
+            drag: DragModel::KochHill,
+            void_fraction: VoidFractionScheme::Divided,
+            eps_floor: void_fraction::DEFAULT_FLOOR,
+            max_floor_cells: 3,
+            pressure_force: true,
+            solver: SolverConfig::default(),
+        }
+    }
+}
+
+/// Cumulative drag impulse exchanged \[N s\] per component.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MomentumLedger {
+    /// Given to the particles: DEM drag impulses plus the correction forces × Δt.
+    pub to_particles: [f64; 3],
+    /// Received by the gas equations.
+    pub to_gas: [f64; 3],
+    /// Correction still to be given to the particles in the next interval.
+    pub pending: [f64; 3],
+}
+
+impl MomentumLedger {
+    /// |to_particles + to_gas + pending| / max |to_particles| (zero if nothing was exchanged).
+    pub fn relative_imbalance(&self) -> f64 {
+        let mut num = 0.0f64;
+        let mut den = 0.0f64;
+        for d in 0..3 {
+            num = num.max((self.to_particles[d] + self.to_gas[d] + self.pending[d]).abs());
+            den = den
+                .max(self.to_particles[d].abs())
+                .max(self.to_gas[d].abs());
+        }
+        if den == 0.0 {
+            0.0
+        } else {
+            num / den
+        }
+    }
+}
+
+/// What one coupling interval did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CouplingReport {
+    pub gas: GasStepReport,
+    pub floor: FloorReport,
+    /// Time at the end of the interval \[s\].
+    pub time: f64,
+}
+
+/// A coupled CFD-DEM system.
+pub struct CfdDem {
+    pub dem: DemSystem,
+    pub grid: Grid,
+    pub fields: Fields,
+    pub solver: GasSolver,
+    pub config: CouplingConfig,
+    pub ledger: MomentumLedger,
+    /// Report of the last interval.
+    pub last: CouplingReport,
+    /// Time of the gas \[s\] (equals the DEM time unless particles are held fixed).
+    pub time: f64,
+    weights: ParticleWeights,
+    correction: Vec<[f64; 3]>,
+    correction_total: [f64; 3],
+}
+
+impl CfdDem {
+    /// Couples a DEM system to a gas grid covering its container; sets the initial gas (plug flow,
+    /// hydrostatic pressure) and the particles' drag and pressure forces.
+    pub fn new(dem: DemSystem, config: CouplingConfig) -> Result<Self, CfdError> {
+        if config.dem_steps_per_gas_step == 0 {
+            return Err(CfdError::invalid(
+                "DEM steps per gas step",
+                0,
+                "must be >= 1",
+            ));
+        }
+        if !(config.eps_floor > 0.0 && config.eps_floor < 1.0) {
+            return Err(CfdError::invalid(
+                "ε floor",
+                config.eps_floor,
+                "must be in (0, 1)",
+            ));
+        }
+        if dem.container.vibration.is_some() && dem.container.frame != VibrationFrame::Box {
+            return Err(CfdError::invalid(
+                "vibration frame",
+                "Lab",
+                "the coupled gas is solved in the box frame: use VibrationFrame::Box (exact for a rigid box)",
+            ));
+        }
+        let grid = Grid::covering(&dem.container, config.cell_size)?;
+        let mut sc = config.solver;
+        sc.dt = config.dem_steps_per_gas_step as f64 * dem.dt;
+        let solver = GasSolver::new(
+            config.gas,
+            Boundaries::table2(config.inlet_velocity, config.gas.density),
+            sc,
+        )?;
+        let mut s = CfdDem {
+            fields: Fields::new(&grid),
+            grid,
+            solver,
+            config,
+            ledger: MomentumLedger::default(),
+            last: CouplingReport::default(),
+            time: dem.time(),
+            weights: ParticleWeights::default(),
+            correction: Vec::new(),
+            correction_total: [0.0; 3],
+            dem,
+        };
+        let floor = s.update_void_fraction()?;
+        s.fields.eps_old = s.fields.eps.clone();
+        let g = s.gravity(s.time);
+        s.solver.initialize(&s.grid, &mut s.fields, g);
+        s.last.floor = floor;
+        s.last.time = s.time;
+        s.correction = vec![[0.0; 3]; s.dem.particles.len()];
+        s.update_particles(false);
+        s.check_coupling_step()?;
+        Ok(s)
+    }
+
+    /// Gas time step Δt = N dt_DEM.
+    pub fn gas_dt(&self) -> f64 {
+        self.solver.config.dt
+    }
+
+    /// Effective gravity at time t (g_eff(t) in the box frame, as the DEM).
+    pub fn gravity(&self, t: f64) -> [f64; 3] {
+        self.dem
+            .container
+            .effective_gravity(self.dem.config.gravity, t)
+    }
+
+    /// Refuses a coupling interval longer than the fastest particle relaxation time m/C_d: the
+    /// particles would then follow the gas within one interval and the explicit exchange of the
+    /// gas velocity seen by the DEM oscillates.
+    fn check_coupling_step(&self) -> Result<(), CfdError> {
+        let p = &self.dem.particles;
+        let tau = (0..p.len())
+            .filter(|&j| p.drag_coefficient[j] > 0.0)
+            .map(|j| p.mass[j] / p.drag_coefficient[j])
+            .fold(f64::INFINITY, f64::min);
+        let dt = self.gas_dt();
+        if dt > tau {
+            return Err(CfdError::Unstable {
+                step: self.solver.step,
+                what: format!(
+                    "coupling interval {dt:e} s exceeds the shortest particle relaxation time m/C_d = {tau:e} s: use fewer DEM steps per gas step"
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Weights and ε from the current particle positions.
+    fn update_void_fraction(&mut self) -> Result<FloorReport, CfdError> {
+        let p = &self.dem.particles;
+        self.weights = void_fraction::weights(
+            &self.grid,
+            &p.position,
+            &p.radius,
+            self.config.void_fraction,
+        );
+        let (eps, rep) = void_fraction::void_fraction(
+            &self.grid,
+            &self.weights,
+            &p.radius,
+            self.config.eps_floor,
+        );
+        if rep.floor_cells > self.config.max_floor_cells {
+            return Err(CfdError::invalid(
+                "void fraction",
+                format!("{:.3} (raw minimum)", rep.min_raw_eps),
+                &format!(
+                    "{} cells fell below the floor ε = {} (more than {} allowed; {:.3e} m³ of solid dropped): overlapping or too dense particles, or cells too small for the particles",
+                    rep.floor_cells, self.config.eps_floor, self.config.max_floor_cells, rep.dropped_volume
+                ),
+            ));
+        }
+        self.fields.eps = eps;
+        Ok(rep)
+    }
+
+    /// Calls `f(face, weight)` for the faces of component d that receive a cell's share.
+    #[inline]
+    fn cell_faces(g: &Grid, d: usize, c: usize, w: f64, mut f: impl FnMut(usize, f64)) {
+        let ijk = g.cell_ijk(c);
+        let mut hi = ijk;
+        hi[d] += 1;
+        let (a, b) = (is_unknown(d, ijk[d], g.n[d]), is_unknown(d, hi[d], g.n[d]));
+        match (a, b) {
+            (true, true) => {
+                f(g.face(d, ijk), 0.5 * w);
+                f(g.face(d, hi), 0.5 * w);
+            }
+            (true, false) => f(g.face(d, ijk), w),
+            (false, true) => f(g.face(d, hi), w),
+            (false, false) => {}
+        }
+    }
+
+    /// Face pressure gradient of component d.
+    fn face_gradp(&self, d: usize, fi_ijk: [usize; 3]) -> f64 {
+        let g = &self.grid;
+        let m = fi_ijk[d];
+        let mut lo = fi_ijk;
+        lo[d] = m - 1;
+        let plo = self.fields.p[g.cell(lo[0], lo[1], lo[2])];
+        if m < g.n[d] {
+            (self.fields.p[g.cell(fi_ijk[0], fi_ijk[1], fi_ijk[2])] - plo) / g.h
+        } else {
+            (self.solver.bc.outlet_pressure - plo) / (0.5 * g.h)
+        }
+    }
+
+    /// Gathers u_f, ∇p and ε to each particle with the current weights.
+    fn gather(&self) -> Vec<([f64; 3], [f64; 3], f64)> {
+        let g = &self.grid;
+        let f = &self.fields;
+        // face pressure gradients
+        let gradp: [Vec<f64>; 3] = [0, 1, 2].map(|d| {
+            let m = g.face_dims(d);
+            let mut v = vec![0.0; g.n_faces(d)];
+            for k in 0..m[2] {
+                for j in 0..m[1] {
+                    for i in 0..m[0] {
+                        let ijk = [i, j, k];
+                        if is_unknown(d, ijk[d], g.n[d]) {
+                            v[g.face(d, ijk)] = self.face_gradp(d, ijk);
+                        }
+                    }
+                }
+            }
+            v
+        });
+        let w = &self.weights;
+        (0..w.len())
+            .into_par_iter()
+            .map(|j| {
+                let mut u = [0.0; 3];
+                let mut gp = [0.0; 3];
+                let mut e = 0.0;
+                for (c, wt) in w.entries(j) {
+                    e += wt * f.eps[c];
+                    for d in 0..3 {
+                        Self::cell_faces(g, d, c, wt, |fi, a| {
+                            u[d] += a * f.u[d][fi];
+                            gp[d] += a * gradp[d][fi];
+                        });
+                    }
+                }
+                (u, gp, e)
+            })
+            .collect()
+    }
+
+    /// Sets C_d, u_f and the external force (−V_p ∇p + correction) of every particle from the
+    /// current gas; with `with_mismatch`, the correction M_j/Δt of the last gas step.
+    fn update_particles(&mut self, with_mismatch: bool) {
+        let gathered = self.gather();
+        let dt = self.gas_dt();
+        let law = self.config.drag.law();
+        let gas = self.config.gas;
+        let pforce = self.config.pressure_force;
+        let p = &mut self.dem.particles;
+        let n = p.len();
+        self.correction.resize(n, [0.0; 3]);
+        let mut pending = [0.0; 3];
+        let mut corr_total = [0.0; 3];
+        for j in 0..n {
+            let (u, gp, e) = gathered[j];
+            let cd_old = p.drag_coefficient[j];
+            let mut corr = [0.0; 3];
+            if with_mismatch {
+                for d in 0..3 {
+                    let m = cd_old * (u[d] - p.fluid_velocity[j][d]) * dt;
+                    pending[d] += m;
+                    corr[d] = m / dt;
+                    corr_total[d] += corr[d];
+                }
+            }
+            let v = p.velocity[j];
+            let slip =
+                ((u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2) + (u[2] - v[2]).powi(2)).sqrt();
+            let r = p.radius[j];
+            let cd = law.coefficient(&DragInput {
+                diameter: 2.0 * r,
+                eps: e,
+                slip,
+                gas,
+            });
+            let vp = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            p.drag_coefficient[j] = cd;
+            p.fluid_velocity[j] = u;
+            for d in 0..3 {
+                let fp = if pforce { -vp * gp[d] } else { 0.0 };
+                p.external_force[j][d] = fp + corr[d];
+            }
+            self.correction[j] = corr;
+        }
+        self.ledger.pending = pending;
+        self.correction_total = corr_total;
+    }
+
+    /// Distributes C_d and C_d v̄ to the faces: K_f, S_f.
+    fn exchange_coefficients(&mut self, vbar: &[[f64; 3]]) {
+        let g = &self.grid;
+        let inv_v = 1.0 / g.cell_volume();
+        let f = &mut self.fields;
+        for d in 0..3 {
+            f.k_face[d].iter_mut().for_each(|x| *x = 0.0);
+            f.s_face[d].iter_mut().for_each(|x| *x = 0.0);
+        }
+        f.k_cell.iter_mut().for_each(|x| *x = 0.0);
+        let p = &self.dem.particles;
+        for (j, vb) in vbar.iter().enumerate() {
+            let cd = p.drag_coefficient[j];
+            if cd == 0.0 {
+                continue;
+            }
+            for (c, wt) in self.weights.entries(j) {
+                f.k_cell[c] += wt * cd * inv_v;
+                for d in 0..3 {
+                    let (kf, sf) = (&mut f.k_face[d], &mut f.s_face[d]);
+                    Self::cell_faces(g, d, c, wt, |fi, a| {
+                        kf[fi] += a * cd * inv_v;
+                        sf[fi] += a * cd * vb[d] * inv_v;
+                    });
+                }
+            }
+        }
+    }
+
+    /// One coupling interval: N DEM steps, then one gas step.
+    pub fn step(&mut self) -> Result<CouplingReport, CfdError> {
+        let dt = self.gas_dt();
+        for imp in self.dem.particles.drag_impulse.iter_mut() {
+            *imp = [0.0; 3];
+        }
+        let t0 = self.time;
+        self.dem.run(self.config.dem_steps_per_gas_step)?;
+        self.time = self.dem.time();
+        let p = &self.dem.particles;
+        let n = p.len();
+        let mut vbar = vec![[0.0; 3]; n];
+        let mut to_p = self.correction_total.map(|c| c * dt);
+        for j in 0..n {
+            let cd = p.drag_coefficient[j];
+            for d in 0..3 {
+                let imp = p.drag_impulse[j][d];
+                to_p[d] += imp;
+                vbar[j][d] = if cd > 0.0 {
+                    p.fluid_velocity[j][d] - imp / (cd * dt)
+                } else {
+                    p.velocity[j][d]
+                };
+            }
+        }
+        for d in 0..3 {
+            self.ledger.to_particles[d] += to_p[d];
+        }
+        self.fields.eps_old = std::mem::take(&mut self.fields.eps);
+        let floor = self.update_void_fraction()?;
+        self.gas_step(&vbar, t0, floor)
+    }
+
+    /// One gas step with the particles held fixed (not moved, their velocities kept): the drag
+    /// impulse is C_d (u_f − v) Δt exactly as the DEM would apply it to a particle at rest.
+    pub fn step_fixed(&mut self) -> Result<CouplingReport, CfdError> {
+        let dt = self.gas_dt();
+        let t0 = self.time;
+        self.time += dt;
+        let p = &self.dem.particles;
+        let mut to_p = self.correction_total.map(|c| c * dt);
+        let vbar: Vec<[f64; 3]> = p.velocity.clone();
+        for j in 0..p.len() {
+            for d in 0..3 {
+                to_p[d] += p.drag_coefficient[j] * (p.fluid_velocity[j][d] - vbar[j][d]) * dt;
+            }
+        }
+        for d in 0..3 {
+            self.ledger.to_particles[d] += to_p[d];
+        }
+        self.fields.eps_old = self.fields.eps.clone();
+        let floor = self.last.floor;
+        self.gas_step(&vbar, t0, floor)
+    }
+
+    fn gas_step(
+        &mut self,
+        vbar: &[[f64; 3]],
+        t0: f64,
+        floor: FloorReport,
+    ) -> Result<CouplingReport, CfdError> {
+        self.exchange_coefficients(vbar);
+        let g_eff = self.gravity(t0 + 0.5 * self.gas_dt());
+        let rep = self.solver.step(&self.grid, &mut self.fields, g_eff)?;
+        for d in 0..3 {
+            self.ledger.to_gas[d] += rep.drag_impulse_on_gas[d];
+        }
+        self.update_particles(true);
+        self.last = CouplingReport {
+            gas: rep,
+            floor,
+            time: self.time,
+        };
+        Ok(self.last)
+    }
+
+    /// Runs `n` coupling intervals (particles moving).
+    pub fn run(&mut self, n: u64) -> Result<CouplingReport, CfdError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(self.last)
+    }
+}
