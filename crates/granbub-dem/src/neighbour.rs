@@ -225,10 +225,14 @@ impl NeighbourList {
             (counts, out)
         });
 
+        // the previous lists were only needed for the history carry-over: free them
+        self.old_pairs = Vec::new();
+        self.old_row_start = Vec::new();
+        let total: usize = chunks.iter().map(|(_, o)| o.len()).sum();
         self.row_start.clear();
-        self.row_start.reserve(n + 1);
+        self.row_start.reserve_exact(n + 1);
         self.row_start.push(0);
-        self.pairs.clear();
+        self.pairs = Vec::with_capacity(total);
         let mut acc = 0u32;
         for (counts, out) in &chunks {
             for &c in counts {
@@ -247,7 +251,10 @@ impl NeighbourList {
         for k in 0..n {
             self.rev_start[k + 1] += self.rev_start[k];
         }
+        self.rev_pair.clear();
+        self.rev_pair.reserve_exact(self.pairs.len());
         self.rev_pair.resize(self.pairs.len(), 0);
+        self.rev_pair.shrink_to(self.pairs.len() + self.pairs.len() / 8);
         let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
         for (p, s) in self.pairs.iter().enumerate() {
             let j = s.j as usize;

@@ -401,8 +401,9 @@ impl DemSystem {
             self.neighbours
                 .build(&self.particles.position, &self.particles.radius, rmax, None);
         }
-        self.pair_out
-            .resize(self.neighbours.n_pairs(), PairOut::default());
+        let np = self.neighbours.n_pairs();
+        self.pair_out.resize(np, PairOut::default());
+        self.pair_out.shrink_to(np + np / 8);
     }
 
     /// (3)+(4) Forces at time `t`: pairs, then per particle: gather, walls, gravity, external force;
