@@ -13,6 +13,8 @@ use crate::vec3::Vec3;
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PairSlot {
     pub j: u32,
+    /// 1 if the pair touched at the last force evaluation (its stored forces are then nonzero).
+    pub touching: u32,
     pub history: Vec3,
 }
 
@@ -25,9 +27,10 @@ pub struct NeighbourList {
     pub row_start: Vec<u32>,
     /// Pairs of all rows.
     pub pairs: Vec<PairSlot>,
-    /// Reverse CSR: for particle j, the indices of pairs (i, j) with i < j.
+    /// Reverse CSR: the pairs (i, j) with i < j listed under j; `rev_slot[p]` is the position of pair
+    /// p in that listing, so that the force kernel writes j's share where j reads it contiguously.
     pub rev_start: Vec<u32>,
-    pub rev_pair: Vec<u32>,
+    pub rev_slot: Vec<u32>,
     /// Positions at the last build.
     pub x_build: Vec<Vec3>,
     /// Number of builds so far.
@@ -207,6 +210,7 @@ impl NeighbourList {
                             if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
                                 out.push(PairSlot {
                                     j: j as u32,
+                                    touching: 0,
                                     history: [0.0; 3],
                                 });
                             }
@@ -215,9 +219,11 @@ impl NeighbourList {
                 }
                 out[start..].sort_unstable_by_key(|s| s.j);
                 if have_old {
-                    for s in &mut out[start..] {
-                        s.history =
-                            carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
+                                        for s in &mut out[start..] {
+                        // a carried pair keeps its history; it counts as touching so that a
+                        // separation at the next force evaluation clears the history
+                        s.history = carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
+                        s.touching = u32::from(s.history != [0.0; 3]);
                     }
                 }
                 counts.push((out.len() - start) as u32);
@@ -251,14 +257,14 @@ impl NeighbourList {
         for k in 0..n {
             self.rev_start[k + 1] += self.rev_start[k];
         }
-        self.rev_pair.clear();
-        self.rev_pair.reserve_exact(self.pairs.len());
-        self.rev_pair.resize(self.pairs.len(), 0);
-        self.rev_pair.shrink_to(self.pairs.len() + self.pairs.len() / 8);
+        self.rev_slot.clear();
+        self.rev_slot.reserve_exact(self.pairs.len());
+        self.rev_slot.resize(self.pairs.len(), 0);
+        self.rev_slot.shrink_to(self.pairs.len() + self.pairs.len() / 8);
         let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
         for (p, s) in self.pairs.iter().enumerate() {
             let j = s.j as usize;
-            self.rev_pair[fill[j] as usize] = p as u32;
+            self.rev_slot[p] = fill[j];
             fill[j] += 1;
         }
 
@@ -280,7 +286,7 @@ impl NeighbourList {
         let s = std::mem::size_of::<PairSlot>();
         (self.row_start.capacity() + self.old_row_start.capacity() + self.rev_start.capacity()) * u
             + (self.pairs.capacity() + self.old_pairs.capacity()) * s
-            + self.rev_pair.capacity() * u
+            + self.rev_slot.capacity() * u
             + self.x_build.capacity() * std::mem::size_of::<Vec3>()
             + (self.cell_start.capacity()
                 + self.cell_particles.capacity()

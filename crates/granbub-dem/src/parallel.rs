@@ -50,6 +50,16 @@ impl<T> SharedMut<T> {
         assert!(r.start <= r.end && r.end <= self.len);
         std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.end - r.start)
     }
+
+    /// Writes element `i`.
+    ///
+    /// # Safety
+    /// No other thread may read or write element `i` meanwhile (each index written by one owner).
+    #[inline(always)]
+    pub unsafe fn write(&self, i: usize, v: T) {
+        debug_assert!(i < self.len);
+        self.ptr.add(i).write(v)
+    }
 }
 
 /// Maps every chunk of `n` items through `f`, in parallel when there is more than one chunk, and

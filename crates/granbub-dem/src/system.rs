@@ -61,6 +61,22 @@ struct PairOut {
     t_j: Vec3,
 }
 
+/// Where the kernel stores the partner's share of pair q (local to a row chunk): at the pair's
+/// position in the reverse list, so that the gather reads it contiguously.
+struct OutByRev<'a> {
+    outs: SharedMut<PairOut>,
+    rev_slot: &'a [u32],
+}
+
+impl OutByRev<'_> {
+    #[inline(always)]
+    fn set(&self, q: usize, v: PairOut) {
+        // SAFETY: rev_slot is a permutation of the pair indices (NeighbourList::build): every
+        // position is written by exactly one pair, and read only after the kernel has finished.
+        unsafe { self.outs.write(self.rev_slot[q] as usize, v) }
+    }
+}
+
 /// A partly filled [`ContactBatch`] and where each lane's result goes.
 #[derive(Default)]
 struct Lanes {
@@ -79,7 +95,7 @@ impl Lanes {
     fn flush<const KICK: bool>(
         &mut self,
         slot: &mut [PairSlot],
-        out: &mut [PairOut],
+        out: &OutByRev,
         fr: &mut [Vec3],
         tr: &mut [Vec3],
         dt: f64,
@@ -117,10 +133,13 @@ impl Lanes {
                 slot[q].history = [b.history[0][l], b.history[1][l], b.history[2][l]];
             }
             let f = [b.force[0][l], b.force[1][l], b.force[2][l]];
-            out[q] = PairOut {
-                f,
-                t_j: [b.torque_j[0][l], b.torque_j[1][l], b.torque_j[2][l]],
-            };
+            out.set(
+                q,
+                PairOut {
+                    f,
+                    t_j: [b.torque_j[0][l], b.torque_j[1][l], b.torque_j[2][l]],
+                },
+            );
             for k in 0..3 {
                 fr[i][k] += f[k];
                 tr[i][k] += b.torque_i[k][l];
@@ -402,6 +421,8 @@ impl DemSystem {
                 .build(&self.particles.position, &self.particles.radius, rmax, None);
         }
         let np = self.neighbours.n_pairs();
+        // new list: no pair is marked touching yet, so every stored force starts at zero
+        self.pair_out.clear();
         self.pair_out.resize(np, PairOut::default());
         self.pair_out.shrink_to(np + np / 8);
     }
@@ -426,6 +447,7 @@ impl DemSystem {
             &p.material,
         );
         let row_start = &nl.row_start;
+        let rev_slot = &nl.rev_slot;
         let slots = SharedMut::new(&mut nl.pairs);
         let outs = SharedMut::new(&mut self.pair_out);
         let row_force = SharedMut::new(&mut p.force);
@@ -435,13 +457,17 @@ impl DemSystem {
             let pr = row_start[r.start] as usize..row_start[r.end] as usize;
             let base = pr.start;
             // SAFETY: the pair ranges of disjoint row chunks are disjoint, and so are the rows.
-            let (slot, out, fr, tr) = unsafe {
+            let (slot, fr, tr) = unsafe {
                 (
                     slots.slice(pr.clone()),
-                    outs.slice(pr),
                     row_force.slice(r.clone()),
                     row_torque.slice(r.clone()),
                 )
+            };
+            // j's shares go to their reverse-list positions (each written by exactly one pair)
+            let out = OutByRev {
+                outs,
+                rev_slot: &rev_slot[pr],
             };
             let r0 = r.start;
             let mut max_ov = 0.0f64;
@@ -461,11 +487,15 @@ impl DemSystem {
                     let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                     let rsum = ri + rj;
                     if r2 >= rsum * rsum {
-                        // separated: history dropped
-                        slot[q].history = [0.0; 3];
-                        out[q] = PairOut::default();
+                        // separated: history dropped, stored forces cleared (once)
+                        if slot[q].touching != 0 {
+                            slot[q].touching = 0;
+                            slot[q].history = [0.0; 3];
+                            out.set(q, PairOut::default());
+                        }
                         continue;
                     }
+                    slot[q].touching = 1;
                     contacts += 1;
                     // SAFETY: as above, j < n.
                     let (mj, vj, wj, mtj) = unsafe {
@@ -494,11 +524,11 @@ impl DemSystem {
                     lanes.row[l] = i - r0;
                     lanes.n += 1;
                     if lanes.n == LANES {
-                        max_ov = max_ov.max(lanes.flush::<KICK>(slot, out, fr, tr, dt, mode));
+                        max_ov = max_ov.max(lanes.flush::<KICK>(slot, &out, fr, tr, dt, mode));
                     }
                 }
             }
-            max_ov = max_ov.max(lanes.flush::<KICK>(slot, out, fr, tr, dt, mode));
+            max_ov = max_ov.max(lanes.flush::<KICK>(slot, &out, fr, tr, dt, mode));
             (max_ov, contacts)
         });
 
@@ -521,7 +551,7 @@ impl DemSystem {
         }
         let wall_mat = cont.wall_material;
         let pair_out = &self.pair_out;
-        let (rev_start, rev_pair) = (&nl.rev_start, &nl.rev_pair);
+        let rev_start = &nl.rev_start;
         let force = SharedMut::new(&mut p.force);
         let torque = SharedMut::new(&mut p.torque);
         let vel = SharedMut::new(&mut p.velocity);
@@ -558,10 +588,7 @@ impl DemSystem {
                 let mi = mass[i];
                 let mut f = f_out[k];
                 let mut tq = t_out[k];
-                for &pidx in &rev_pair[rev_start[i] as usize..rev_start[i + 1] as usize] {
-                    debug_assert!((pidx as usize) < pair_out.len());
-                    // SAFETY: reverse entries are indices of existing pairs (NeighbourList::build).
-                    let o = unsafe { pair_out.get_unchecked(pidx as usize) };
+                for o in &pair_out[rev_start[i] as usize..rev_start[i + 1] as usize] {
                     for d in 0..3 {
                         f[d] -= o.f[d];
                         tq[d] += o.t_j[d];
@@ -593,7 +620,9 @@ impl DemSystem {
                         (2 * axis + 1, hi_gap, -1.0)
                     };
                     if gap >= ri {
-                        wh[k][axis] = [0.0; 3];
+                        if wh[k][axis] != [0.0; 3] {
+                            wh[k][axis] = [0.0; 3];
+                        }
                         continue;
                     }
                     let delta = ri - gap;
