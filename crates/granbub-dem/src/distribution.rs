@@ -112,7 +112,7 @@ impl SizeDistribution {
         }
         let mut out = Vec::with_capacity(n);
         for (k, &c) in counts.iter().enumerate() {
-            out.extend(std::iter::repeat(self.classes[k].0).take(c));
+            out.extend(std::iter::repeat_n(self.classes[k].0, c));
         }
         out.shuffle(rng);
         out

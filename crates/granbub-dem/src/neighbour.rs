@@ -219,10 +219,11 @@ impl NeighbourList {
                 }
                 out[start..].sort_unstable_by_key(|s| s.j);
                 if have_old {
-                                        for s in &mut out[start..] {
+                    for s in &mut out[start..] {
                         // a carried pair keeps its history; it counts as touching so that a
                         // separation at the next force evaluation clears the history
-                        s.history = carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
+                        s.history =
+                            carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
                         s.touching = u32::from(s.history != [0.0; 3]);
                     }
                 }
@@ -260,7 +261,8 @@ impl NeighbourList {
         self.rev_slot.clear();
         self.rev_slot.reserve_exact(self.pairs.len());
         self.rev_slot.resize(self.pairs.len(), 0);
-        self.rev_slot.shrink_to(self.pairs.len() + self.pairs.len() / 8);
+        self.rev_slot
+            .shrink_to(self.pairs.len() + self.pairs.len() / 8);
         let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
         for (p, s) in self.pairs.iter().enumerate() {
             let j = s.j as usize;
@@ -309,7 +311,7 @@ impl NeighbourList {
                     pos[i][2] - xb.0[i][2],
                 ];
                 let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if !(d2 <= m) {
+                if d2 > m || d2.is_nan() {
                     m = if d2.is_nan() { f64::INFINITY } else { d2 };
                 }
             }

@@ -200,7 +200,9 @@ impl DemSystem {
                     "no such material",
                 ));
             }
-            if !particles.position[i].iter().all(|x| x.is_finite()) || !(particles.radius[i] > 0.0)
+            if !particles.position[i].iter().all(|x| x.is_finite())
+                || particles.radius[i].is_nan()
+                || particles.radius[i] <= 0.0
             {
                 return Err(DemError::invalid(
                     "particle",
@@ -318,7 +320,8 @@ impl DemSystem {
     }
 
     fn check_overlap(&self) -> Result<(), DemError> {
-        if !(self.stats.max_overlap_ratio <= self.config.max_overlap_ratio) {
+        let r = self.stats.max_overlap_ratio;
+        if r.is_nan() || r > self.config.max_overlap_ratio {
             return Err(DemError::BlowUp {
                 step: self.step,
                 time: self.time(),
@@ -386,7 +389,7 @@ impl DemSystem {
                 if have_xb {
                     let dx = [x[k][0] - xb[i][0], x[k][1] - xb[i][1], x[k][2] - xb[i][2]];
                     let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-                    if !(d2 <= m2) {
+                    if d2 > m2 || d2.is_nan() {
                         m2 = if d2.is_nan() { f64::INFINITY } else { d2 };
                     }
                 }
@@ -400,8 +403,11 @@ impl DemSystem {
     /// (2) Rebuilds the neighbour list, re-sorting the particles by cell every `resort_every` builds.
     fn rebuild(&mut self) {
         let rmax = self.particles.max_radius();
-        let resort =
-            self.config.resort_every > 0 && self.neighbours.builds % self.config.resort_every == 0;
+        let resort = self.config.resort_every > 0
+            && self
+                .neighbours
+                .builds
+                .is_multiple_of(self.config.resort_every);
         if resort {
             let order = self.neighbours.cell_order(&self.particles.position, rmax);
             self.particles.permute(&order);

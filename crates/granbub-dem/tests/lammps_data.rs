@@ -1,5 +1,5 @@
 //! LAMMPS/LIGGGHTS data file import: hand-made fixture, an excerpt of the real
-//! 20k bed, the full bed when `/work/shared` is present, and error messages.
+//! 20k bed, the full committed 20k benchmark bed, and error messages.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -146,21 +146,17 @@ fn bed_excerpt_from_bed_20k() {
     }
 }
 
-/// The full 20 286-atom bed, streamed through `gzip -dc`, where shared data is
-/// present (developer machines); CI clones run the excerpt test above.
+/// The full 20 286-atom benchmark bed committed under `bench/peers/data/`, streamed through
+/// `gzip -dc`.
 #[test]
-fn full_bed_20k_when_available() {
-    let path = std::env::var_os("GRANBUB_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("/work/shared"))
-        .join("bench/data/bed_20k.data.gz");
-    if !path.exists() {
-        eprintln!(
-            "note: {} not present; full-bed check not run",
-            path.display()
-        );
-        return;
-    }
+fn full_bed_20k() {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../bench/peers/data/bed_20k.data.gz");
+    assert!(
+        path.exists(),
+        "{} is missing from the repository",
+        path.display()
+    );
     let mut child = Command::new("gzip")
         .arg("-dc")
         .arg(&path)

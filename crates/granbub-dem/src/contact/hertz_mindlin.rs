@@ -205,9 +205,9 @@ pub fn hertz_mindlin_batch(b: &mut ContactBatch, dt: f64, mode: NormalForceMode)
             en[2] * ft[0] - en[0] * ft[2],
             en[0] * ft[1] - en[1] * ft[0],
         ];
-        for k in 0..3 {
-            b.torque_i[k][l] = -cri * nt[k];
-            b.torque_j[k][l] = -crj * nt[k];
+        for (k, ntk) in nt.iter().enumerate() {
+            b.torque_i[k][l] = -cri * ntk;
+            b.torque_j[k][l] = -crj * ntk;
         }
         b.overlap_ratio[l] = delta / ri.min(rj);
     }
