@@ -18,6 +18,11 @@
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
+// Index loops over components and cells mirror the equations; iterator chains would obscure them.
+#![allow(clippy::needless_range_loop)]
+// `!(x > 0.0)` style guards are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod boundary;
 pub mod coupling;
 pub mod drag;

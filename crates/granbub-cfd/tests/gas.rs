@@ -1,6 +1,8 @@
 //! Gas solver alone: grid checks, plug flow, mass conservation with a moving void fraction, the
 //! CG against a dense direct solve, the Courant guard.
 
+#![allow(clippy::needless_range_loop)]
+
 use granbub_cfd::boundary::Boundaries;
 use granbub_cfd::fields::Fields;
 use granbub_cfd::grid::Grid;
