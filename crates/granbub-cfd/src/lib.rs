@@ -14,7 +14,8 @@
 //! - [`solver`]: the pressure-velocity algorithm (incremental projection, drag implicit via K_sl);
 //! - [`coupling`]: gas step every N DEM steps, drag and pressure-gradient forces, momentum ledger;
 //! - [`validate`]: verification cases (`granbub validate`);
-//! - [`output`]: VTK ImageData of the gas in the same `.pvd` series as the particles.
+//! - [`output`]: VTK ImageData of the gas in the same `.pvd` series as the particles;
+//! - [`benchmark`]: the coupled benchmark bed (`granbub bench cfd-dem`).
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
@@ -23,6 +24,7 @@
 // `!(x > 0.0)` style guards are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod benchmark;
 pub mod boundary;
 pub mod coupling;
 pub mod drag;

@@ -31,6 +31,8 @@ enum Command {
     Plot(cmd::plot::PlotArgs),
     /// Benchmarks: `granbub bench dem` times the DEM engine (particle-steps per second).
     Bench(cmd::bench::BenchArgs),
+    /// Verification cases of the gas phase and the CFD-DEM coupling (`all` runs every case).
+    Validate(cmd::validate::ValidateArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Command::Map(args) => cmd::map::run(args),
         Command::Plot(args) => cmd::plot::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Validate(args) => cmd::validate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

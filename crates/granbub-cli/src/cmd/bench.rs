@@ -21,6 +21,9 @@ enum BenchWhat {
     ///
     /// Compare with LIGGGHTS/LAMMPS on the identical bed with `bench/compare.sh`.
     Dem(DemBenchArgs),
+    /// Time the coupled CFD-DEM step on the same bed with gas at U (box-frame vibration), and the
+    /// DEM alone on that bed: same keys as `dem`, plus `dem_alone_*` and `coupling_overhead`.
+    CfdDem(crate::cmd::bench_cfd::CfdDemBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -56,6 +59,7 @@ struct DemBenchArgs {
 pub fn run(args: BenchArgs) -> CliResult {
     match args.what {
         BenchWhat::Dem(a) => dem(a),
+        BenchWhat::CfdDem(a) => crate::cmd::bench_cfd::run(a),
     }
 }
 

@@ -1,0 +1,96 @@
+//! `granbub bench cfd-dem`: the DEM benchmark bed (`granbub_dem::benchmark`, the paper's bulk in a
+//! box 10 mm deep) with gas at U through it. The width W = 60 mm · sqrt(N/20 000) is rounded to a
+//! whole number of 5 mm cells and the height up to one; the vibration (A = 1 mm, f = 10 Hz) is
+//! applied in the box frame (g_eff(t)), which the coupling requires. The same bed is then timed
+//! without the gas (drag and external forces zeroed) for the DEM-alone reference.
+
+use crate::coupling::{CfdDem, CouplingConfig};
+use crate::error::CfdError;
+use crate::grid::DEFAULT_CELL_SIZE;
+use granbub_dem::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions};
+use granbub_dem::benchmark::{width_for, DEPTH, DT};
+use granbub_dem::container::{BoxContainer, Vibration, VibrationFrame};
+use granbub_dem::distribution::SizeDistribution;
+use granbub_dem::material::{Material, MaterialTable};
+use granbub_dem::system::{DemConfig, DemSystem};
+use granbub_dem::timestep::TimeStep;
+use std::time::Instant;
+
+/// Builds and settles the benchmark bed of `n` particles on a grid of 5 mm cells, couples it.
+pub fn build(n: usize, threads: usize, seed: u64, u: f64) -> Result<CfdDem, CfdError> {
+    let h = DEFAULT_CELL_SIZE;
+    let w = (width_for(n) / h).round().max(2.0) * h;
+    let d = 1.16e-3;
+    let est_h = 1.3 * n as f64 * SizeDistribution::paper(d).mean_volume() / (0.6 * w * DEPTH);
+    let height = ((2.0 * est_h + 0.02) / h).ceil() * h;
+    let container = BoxContainer::open_top(w, height, DEPTH, 0);
+    let spec = BedSpec {
+        fill: Fill::Count(n),
+        distribution: SizeDistribution::paper(d),
+        density: 6000.0,
+        material: 0,
+        phase: 0,
+        seed,
+        initial_speed: 0.05,
+    };
+    let p = insert_lattice(&spec, &container)?;
+    let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
+    let cfg = DemConfig {
+        time_step: TimeStep::Fixed(DT),
+        skin: 0.3e-3,
+        threads: Some(threads),
+        ..Default::default()
+    };
+    let mut dem = DemSystem::new(p, mats, container, cfg)?;
+    settle(&mut dem, &SettleOptions::default())?;
+    dem.container.vibration = Some(Vibration::paper());
+    dem.container.frame = VibrationFrame::Box;
+    CfdDem::new(
+        dem,
+        CouplingConfig {
+            inlet_velocity: u,
+            ..Default::default()
+        },
+    )
+}
+
+/// Timing of one run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub neighbour_builds: u64,
+}
+
+/// Times `gas_steps` coupling intervals (after `warm` intervals), then the same number of DEM
+/// steps without the gas. Returns (coupled, DEM alone).
+pub fn time(s: &mut CfdDem, warm: u64, gas_steps: u64) -> Result<(Timing, Timing), CfdError> {
+    s.run(warm)?;
+    let n = s.dem.particles.len() as f64;
+    let steps = gas_steps * s.config.dem_steps_per_gas_step;
+    let b0 = s.dem.neighbours.builds;
+    let t = Instant::now();
+    s.run(gas_steps)?;
+    let wall = t.elapsed().as_secs_f64();
+    let coupled = Timing {
+        steps,
+        wall_seconds: wall,
+        particle_steps_per_second: n * steps as f64 / wall,
+        neighbour_builds: s.dem.neighbours.builds - b0,
+    };
+    let p = &mut s.dem.particles;
+    p.drag_coefficient.iter_mut().for_each(|c| *c = 0.0);
+    p.external_force.iter_mut().for_each(|f| *f = [0.0; 3]);
+    let b0 = s.dem.neighbours.builds;
+    let t = Instant::now();
+    s.dem.run(steps)?;
+    let wall = t.elapsed().as_secs_f64();
+    let alone = Timing {
+        steps,
+        wall_seconds: wall,
+        particle_steps_per_second: n * steps as f64 / wall,
+        neighbour_builds: s.dem.neighbours.builds - b0,
+    };
+    Ok((coupled, alone))
+}
