@@ -9,7 +9,11 @@ fn validate_packed_bed_at_test_size_passes_with_json() {
         .args(["validate", "packed-bed", "--size", "test", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["case"], "packed-bed");
     assert_eq!(v["pass"], true);
