@@ -199,3 +199,60 @@ pub fn packed_height(p: &Particles, c: &BoxContainer) -> (f64, f64) {
         .sum();
     (h, vol / (w * t * h))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(fill: Fill) -> BedSpec {
+        BedSpec {
+            fill,
+            distribution: SizeDistribution::paper(1.16e-3),
+            density: 6000.0,
+            material: 0,
+            phase: 0,
+            seed: 9,
+            initial_speed: 0.05,
+        }
+    }
+
+    #[test]
+    fn lattice_insertion_has_no_overlap_and_stays_in_the_box() {
+        let c = BoxContainer::open_top(0.02, 0.1, 0.01, 0);
+        let p = insert_lattice(&spec(Fill::Count(2000)), &c).unwrap();
+        assert_eq!(p.len(), 2000);
+        for i in 0..p.len() {
+            for k in [0, 2] {
+                assert!(
+                    p.position[i][k] - p.radius[i] >= c.lo[k]
+                        && p.position[i][k] + p.radius[i] <= c.hi[k]
+                );
+            }
+            assert!(p.position[i][1] - p.radius[i] >= c.lo[1]);
+            for j in 0..i {
+                let d = crate::vec3::norm(crate::vec3::sub(p.position[i], p.position[j]));
+                assert!(
+                    d >= p.radius[i] + p.radius[j],
+                    "particles {i} and {j} overlap"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fill_height_gives_the_expected_count() {
+        let c = BoxContainer::open_top(0.02, 0.1, 0.01, 0);
+        let p = insert_lattice(&spec(Fill::Height(0.02)), &c).unwrap();
+        let v: f64 = p
+            .radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .sum();
+        let phi = v / (0.02 * 0.01 * 0.02);
+        assert!(
+            (phi - 0.6).abs() < 0.01,
+            "solid fraction of the requested height: {phi}"
+        );
+        assert!(insert_lattice(&spec(Fill::Height(-1.0)), &c).is_err());
+    }
+}

@@ -57,38 +57,52 @@ pub fn build_bed(
     let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
     let mut sys = DemSystem::new(p, mats, container, config(threads))?;
     let rep = settle(&mut sys, &SettleOptions::default())?;
+    // like LAMMPS's `reset_timestep 0` after settling: the vibration starts at phase 0
+    // (y_box = 0, no jump of the walls)
+    sys.step = 0;
     Ok((sys, rep))
 }
 
 /// A bed from a LAMMPS/LIGGGHTS data file (the shared benchmark beds): the container is the data
 /// box less the margins that `in.settle.lmp` adds (1 mm on the sides, 2 mm below), i.e. the region
 /// `block 0 W 0 T 0 zhi` of the peer inputs; LAMMPS z up is our y.
-pub fn bed_from_data(data: &LammpsData, threads: usize) -> Result<DemSystem, DemError> {
+///
+/// `tile` > 1 places that many copies of the bed side by side along x (a bed `tile` times wider,
+/// for scaling runs: 4 × the 100 000-particle bed = 400 000 particles).
+pub fn bed_from_data(
+    data: &LammpsData,
+    threads: usize,
+    tile: usize,
+) -> Result<DemSystem, DemError> {
+    if tile == 0 {
+        return Err(DemError::invalid("tile", 0, "must be >= 1"));
+    }
     let lo = [
         data.box_lo[0] + 0.001,
         data.box_lo[1] + 0.002,
         data.box_lo[2] + 0.001,
     ];
-    let hi = [
+    let mut hi = [
         data.box_hi[0] - 0.001,
         data.box_hi[1],
         data.box_hi[2] - 0.001,
     ];
+    let w = hi[0] - lo[0];
+    hi[0] = lo[0] + tile as f64 * w;
     let mut c = BoxContainer::open_top(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 0);
     c.lo = lo;
     c.hi = hi;
     let mut p = Particles::new();
-    for k in 0..data.len() {
-        let i = p.push(
-            data.position[k],
-            0.5 * data.diameter[k],
-            data.density[k],
-            0,
-            0,
-        );
-        p.id[i] = data.id[k];
-        p.velocity[i] = data.velocity[k];
-        p.omega[i] = data.omega[k];
+    let id_stride = data.id.iter().copied().max().unwrap_or(0);
+    for t in 0..tile {
+        for k in 0..data.len() {
+            let mut x = data.position[k];
+            x[0] += t as f64 * w;
+            let i = p.push(x, 0.5 * data.diameter[k], data.density[k], 0, 0);
+            p.id[i] = data.id[k] + t as u32 * id_stride;
+            p.velocity[i] = data.velocity[k];
+            p.omega[i] = data.omega[k];
+        }
     }
     let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
     DemSystem::new(p, mats, c, config(threads))

@@ -696,6 +696,19 @@ impl DemSystem {
         };
     }
 
+    /// The particle fields for VTK output ([`crate::io::vtk::write_vtu`]).
+    pub fn particle_fields(&self) -> crate::io::ParticleFields<'_> {
+        let p = &self.particles;
+        crate::io::ParticleFields {
+            position: &p.position,
+            velocity: &p.velocity,
+            omega: &p.omega,
+            radius: &p.radius,
+            phase: &p.phase,
+            id: &p.id,
+        }
+    }
+
     /// Mean number of neighbour-list partners per particle (full count, i.e. 2 × pairs / N).
     pub fn neighbours_per_particle(&self) -> f64 {
         2.0 * self.neighbours.n_pairs() as f64 / self.particles.len().max(1) as f64
