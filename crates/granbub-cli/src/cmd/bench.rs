@@ -48,6 +48,10 @@ struct DemBenchArgs {
     /// first). The container is the data box less the peer inputs' margins.
     #[arg(long)]
     bed: Option<PathBuf>,
+    /// With --bed: place this many copies of the bed side by side (e.g. 4 × bed_100k = 400 000
+    /// particles) to measure how the cost per particle-step scales.
+    #[arg(long, default_value_t = 1)]
+    tile: usize,
     /// Seed of the bed builder.
     #[arg(long, default_value_t = 2024)]
     seed: u64,
@@ -86,7 +90,7 @@ fn dem(a: DemBenchArgs) -> CliResult {
             }
             let data = LammpsData::read(path)
                 .map_err(|e| CliError::usage(format!("--bed {}: {e}", path.display())))?;
-            bed_from_data(&data, threads)
+            bed_from_data(&data, threads, a.tile)
                 .map_err(|e| CliError::usage(format!("--bed {}: {e}", path.display())))?
         }
         None => {
