@@ -121,6 +121,9 @@ pub struct CfdDem {
     /// Time of the gas \[s\] (equals the DEM time unless particles are held fixed).
     pub time: f64,
     weights: ParticleWeights,
+    /// Per cell and component: the (up to two) faces that receive the cell's share and their
+    /// fractions (see [`CfdDem::cell_faces`]).
+    shares: Vec<[[(u32, f64); 2]; 3]>,
     correction: Vec<[f64; 3]>,
     correction_total: [f64; 3],
 }
@@ -151,6 +154,16 @@ impl CfdDem {
             ));
         }
         let grid = Grid::covering(&dem.container, config.cell_size)?;
+        let d_max = 2.0 * dem.particles.max_radius();
+        if d_max > grid.h {
+            return Err(CfdError::invalid(
+                "cell size",
+                format!("{} m", grid.h),
+                &format!(
+                    "must be at least the largest particle diameter {d_max} m (unresolved CFD-DEM averages over several particles per cell)"
+                ),
+            ));
+        }
         let mut sc = config.solver;
         sc.dt = config.dem_steps_per_gas_step as f64 * dem.dt;
         let solver = GasSolver::new(
@@ -167,10 +180,24 @@ impl CfdDem {
             last: CouplingReport::default(),
             time: dem.time(),
             weights: ParticleWeights::default(),
+            shares: Vec::new(),
             correction: Vec::new(),
             correction_total: [0.0; 3],
             dem,
         };
+        s.shares = (0..s.grid.n_cells())
+            .map(|c| {
+                [0, 1, 2].map(|d| {
+                    let mut out = [(0u32, 0.0f64); 2];
+                    let mut k = 0;
+                    Self::cell_faces(&s.grid, d, c, 1.0, |fi, a| {
+                        out[k] = (fi as u32, a);
+                        k += 1;
+                    });
+                    out
+                })
+            })
+            .collect();
         let floor = s.update_void_fraction()?;
         s.fields.eps_old = s.fields.eps.clone();
         let g = s.gravity(s.time);
@@ -298,6 +325,7 @@ impl CfdDem {
             v
         });
         let w = &self.weights;
+        let shares = &self.shares;
         (0..w.len())
             .into_par_iter()
             .map(|j| {
@@ -307,10 +335,11 @@ impl CfdDem {
                 for (c, wt) in w.entries(j) {
                     e += wt * f.eps[c];
                     for d in 0..3 {
-                        Self::cell_faces(g, d, c, wt, |fi, a| {
-                            u[d] += a * f.u[d][fi];
-                            gp[d] += a * gradp[d][fi];
-                        });
+                        for &(fi, a) in &shares[c][d] {
+                            let fi = fi as usize;
+                            u[d] += wt * a * f.u[d][fi];
+                            gp[d] += wt * a * gradp[d][fi];
+                        }
                     }
                 }
                 (u, gp, e)
@@ -326,71 +355,114 @@ impl CfdDem {
         let law = self.config.drag.law();
         let gas = self.config.gas;
         let pforce = self.config.pressure_force;
-        let p = &mut self.dem.particles;
+        let p = &self.dem.particles;
         let n = p.len();
+        // (C_d, u_f, external force, correction force) per particle, in parallel
+        let new: Vec<(f64, [f64; 3], [f64; 3], [f64; 3])> = (0..n)
+            .into_par_iter()
+            .map(|j| {
+                let (u, gp, e) = gathered[j];
+                let mut corr = [0.0; 3];
+                if with_mismatch {
+                    let cd_old = p.drag_coefficient[j];
+                    for d in 0..3 {
+                        corr[d] = cd_old * (u[d] - p.fluid_velocity[j][d]);
+                    }
+                }
+                let v = p.velocity[j];
+                let slip =
+                    ((u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2) + (u[2] - v[2]).powi(2)).sqrt();
+                let r = p.radius[j];
+                let cd = law.coefficient(&DragInput {
+                    diameter: 2.0 * r,
+                    eps: e,
+                    slip,
+                    gas,
+                });
+                let vp = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+                let mut ext = [0.0; 3];
+                for d in 0..3 {
+                    let fp = if pforce { -vp * gp[d] } else { 0.0 };
+                    ext[d] = fp + corr[d];
+                }
+                (cd, u, ext, corr)
+            })
+            .collect();
+        let p = &mut self.dem.particles;
         self.correction.resize(n, [0.0; 3]);
         let mut pending = [0.0; 3];
         let mut corr_total = [0.0; 3];
-        for j in 0..n {
-            let (u, gp, e) = gathered[j];
-            let cd_old = p.drag_coefficient[j];
-            let mut corr = [0.0; 3];
-            if with_mismatch {
-                for d in 0..3 {
-                    let m = cd_old * (u[d] - p.fluid_velocity[j][d]) * dt;
-                    pending[d] += m;
-                    corr[d] = m / dt;
-                    corr_total[d] += corr[d];
-                }
+        for (j, (cd, u, ext, corr)) in new.into_iter().enumerate() {
+            for d in 0..3 {
+                // M_j = C_d,old (u_f^{n+1} − u_f^n) Δt, given back as the force M_j/Δt
+                pending[d] += corr[d] * dt;
+                corr_total[d] += corr[d];
             }
-            let v = p.velocity[j];
-            let slip =
-                ((u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2) + (u[2] - v[2]).powi(2)).sqrt();
-            let r = p.radius[j];
-            let cd = law.coefficient(&DragInput {
-                diameter: 2.0 * r,
-                eps: e,
-                slip,
-                gas,
-            });
-            let vp = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
             p.drag_coefficient[j] = cd;
             p.fluid_velocity[j] = u;
-            for d in 0..3 {
-                let fp = if pforce { -vp * gp[d] } else { 0.0 };
-                p.external_force[j][d] = fp + corr[d];
-            }
+            p.external_force[j] = ext;
             self.correction[j] = corr;
         }
         self.ledger.pending = pending;
         self.correction_total = corr_total;
     }
 
-    /// Distributes C_d and C_d v̄ to the faces: K_f, S_f.
+    /// Distributes C_d and C_d v̄ to the faces: K_f, S_f (fixed particle chunks, summed in chunk
+    /// order: deterministic for any thread count).
     fn exchange_coefficients(&mut self, vbar: &[[f64; 3]]) {
+        const CHUNKS: usize = 8;
         let g = &self.grid;
         let inv_v = 1.0 / g.cell_volume();
+        let p = &self.dem.particles;
+        let n = p.len();
+        let w = &self.weights;
+        let shares = &self.shares;
+        let nf = [g.n_faces(0), g.n_faces(1), g.n_faces(2)];
+        let nc = g.n_cells();
+        type Acc = ([Vec<f64>; 3], [Vec<f64>; 3], Vec<f64>);
+        let parts: Vec<Acc> = (0..CHUNKS)
+            .into_par_iter()
+            .map(|ch| {
+                let mut k: [Vec<f64>; 3] = nf.map(|m| vec![0.0; m]);
+                let mut sv: [Vec<f64>; 3] = nf.map(|m| vec![0.0; m]);
+                let mut kc = vec![0.0; nc];
+                for j in ch * n / CHUNKS..(ch + 1) * n / CHUNKS {
+                    let cd = p.drag_coefficient[j];
+                    if cd == 0.0 {
+                        continue;
+                    }
+                    let vb = vbar[j];
+                    for (c, wt) in w.entries(j) {
+                        let x = wt * cd * inv_v;
+                        kc[c] += x;
+                        for d in 0..3 {
+                            for &(fi, a) in &shares[c][d] {
+                                k[d][fi as usize] += a * x;
+                                sv[d][fi as usize] += a * x * vb[d];
+                            }
+                        }
+                    }
+                }
+                (k, sv, kc)
+            })
+            .collect();
         let f = &mut self.fields;
         for d in 0..3 {
             f.k_face[d].iter_mut().for_each(|x| *x = 0.0);
             f.s_face[d].iter_mut().for_each(|x| *x = 0.0);
         }
         f.k_cell.iter_mut().for_each(|x| *x = 0.0);
-        let p = &self.dem.particles;
-        for (j, vb) in vbar.iter().enumerate() {
-            let cd = p.drag_coefficient[j];
-            if cd == 0.0 {
-                continue;
-            }
-            for (c, wt) in self.weights.entries(j) {
-                f.k_cell[c] += wt * cd * inv_v;
-                for d in 0..3 {
-                    let (kf, sf) = (&mut f.k_face[d], &mut f.s_face[d]);
-                    Self::cell_faces(g, d, c, wt, |fi, a| {
-                        kf[fi] += a * cd * inv_v;
-                        sf[fi] += a * cd * vb[d] * inv_v;
-                    });
+        for (k, sv, kc) in &parts {
+            for d in 0..3 {
+                for (a, b) in f.k_face[d].iter_mut().zip(&k[d]) {
+                    *a += b;
                 }
+                for (a, b) in f.s_face[d].iter_mut().zip(&sv[d]) {
+                    *a += b;
+                }
+            }
+            for (a, b) in f.k_cell.iter_mut().zip(kc) {
+                *a += b;
             }
         }
     }

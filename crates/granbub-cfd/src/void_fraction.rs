@@ -85,6 +85,12 @@ impl ParticleWeights {
 }
 
 /// The weights of every particle under a scheme.
+///
+/// The divided scheme needs the cell of each of the 29 pieces; pieces lie within 0.909 R of the
+/// centre, so for R < h/2 each is in the centre's cell or a neighbour: the shift per axis is found
+/// by comparing the piece offset with the distances to the centre cell's faces (the same answer as
+/// locating the piece, without divisions), and a sphere whose outer shell stays inside its cell
+/// takes a single entry of weight 1.
 pub fn weights(
     g: &Grid,
     position: &[[f64; 3]],
@@ -92,51 +98,99 @@ pub fn weights(
     scheme: VoidFractionScheme,
 ) -> ParticleWeights {
     let offs = divided_offsets();
-    let per: Vec<([u32; 29], [u8; 29], u8)> = position
+    let h = g.h;
+    // per particle: (centre cell, counts of the 27 neighbour cells) or a single cell
+    let per: Vec<(u32, [u8; 27], bool)> = position
         .par_iter()
         .zip(radius.par_iter())
         .map(|(x, &r)| {
-            let mut cells = [0u32; 29];
-            let mut count = [0u8; 29];
-            let mut m = 0usize;
-            let mut add = |c: u32| {
-                for q in 0..m {
-                    if cells[q] == c {
-                        count[q] += 1;
-                        return;
-                    }
+            let ijk = g.locate(*x);
+            let centre = g.cell(ijk[0], ijk[1], ijk[2]) as u32;
+            let mut counts = [0u8; 27];
+            if scheme == VoidFractionScheme::Centre || OUTER_SHELL * r >= 0.5 * h {
+                if scheme == VoidFractionScheme::Centre {
+                    return (centre, counts, true);
                 }
-                cells[m] = c;
-                count[m] = 1;
-                m += 1;
-            };
-            match scheme {
-                VoidFractionScheme::Centre => {
-                    let ijk = g.locate(*x);
-                    for _ in 0..29 {
-                        add(g.cell(ijk[0], ijk[1], ijk[2]) as u32);
+                // large spheres: locate every piece (general path)
+                for o in &offs {
+                    let q = g.locate([x[0] + r * o[0], x[1] + r * o[1], x[2] + r * o[2]]);
+                    let mut k = 0usize;
+                    for d in (0..3).rev() {
+                        let s = (q[d] as i64 - ijk[d] as i64).clamp(-1, 1);
+                        k = 3 * k + (s + 1) as usize;
                     }
+                    counts[k] += 1;
                 }
-                VoidFractionScheme::Divided => {
-                    for o in &offs {
-                        let ijk = g.locate([x[0] + r * o[0], x[1] + r * o[1], x[2] + r * o[2]]);
-                        add(g.cell(ijk[0], ijk[1], ijk[2]) as u32);
-                    }
+                return (centre, counts, false);
+            }
+            let mut lo = [0.0; 3];
+            let mut hi = [0.0; 3];
+            let mut inside = true;
+            for d in 0..3 {
+                let c0 = g.origin[d] + ijk[d] as f64 * h;
+                // distances to the cell faces; a face on the domain boundary never shifts
+                lo[d] = if ijk[d] == 0 {
+                    f64::INFINITY
+                } else {
+                    x[d] - c0
+                };
+                hi[d] = if ijk[d] + 1 == g.n[d] {
+                    f64::INFINITY
+                } else {
+                    c0 + h - x[d]
+                };
+                let reach = OUTER_SHELL * r;
+                if reach >= lo[d] || reach >= hi[d] {
+                    inside = false;
                 }
             }
-            (cells, count, m as u8)
+            if inside {
+                return (centre, counts, true);
+            }
+            for o in &offs {
+                let mut k = 0usize;
+                for d in (0..3).rev() {
+                    let dx = r * o[d];
+                    let s = if dx < -lo[d] {
+                        0
+                    } else if dx >= hi[d] {
+                        2
+                    } else {
+                        1
+                    };
+                    k = 3 * k + s;
+                }
+                counts[k] += 1;
+            }
+            (centre, counts, false)
         })
         .collect();
+    let nx = g.n[0] as i64;
+    let nxy = (g.n[0] * g.n[1]) as i64;
     let mut w = ParticleWeights {
         start: Vec::with_capacity(per.len() + 1),
-        cell: Vec::new(),
-        weight: Vec::new(),
+        cell: Vec::with_capacity(2 * per.len()),
+        weight: Vec::with_capacity(2 * per.len()),
     };
     w.start.push(0);
-    for (cells, count, m) in &per {
-        for q in 0..*m as usize {
-            w.cell.push(cells[q]);
-            w.weight.push(count[q] as f64 / 29.0);
+    for (centre, counts, single) in &per {
+        if *single {
+            w.cell.push(*centre);
+            w.weight.push(1.0);
+        } else {
+            for (k, &m) in counts.iter().enumerate() {
+                if m == 0 {
+                    continue;
+                }
+                let (sx, sy, sz) = (
+                    (k % 3) as i64 - 1,
+                    ((k / 3) % 3) as i64 - 1,
+                    (k / 9) as i64 - 1,
+                );
+                let c = *centre as i64 + sx + nx * sy + nxy * sz;
+                w.cell.push(c as u32);
+                w.weight.push(m as f64 / 29.0);
+            }
         }
         w.start.push(w.cell.len());
     }

@@ -177,3 +177,54 @@ fn floor_is_applied_and_counted() {
     assert!((total - kept - rep.dropped_volume).abs() < 1e-12 * total);
     assert!(rep.min_raw_eps < 0.1);
 }
+
+#[test]
+fn divided_weights_equal_locating_every_piece() {
+    // reference: locate each of the 29 pieces with Grid::locate
+    let g = Grid::new([0.0; 3], [0.03, 0.04, 0.01], 5e-3).unwrap();
+    let offs = divided_offsets();
+    let mut x = Vec::new();
+    let mut r = Vec::new();
+    let mut seed: u64 = 12345;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for k in 0..2000 {
+        let rad = 0.2e-3 + 2.3e-3 * rnd();
+        let mut p = [0.03 * rnd(), 0.04 * rnd(), 0.01 * rnd()];
+        if k % 10 == 0 {
+            p[0] = 5e-3 * (1 + k % 5) as f64; // exactly on a face
+        }
+        x.push(p);
+        r.push(rad);
+    }
+    let w = weights(&g, &x, &r, VoidFractionScheme::Divided);
+    for j in 0..x.len() {
+        let mut want = vec![0.0; g.n_cells()];
+        for o in &offs {
+            let q = g.locate([
+                x[j][0] + r[j] * o[0],
+                x[j][1] + r[j] * o[1],
+                x[j][2] + r[j] * o[2],
+            ]);
+            want[g.cell(q[0], q[1], q[2])] += 1.0 / 29.0;
+        }
+        let mut got = vec![0.0; g.n_cells()];
+        for (c, wt) in w.entries(j) {
+            got[c] += wt;
+        }
+        for c in 0..g.n_cells() {
+            assert!(
+                (got[c] - want[c]).abs() < 1e-12,
+                "particle {j} at {:?} r {}: cell {c} {} vs {}",
+                x[j],
+                r[j],
+                got[c],
+                want[c]
+            );
+        }
+    }
+}

@@ -33,10 +33,19 @@ fn fluid_and_particles_share_one_pvd_series() {
         assert!(xml.contains(f), "{xml}");
         assert!(dir.path().join(f).exists());
     }
-    assert!(xml.contains("part=\"1\"") && xml.contains("part=\"0\""), "{xml}");
+    assert!(
+        xml.contains("part=\"1\"") && xml.contains("part=\"0\""),
+        "{xml}"
+    );
     let vti = std::fs::read(dir.path().join("gas_000001.vti")).unwrap();
     let head = String::from_utf8_lossy(&vti[..vti.len().min(4000)]).to_string();
-    for name in ["\"eps\"", "\"u\"", "\"p\"", "\"U_star\"", "WholeExtent=\"0 4 0 4 0 2\""] {
+    for name in [
+        "\"eps\"",
+        "\"u\"",
+        "\"p\"",
+        "\"U_star\"",
+        "WholeExtent=\"0 4 0 4 0 2\"",
+    ] {
         assert!(head.contains(name), "{name} missing in {head}");
     }
 }
