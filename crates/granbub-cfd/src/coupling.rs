@@ -358,7 +358,8 @@ impl CfdDem {
         let p = &self.dem.particles;
         let n = p.len();
         // (C_d, u_f, external force, correction force) per particle, in parallel
-        let new: Vec<(f64, [f64; 3], [f64; 3], [f64; 3])> = (0..n)
+        type Update = (f64, [f64; 3], [f64; 3], [f64; 3]);
+        let new: Vec<Update> = (0..n)
             .into_par_iter()
             .map(|j| {
                 let (u, gp, e) = gathered[j];
