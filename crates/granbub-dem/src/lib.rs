@@ -18,12 +18,13 @@
 //! - [`timestep`]: Rayleigh and Hertz time scales and the time-step guard;
 //! - [`system`]: the time loop (velocity Verlet, `nve/sphere`);
 //! - [`bed`]: building and settling a bed; [`benchmark`]: the throughput benchmark bed;
-//! - [`io`]: VTK output and LAMMPS/LIGGGHTS data import.
+//! - [`io`]: VTK output and LAMMPS/LIGGGHTS data import; [`checkpoint`]: checkpoints and restart.
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
 pub mod bed;
 pub mod benchmark;
+pub mod checkpoint;
 pub mod contact;
 pub mod container;
 pub mod distribution;

@@ -7,6 +7,7 @@
 //! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, stored, then summed
 //! per particle in list order (deterministic for any thread count); (4) v += dt/2 F/m, ω += dt/2 T/I.
 
+use crate::checkpoint::{CheckpointError, Decoder, Encoder};
 use crate::contact::hertz_mindlin::{hertz_mindlin_batch, ContactBatch, LANES};
 use crate::contact::{hertz_mindlin, ContactGeometry, NormalForceMode};
 use crate::container::BoxContainer;
@@ -694,6 +695,176 @@ impl DemSystem {
             max_overlap_ratio: max_ov,
             contacts,
         };
+    }
+
+    /// The complete dynamic state as a checkpoint section (`dem`): particles (all arrays), contact
+    /// history and neighbour lists, wall history, step counter. Restoring it into a system built
+    /// from the same case continues bit for bit.
+    pub fn save_state(&self) -> Vec<u8> {
+        let p = &self.particles;
+        let nl = &self.neighbours;
+        let mut e = Encoder::default();
+        e.u64(p.len() as u64);
+        e.u64(self.step);
+        e.f64(self.dt);
+        e.u64(nl.builds);
+        e.u64(u64::from(self.initialized));
+        for a in [
+            &p.position,
+            &p.velocity,
+            &p.omega,
+            &p.force,
+            &p.torque,
+            &p.external_force,
+            &p.fluid_velocity,
+            &p.drag_impulse,
+        ] {
+            e.vec3s(a);
+        }
+        for a in [
+            &p.drag_coefficient,
+            &p.radius,
+            &p.mass,
+            &p.inv_mass,
+            &p.inv_inertia,
+        ] {
+            e.f64s(a);
+        }
+        e.u8s(&p.material);
+        e.u8s(&p.phase);
+        e.u32s(&p.id);
+        let wh: Vec<Vec3> = self
+            .wall_history
+            .iter()
+            .flat_map(|s| s.iter().copied())
+            .collect();
+        e.vec3s(&wh);
+        e.u32s(&nl.row_start);
+        e.u32s(&nl.pairs.iter().map(|s| s.j).collect::<Vec<_>>());
+        e.u32s(&nl.pairs.iter().map(|s| s.touching).collect::<Vec<_>>());
+        e.vec3s(&nl.pairs.iter().map(|s| s.history).collect::<Vec<_>>());
+        e.u32s(&nl.rev_start);
+        e.u32s(&nl.rev_slot);
+        e.vec3s(&nl.x_build);
+        e.vec3s(&self.wall_load);
+        e.f64(self.stats.max_overlap_ratio);
+        e.u64(self.stats.contacts as u64);
+        e.0
+    }
+
+    /// Restores a state written by [`DemSystem::save_state`] into a system built from the same case.
+    pub fn load_state(&mut self, data: &[u8]) -> Result<(), CheckpointError> {
+        let mut d = Decoder::new("dem", data);
+        let mismatch = |what: String| CheckpointError::Mismatch {
+            section: "dem".into(),
+            what,
+        };
+        let n = d.u64()? as usize;
+        if n != self.particles.len() {
+            return Err(mismatch(format!(
+                "{n} particles, the case has {} (a checkpoint of another case?)",
+                self.particles.len()
+            )));
+        }
+        let step = d.u64()?;
+        let dt = d.f64()?;
+        if dt.to_bits() != self.dt.to_bits() {
+            return Err(mismatch(format!(
+                "dt = {dt:e} s, the case has {:e} s",
+                self.dt
+            )));
+        }
+        let builds = d.u64()?;
+        let initialized = d.u64()? != 0;
+        let mut v3 = Vec::new();
+        for _ in 0..8 {
+            v3.push(d.vec3s()?);
+        }
+        let mut f = Vec::new();
+        for _ in 0..5 {
+            f.push(d.f64s()?);
+        }
+        let material = d.u8s()?;
+        let phase = d.u8s()?;
+        let id = d.u32s()?;
+        let wh = d.vec3s()?;
+        let row_start = d.u32s()?;
+        let js = d.u32s()?;
+        let touching = d.u32s()?;
+        let hist = d.vec3s()?;
+        let rev_start = d.u32s()?;
+        let rev_slot = d.u32s()?;
+        let x_build = d.vec3s()?;
+        let wall_load = d.vec3s()?;
+        let max_ov = d.f64()?;
+        let contacts = d.u64()? as usize;
+        d.finish()?;
+        let per_particle_ok = v3.iter().all(|a| a.len() == n)
+            && f.iter().all(|a| a.len() == n)
+            && material.len() == n
+            && phase.len() == n
+            && id.len() == n
+            && wh.len() == 3 * n;
+        let np = js.len();
+        let lists_ok = touching.len() == np
+            && hist.len() == np
+            && rev_slot.len() == np
+            && (row_start.is_empty() || row_start.len() == n + 1)
+            && (rev_start.is_empty() || rev_start.len() == n + 1)
+            && row_start.last().is_none_or(|&l| l as usize == np)
+            && js.iter().all(|&j| (j as usize) < n)
+            && rev_slot.iter().all(|&r| (r as usize) < np)
+            && wall_load.len() == 6;
+        if !per_particle_ok || !lists_ok {
+            return Err(mismatch("inconsistent array lengths or indices".into()));
+        }
+        let p = &mut self.particles;
+        let mut it = v3.into_iter();
+        p.position = it.next().unwrap();
+        p.velocity = it.next().unwrap();
+        p.omega = it.next().unwrap();
+        p.force = it.next().unwrap();
+        p.torque = it.next().unwrap();
+        p.external_force = it.next().unwrap();
+        p.fluid_velocity = it.next().unwrap();
+        p.drag_impulse = it.next().unwrap();
+        let mut it = f.into_iter();
+        p.drag_coefficient = it.next().unwrap();
+        p.radius = it.next().unwrap();
+        p.mass = it.next().unwrap();
+        p.inv_mass = it.next().unwrap();
+        p.inv_inertia = it.next().unwrap();
+        p.material = material;
+        p.phase = phase;
+        p.id = id;
+        self.wall_history = wh.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let nl = &mut self.neighbours;
+        nl.row_start = row_start;
+        nl.pairs = js
+            .iter()
+            .zip(&touching)
+            .zip(&hist)
+            .map(|((&j, &t), &h)| PairSlot {
+                j,
+                touching: t,
+                history: h,
+            })
+            .collect();
+        nl.rev_start = rev_start;
+        nl.rev_slot = rev_slot;
+        nl.x_build = x_build;
+        nl.builds = builds;
+        // the partners' stored shares are rewritten (or cleared, for pairs marked touching) at the
+        // next force evaluation before they are read
+        self.pair_out = vec![PairOut::default(); np];
+        self.wall_load.copy_from_slice(&wall_load);
+        self.stats = StepStats {
+            max_overlap_ratio: max_ov,
+            contacts,
+        };
+        self.step = step;
+        self.initialized = initialized;
+        Ok(())
     }
 
     /// The particle fields for VTK output ([`crate::io::vtk::write_vtu`]).

@@ -1,0 +1,130 @@
+//! Bit-exact restart of the DEM state: running 2n steps in one go and running n steps, saving a
+//! checkpoint, restoring it into a freshly built system and running n more give identical state
+//! hashes, for 1 and 2 threads. Damaged checkpoints are refused; the older one is used instead.
+
+use granbub_dem::bed::{insert_lattice, BedSpec, Fill};
+use granbub_dem::checkpoint::{self, CheckpointError};
+use granbub_dem::container::{BoxContainer, Vibration};
+use granbub_dem::distribution::SizeDistribution;
+use granbub_dem::material::{Material, MaterialTable};
+use granbub_dem::system::{DemConfig, DemSystem};
+
+fn fresh(threads: usize) -> DemSystem {
+    let mut c = BoxContainer::open_top(0.02, 0.05, 0.008, 0);
+    c.vibration = Some(Vibration::paper());
+    let spec = BedSpec {
+        fill: Fill::Count(1200),
+        distribution: SizeDistribution::paper(1.16e-3),
+        density: 6000.0,
+        material: 0,
+        phase: 0,
+        seed: 5,
+        initial_speed: 0.05,
+    };
+    let p = insert_lattice(&spec, &c).unwrap();
+    let cfg = DemConfig {
+        threads: Some(threads),
+        resort_every: 2,
+        ..Default::default()
+    };
+    DemSystem::new(
+        p,
+        MaterialTable::new(vec![Material::paper_bulk()]).unwrap(),
+        c,
+        cfg,
+    )
+    .unwrap()
+}
+
+#[test]
+fn restart_is_bit_exact_for_1_and_2_threads() {
+    let mut straight = fresh(1);
+    straight.run(3000).unwrap();
+    let want = straight.state_hash();
+    for threads in [1, 2] {
+        let mut first = fresh(threads);
+        first.run(1500).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let bytes = checkpoint::seal(&[("dem", &first.save_state())]);
+        let path = checkpoint::save_rotating(dir.path(), first.step, &bytes, 2).unwrap();
+        drop(first);
+        let loaded = checkpoint::load_newest_valid(dir.path()).unwrap();
+        assert_eq!(loaded.path, path);
+        let mut resumed = fresh(threads);
+        resumed
+            .load_state(checkpoint::section(&loaded.sections, "dem").unwrap())
+            .unwrap();
+        resumed.run(1500).unwrap();
+        assert_eq!(resumed.step, 3000);
+        assert_eq!(
+            resumed.state_hash(),
+            want,
+            "{threads} thread(s): resumed state differs"
+        );
+    }
+}
+
+#[test]
+fn damaged_newest_checkpoint_falls_back_to_the_older_one() {
+    let mut sys = fresh(1);
+    let dir = tempfile::tempdir().unwrap();
+    sys.run(100).unwrap();
+    let older = checkpoint::save_rotating(
+        dir.path(),
+        sys.step,
+        &checkpoint::seal(&[("dem", &sys.save_state())]),
+        2,
+    )
+    .unwrap();
+    sys.run(100).unwrap();
+    let newer = checkpoint::save_rotating(
+        dir.path(),
+        sys.step,
+        &checkpoint::seal(&[("dem", &sys.save_state())]),
+        2,
+    )
+    .unwrap();
+    sys.run(100).unwrap();
+    let newest = checkpoint::save_rotating(
+        dir.path(),
+        sys.step,
+        &checkpoint::seal(&[("dem", &sys.save_state())]),
+        2,
+    )
+    .unwrap();
+    assert!(!older.exists(), "only the newest two are kept");
+    // flip one byte in the newest
+    let mut b = std::fs::read(&newest).unwrap();
+    let k = b.len() / 2;
+    b[k] ^= 0xff;
+    std::fs::write(&newest, &b).unwrap();
+    let loaded = checkpoint::load_newest_valid(dir.path()).unwrap();
+    assert_eq!(loaded.path, newer);
+    assert_eq!(loaded.skipped.len(), 1);
+    assert!(
+        loaded.skipped[0].contains("checksum"),
+        "{:?}",
+        loaded.skipped
+    );
+    // truncated and foreign files are refused with clear errors
+    let t = checkpoint::unseal("t", &b[..b.len() - 10]).unwrap_err();
+    assert!(matches!(t, CheckpointError::Truncated(_)), "{t}");
+    let f = checkpoint::unseal("f", b"hello world, not a checkpoint").unwrap_err();
+    assert!(matches!(f, CheckpointError::Foreign(_)), "{f}");
+    // a checkpoint of another case is refused
+    let mut other = DemSystem::new(
+        {
+            let mut p = granbub_dem::particles::Particles::new();
+            p.push([0.01, 0.01, 0.004], 0.58e-3, 6000.0, 0, 0);
+            p
+        },
+        MaterialTable::new(vec![Material::paper_bulk()]).unwrap(),
+        BoxContainer::open_top(0.02, 0.05, 0.008, 0),
+        DemConfig::default(),
+    )
+    .unwrap();
+    let e = other
+        .load_state(checkpoint::section(&loaded.sections, "dem").unwrap())
+        .unwrap_err();
+    assert!(e.to_string().contains("particles"), "{e}");
+}
