@@ -1,0 +1,1005 @@
+//! Case files (TOML): everything a cluster run depends on, with the paper's section 2 setup as
+//! the default of every field.
+//!
+//! A case file is merged over its `base` case (`paper` unless it says `base = "demo"`), so a
+//! file may give only what it changes. Unknown keys are rejected with the nearest valid name,
+//! values are type-checked against the schema and range-checked with the key path:
+//! `cluster.d_star = -1: must be > 0`. `--set key=value` overrides any field the same way.
+//!
+//! Alternatives (giving one removes the other): `cluster.d_star` ↔ `cluster.diameter`,
+//! `cluster.drho_star` ↔ `cluster.density`, `time.rayleigh_fraction` ↔ `time.dt`.
+
+use granbub_dem::distribution::SizeDistribution;
+use granbub_dem::material::Material;
+use granbub_dem::timestep::{rayleigh_time, MAX_RAYLEIGH_FRACTION};
+use granbub_model::{BedProperties, ModelInputs, RegimeMap};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A case error: names the key path (or the file) and says what is allowed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CaseError(pub String);
+
+impl fmt::Display for CaseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for CaseError {}
+
+fn bad(key: &str, value: impl fmt::Display, rule: &str) -> CaseError {
+    CaseError(format!("{key} = {value}: {rule}"))
+}
+
+/// The built-in cases.
+pub const BUILTIN: [&str; 2] = ["paper", "demo"];
+
+/// A complete case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Case name (used in outputs).
+    pub name: String,
+    /// The built-in case this one was merged over (`paper` or `demo`).
+    pub base: String,
+    /// Seed of the bed lattice, the sizes and the cluster insertion.
+    pub seed: u64,
+    pub geometry: Geometry,
+    pub bulk: BulkPhase,
+    pub cluster: Cluster,
+    pub material: MaterialSpec,
+    pub gas: GasSpec,
+    pub vibration: VibrationSpec,
+    pub time: TimeSpec,
+    pub output: OutputSpec,
+    pub stop: StopSpec,
+    pub model: ModelSpec,
+}
+
+/// The box (axes: x = width, y = vertical, z = depth).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// Bed width W \[m\] (paper 0.2).
+    pub width: f64,
+    /// Bed depth T \[m\] (paper 0.01).
+    pub depth: f64,
+    /// Fill height H of the bulk bed \[m\] (paper 0.25).
+    pub fill_height: f64,
+    /// Box height above H (freeboard) \[m\]; H + freeboard must be whole gas cells.
+    pub freeboard: f64,
+}
+
+/// The bulk phase.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BulkPhase {
+    /// Mean diameter d_b \[m\] (paper 1.16e-3).
+    pub diameter: f64,
+    /// Density ρ_b \[kg/m³\] (paper 6000).
+    pub density: f64,
+    /// Size classes \[d/d_mean, mass fraction\] (paper: 60 % d, 20 % 0.9 d, 20 % 1.1 d by mass).
+    pub size_classes: Vec<[f64; 2]>,
+}
+
+/// Cluster shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClusterShape {
+    /// Square cuboid W_c × W_c × T (paper section 2).
+    Square,
+}
+
+/// The cluster: a cuboid of other particles inserted into the bulk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cluster {
+    pub shape: ClusterShape,
+    /// Width W_c \[m\] (paper 0.03), centred in x.
+    pub width: f64,
+    /// Height of the cuboid's lower edge above the bottom \[m\] (paper 0.03).
+    pub bottom_offset: f64,
+    /// d* = d_c/d_b (or give `diameter`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d_star: Option<f64>,
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g) (or give `density`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drho_star: Option<f64>,
+    /// Mean diameter d_c \[m\] (alternative to d_star).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter: Option<f64>,
+    /// Density ρ_c \[kg/m³\] (alternative to drho_star).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// Size classes \[d/d_mean, mass fraction\] (paper: same as the bulk).
+    pub size_classes: Vec<[f64; 2]>,
+}
+
+/// Contact material of all particles and walls (paper Table 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+    pub restitution: f64,
+    pub friction: f64,
+}
+
+/// Gas and gas grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GasSpec {
+    /// Couple the gas (false: DEM only, drag zero; marked `"gas": false` in summary.json).
+    pub enabled: bool,
+    /// Superficial inlet velocity U \[m/s\] (paper 1.13).
+    pub inlet_velocity: f64,
+    /// ρ_g \[kg/m³\] (1.2).
+    pub density: f64,
+    /// ν \[m²/s\] (1.5e-5).
+    pub viscosity: f64,
+    /// g \[m/s²\] (9.81).
+    pub gravity: f64,
+    /// Gas cell edge \[m\] (5 mm cubes).
+    pub cell_size: f64,
+    /// Coupling interval: DEM steps per gas step.
+    pub dem_steps_per_gas_step: u64,
+}
+
+/// Vertical vibration of the box y_box = A sin(2π f t).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VibrationSpec {
+    /// A \[m\] (1e-3).
+    pub amplitude: f64,
+    /// f \[Hz\] (10).
+    pub frequency: f64,
+}
+
+/// Time stepping.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// dt as a fraction of the smallest Rayleigh time (or give `dt`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rayleigh_fraction: Option<f64>,
+    /// Fixed DEM time step \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// Simulated time of the cluster run \[s\].
+    pub end_time: f64,
+}
+
+/// Output intervals.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Interval of the particle and gas VTK frames \[s\] (0: none).
+    pub vtk_interval: f64,
+    /// Interval of the cluster metrics (cluster.csv) \[s\].
+    pub metrics_interval: f64,
+    /// Interval of the time-strip snapshots \[s\].
+    pub strip_interval: f64,
+}
+
+/// When a run stops before `time.end_time`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopSpec {
+    /// Stop when the cluster centroid is within `surface_distance` W_c of the bed surface.
+    pub at_surface: bool,
+    pub surface_distance: f64,
+    /// Stop when the cluster's 5 % height quantile is within `bottom_distance` d_c of the bottom.
+    pub at_bottom: bool,
+    pub bottom_distance: f64,
+    /// No stop before this time \[s\].
+    pub min_time: f64,
+}
+
+/// Inputs of the analytic model (kept apart from the simulation's U, physics.md §1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// Re_b of the model (paper's maps: 88.75 = Re_mf,b).
+    pub re_b: f64,
+    /// Ar_b (3.402e5).
+    pub ar_b: f64,
+    /// ε (0.4).
+    pub eps: f64,
+}
+
+const PAPER_CLASSES: [[f64; 2]; 3] = [[1.0, 0.6], [0.9, 0.2], [1.1, 0.2]];
+
+impl Case {
+    /// The paper's section 2 setup; cluster of Fig. 1b (d_c = 1.45 mm, ρ_c = 3000 kg/m³).
+    pub fn paper() -> Self {
+        let inputs = ModelInputs::paper();
+        Case {
+            name: "paper".into(),
+            base: "paper".into(),
+            seed: 1,
+            geometry: Geometry {
+                width: 0.2,
+                depth: 0.01,
+                fill_height: 0.25,
+                freeboard: 0.05,
+            },
+            bulk: BulkPhase {
+                diameter: 1.16e-3,
+                density: 6000.0,
+                size_classes: PAPER_CLASSES.to_vec(),
+            },
+            cluster: Cluster {
+                shape: ClusterShape::Square,
+                width: 0.03,
+                bottom_offset: 0.03,
+                d_star: None,
+                drho_star: None,
+                diameter: Some(1.45e-3),
+                density: Some(3000.0),
+                size_classes: PAPER_CLASSES.to_vec(),
+            },
+            material: MaterialSpec {
+                youngs_modulus: 5.0e6,
+                poisson_ratio: 0.45,
+                restitution: 0.3,
+                friction: 0.15,
+            },
+            gas: GasSpec {
+                enabled: true,
+                inlet_velocity: 1.13,
+                density: 1.2,
+                viscosity: 1.5e-5,
+                gravity: 9.81,
+                cell_size: 0.005,
+                dem_steps_per_gas_step: 30,
+            },
+            vibration: VibrationSpec {
+                amplitude: 1e-3,
+                frequency: 10.0,
+            },
+            time: TimeSpec {
+                rayleigh_fraction: Some(0.15),
+                dt: None,
+                end_time: 8.0,
+            },
+            output: OutputSpec {
+                vtk_interval: 0.1,
+                metrics_interval: 0.01,
+                strip_interval: 0.5,
+            },
+            stop: StopSpec {
+                at_surface: true,
+                surface_distance: 0.5,
+                at_bottom: true,
+                bottom_distance: 2.0,
+                min_time: 0.2,
+            },
+            model: ModelSpec {
+                re_b: inputs.re_b(),
+                ar_b: inputs.ar_b(),
+                eps: inputs.eps(),
+            },
+        }
+    }
+
+    /// The demo: a reduced bed (W = 80 mm, H = 80 mm, T = 10 mm, W_c = 20 mm so W* = 0.25,
+    /// lower edge 15 mm above the bottom) with the Fig. 5a rising bubble (d* = 1.75,
+    /// Δρ* = 0.5); about 4.8e4 particles, a rise of ~45 mm.
+    pub fn demo() -> Self {
+        let mut c = Case::paper();
+        c.name = "demo".into();
+        c.base = "demo".into();
+        c.geometry.width = 0.08;
+        c.geometry.fill_height = 0.08;
+        c.geometry.freeboard = 0.02;
+        c.cluster.width = 0.02;
+        c.cluster.bottom_offset = 0.015;
+        c.cluster.diameter = None;
+        c.cluster.density = None;
+        c.cluster.d_star = Some(1.75);
+        c.cluster.drho_star = Some(0.5);
+        c.time.end_time = 2.0;
+        c.output.vtk_interval = 0.1;
+        c.output.strip_interval = 0.25;
+        c.stop.min_time = 0.1;
+        c
+    }
+
+    /// A built-in case by name.
+    pub fn builtin(name: &str) -> Result<Self, CaseError> {
+        match name {
+            "paper" => Ok(Self::paper()),
+            "demo" => Ok(Self::demo()),
+            other => Err(CaseError(format!(
+                "unknown case `{other}`{}: built-in cases are {}",
+                suggest(other, &BUILTIN),
+                BUILTIN.join(", ")
+            ))),
+        }
+    }
+
+    /// Parses a case file (merged over its base), applies `--set` overrides, validates.
+    pub fn from_toml_str(text: &str, sets: &[String]) -> Result<Self, CaseError> {
+        let user: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| CaseError(format!("case file: {}", one_line(&e))))?;
+        check_keys(&user, &schema(), "")?;
+        let base = match user.get("base") {
+            Some(toml::Value::String(b)) => b.clone(),
+            _ => "paper".into(),
+        };
+        let mut table =
+            to_table(&Self::builtin(&base).map_err(|e| CaseError(format!("base: {e}")))?);
+        merge(&mut table, user, "");
+        Self::from_table(table, sets)
+    }
+
+    /// A built-in case with `--set` overrides, validated.
+    pub fn builtin_with(name: &str, sets: &[String]) -> Result<Self, CaseError> {
+        Self::from_table(to_table(&Self::builtin(name)?), sets)
+    }
+
+    fn from_table(mut table: toml::Table, sets: &[String]) -> Result<Self, CaseError> {
+        for s in sets {
+            apply_set(&mut table, s)?;
+        }
+        let case: Case = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| CaseError(one_line(&e)))?;
+        case.validate()?;
+        Ok(case)
+    }
+
+    /// The fully resolved case as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a case always serialises")
+    }
+
+    /// Checks every value's range; errors name the key path, the value and the allowed range.
+    pub fn validate(&self) -> Result<(), CaseError> {
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(k, v, "must be > 0"))
+            }
+        };
+        let g = &self.geometry;
+        pos("geometry.width", g.width)?;
+        pos("geometry.depth", g.depth)?;
+        pos("geometry.fill_height", g.fill_height)?;
+        pos("geometry.freeboard", g.freeboard)?;
+        pos("bulk.diameter", self.bulk.diameter)?;
+        pos("bulk.density", self.bulk.density)?;
+        classes("bulk.size_classes", &self.bulk.size_classes)?;
+        classes("cluster.size_classes", &self.cluster.size_classes)?;
+        let c = &self.cluster;
+        pos("cluster.width", c.width)?;
+        if !(c.bottom_offset.is_finite() && c.bottom_offset >= 0.0) {
+            return Err(bad(
+                "cluster.bottom_offset",
+                c.bottom_offset,
+                "must be >= 0",
+            ));
+        }
+        match (c.d_star, c.diameter) {
+            (Some(d), None) => pos("cluster.d_star", d)?,
+            (None, Some(d)) => pos("cluster.diameter", d)?,
+            (Some(_), Some(_)) => {
+                return Err(CaseError(
+                    "cluster.d_star and cluster.diameter: give one, not both".into(),
+                ))
+            }
+            (None, None) => {
+                return Err(CaseError(
+                    "cluster.d_star (or cluster.diameter): missing".into(),
+                ))
+            }
+        }
+        match (c.drho_star, c.density) {
+            (Some(d), None) => pos("cluster.drho_star", d)?,
+            (None, Some(d)) => {
+                if !(d.is_finite() && d > self.gas.density) {
+                    return Err(bad("cluster.density", d, "must be > gas.density"));
+                }
+            }
+            (Some(_), Some(_)) => {
+                return Err(CaseError(
+                    "cluster.drho_star and cluster.density: give one, not both".into(),
+                ))
+            }
+            (None, None) => {
+                return Err(CaseError(
+                    "cluster.drho_star (or cluster.density): missing".into(),
+                ))
+            }
+        }
+        if c.width >= g.width {
+            return Err(bad("cluster.width", c.width, "must be < geometry.width"));
+        }
+        if c.bottom_offset + c.width >= g.fill_height {
+            return Err(bad(
+                "cluster.bottom_offset",
+                c.bottom_offset,
+                "cluster.bottom_offset + cluster.width must be < geometry.fill_height",
+            ));
+        }
+        let m = &self.material;
+        pos("material.youngs_modulus", m.youngs_modulus)?;
+        if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+            return Err(bad(
+                "material.poisson_ratio",
+                m.poisson_ratio,
+                "must be in (-1, 0.5)",
+            ));
+        }
+        if !(m.restitution > 0.0 && m.restitution <= 1.0) {
+            return Err(bad(
+                "material.restitution",
+                m.restitution,
+                "must be in (0, 1]",
+            ));
+        }
+        if !(m.friction.is_finite() && m.friction >= 0.0) {
+            return Err(bad("material.friction", m.friction, "must be >= 0"));
+        }
+        let gs = &self.gas;
+        if !(gs.inlet_velocity.is_finite() && gs.inlet_velocity >= 0.0) {
+            return Err(bad(
+                "gas.inlet_velocity",
+                gs.inlet_velocity,
+                "must be >= 0 m/s",
+            ));
+        }
+        pos("gas.density", gs.density)?;
+        pos("gas.viscosity", gs.viscosity)?;
+        pos("gas.gravity", gs.gravity)?;
+        pos("gas.cell_size", gs.cell_size)?;
+        if gs.dem_steps_per_gas_step == 0 {
+            return Err(bad("gas.dem_steps_per_gas_step", 0, "must be >= 1"));
+        }
+        if gs.density >= self.bulk.density {
+            return Err(bad("gas.density", gs.density, "must be < bulk.density"));
+        }
+        if gs.enabled {
+            let h = gs.cell_size;
+            for (k, ext) in [
+                ("geometry.width", g.width),
+                ("geometry.depth", g.depth),
+                (
+                    "geometry.fill_height + geometry.freeboard",
+                    g.fill_height + g.freeboard,
+                ),
+            ] {
+                let r = ext / h;
+                if (r - r.round()).abs() > 1e-6 || r.round() < 2.0 {
+                    return Err(bad(
+                        k,
+                        ext,
+                        &format!("must be a whole number >= 2 of gas cells (gas.cell_size = {h})"),
+                    ));
+                }
+            }
+        }
+        let v = &self.vibration;
+        if !(v.amplitude.is_finite() && v.amplitude >= 0.0) {
+            return Err(bad("vibration.amplitude", v.amplitude, "must be >= 0 m"));
+        }
+        if !(v.frequency.is_finite() && v.frequency >= 0.0) {
+            return Err(bad("vibration.frequency", v.frequency, "must be >= 0 Hz"));
+        }
+        let t = &self.time;
+        match (t.rayleigh_fraction, t.dt) {
+            (Some(f), None) => {
+                if !(f > 0.0 && f <= MAX_RAYLEIGH_FRACTION) {
+                    return Err(bad(
+                        "time.rayleigh_fraction",
+                        f,
+                        &format!("must be in (0, {MAX_RAYLEIGH_FRACTION}] (default 0.15)"),
+                    ));
+                }
+            }
+            (None, Some(dt)) => {
+                pos("time.dt", dt)?;
+                let tr = self.smallest_rayleigh_time();
+                if dt > MAX_RAYLEIGH_FRACTION * tr {
+                    return Err(bad(
+                        "time.dt",
+                        dt,
+                        &format!(
+                            "must be <= 0.3 T_R = {:.4e} s (smallest Rayleigh time {tr:.4e} s)",
+                            MAX_RAYLEIGH_FRACTION * tr
+                        ),
+                    ));
+                }
+            }
+            (Some(_), Some(_)) => {
+                return Err(CaseError(
+                    "time.rayleigh_fraction and time.dt: give one, not both".into(),
+                ))
+            }
+            (None, None) => {
+                return Err(CaseError(
+                    "time.rayleigh_fraction (or time.dt): missing".into(),
+                ))
+            }
+        }
+        pos("time.end_time", t.end_time)?;
+        let o = &self.output;
+        if !(o.vtk_interval.is_finite() && o.vtk_interval >= 0.0) {
+            return Err(bad(
+                "output.vtk_interval",
+                o.vtk_interval,
+                "must be >= 0 s (0: no VTK)",
+            ));
+        }
+        pos("output.metrics_interval", o.metrics_interval)?;
+        pos("output.strip_interval", o.strip_interval)?;
+        let s = &self.stop;
+        pos("stop.surface_distance", s.surface_distance)?;
+        pos("stop.bottom_distance", s.bottom_distance)?;
+        if !(s.min_time.is_finite() && s.min_time >= 0.0) {
+            return Err(bad("stop.min_time", s.min_time, "must be >= 0 s"));
+        }
+        pos("model.re_b", self.model.re_b)?;
+        pos("model.ar_b", self.model.ar_b)?;
+        if !(self.model.eps > 0.0 && self.model.eps < 1.0) {
+            return Err(bad("model.eps", self.model.eps, "must be in (0, 1)"));
+        }
+        self.model_inputs()
+            .map_err(|e| CaseError(format!("model: {e}")))?;
+        Ok(())
+    }
+
+    /// d_c \[m\].
+    pub fn cluster_diameter(&self) -> f64 {
+        self.cluster
+            .diameter
+            .unwrap_or_else(|| self.cluster.d_star.unwrap_or(1.0) * self.bulk.diameter)
+    }
+    /// ρ_c \[kg/m³\] = ρ_g + Δρ* (ρ_b − ρ_g).
+    pub fn cluster_density(&self) -> f64 {
+        let rg = self.gas.density;
+        self.cluster.density.unwrap_or_else(|| {
+            rg + self.cluster.drho_star.unwrap_or(1.0) * (self.bulk.density - rg)
+        })
+    }
+    /// d* = d_c / d_b.
+    pub fn d_star(&self) -> f64 {
+        self.cluster_diameter() / self.bulk.diameter
+    }
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
+    pub fn drho_star(&self) -> f64 {
+        let rg = self.gas.density;
+        (self.cluster_density() - rg) / (self.bulk.density - rg)
+    }
+    /// W* = W_c / W.
+    pub fn w_star(&self) -> f64 {
+        self.cluster.width / self.geometry.width
+    }
+    /// Bulk size distribution (absolute diameters).
+    pub fn bulk_distribution(&self) -> SizeDistribution {
+        distribution(self.bulk.diameter, &self.bulk.size_classes)
+    }
+    /// Cluster size distribution (absolute diameters).
+    pub fn cluster_distribution(&self) -> SizeDistribution {
+        distribution(self.cluster_diameter(), &self.cluster.size_classes)
+    }
+    /// Contact material with density ρ.
+    pub fn material(&self, density: f64) -> Material {
+        Material {
+            youngs_modulus: self.material.youngs_modulus,
+            poisson_ratio: self.material.poisson_ratio,
+            restitution: self.material.restitution,
+            friction: self.material.friction,
+            density,
+        }
+    }
+    /// Smallest Rayleigh time over both phases' smallest particles (physics.md §3).
+    pub fn smallest_rayleigh_time(&self) -> f64 {
+        let tb = rayleigh_time(
+            0.5 * self.bulk_distribution().min_diameter(),
+            &self.material(self.bulk.density),
+        );
+        let tc = rayleigh_time(
+            0.5 * self.cluster_distribution().min_diameter(),
+            &self.material(self.cluster_density()),
+        );
+        tb.min(tc)
+    }
+    /// The DEM time step \[s\].
+    pub fn dt(&self) -> f64 {
+        match (self.time.dt, self.time.rayleigh_fraction) {
+            (Some(dt), _) => dt,
+            (None, Some(f)) => f * self.smallest_rayleigh_time(),
+            (None, None) => 0.15 * self.smallest_rayleigh_time(),
+        }
+    }
+    /// The analytic model's inputs.
+    pub fn model_inputs(&self) -> Result<ModelInputs, granbub_model::ModelError> {
+        ModelInputs::new(self.model.re_b, self.model.ar_b, self.model.eps)
+    }
+    /// The bulk as the model's dimensional bed.
+    pub fn bed_properties(&self) -> BedProperties {
+        BedProperties {
+            d_b: self.bulk.diameter,
+            rho_b: self.bulk.density,
+            rho_g: self.gas.density,
+            nu: self.gas.viscosity,
+            g: self.gas.gravity,
+        }
+    }
+    /// Derived numbers shown by `granbub check`.
+    pub fn derived(&self) -> Derived {
+        let g = &self.geometry;
+        let bd = self.bulk_distribution();
+        let cd = self.cluster_distribution();
+        let phi = crate::prepare::BED_SOLID_FRACTION;
+        let vc = self.cluster.width * self.cluster.width * g.depth;
+        let bulk_total = (phi * g.width * g.depth * g.fill_height / bd.mean_volume()).round();
+        let removed = (phi * vc / bd.mean_volume()).round();
+        let cluster = (phi * vc / cd.mean_volume()).round() as usize;
+        let bulk = (bulk_total - removed).max(0.0) as usize;
+        let particles = bulk + cluster;
+        let tr = self.smallest_rayleigh_time();
+        let dt = self.dt();
+        let bed = self.bed_properties();
+        let u_mf = bed.u_mf(self.model.eps);
+        let h = self.gas.cell_size;
+        let cells = [g.width / h, (g.fill_height + g.freeboard) / h, g.depth / h]
+            .map(|r| r.round() as usize);
+        let steps = (self.time.end_time / dt).ceil();
+        let particle_steps = particles as f64 * steps;
+        let inputs = self.model_inputs().unwrap_or_default();
+        let model = RegimeMap::new(inputs, self.w_star().min(0.999), None)
+            .ok()
+            .and_then(|m| m.classify(self.d_star(), self.drho_star()).ok())
+            .map(|r| r.name().to_string());
+        let u_c_model = inputs
+            .gas_shift(self.d_star(), self.w_star())
+            .ok()
+            .map(|g| g.u_c_star);
+        Derived {
+            particles,
+            particles_bulk: bulk,
+            particles_cluster: cluster,
+            rayleigh_time: tr,
+            dt,
+            dt_over_rayleigh: dt / tr,
+            u_mf_b: u_mf,
+            u_over_umf: self.gas.inlet_velocity / u_mf,
+            re_b_sim: bed.reynolds(self.gas.inlet_velocity),
+            re_b_model: self.model.re_b,
+            ar_b_sim: bed.archimedes(),
+            ar_b_model: self.model.ar_b,
+            w_star: self.w_star(),
+            d_star: self.d_star(),
+            drho_star: self.drho_star(),
+            d_c: self.cluster_diameter(),
+            rho_c: self.cluster_density(),
+            d_c_over_w_c: self.cluster_diameter() / self.cluster.width,
+            gamma: self.vibration.amplitude
+                * (2.0 * std::f64::consts::PI * self.vibration.frequency).powi(2)
+                / self.gas.gravity,
+            cells: cells[0] * cells[1] * cells[2],
+            cells_xyz: cells,
+            steps: steps as u64,
+            particle_steps,
+            estimated_wall_seconds: particle_steps / BENCHMARK_PARTICLE_STEPS_PER_SECOND,
+            u_c_star_model: u_c_model,
+            analytic_regime: model,
+            validity_warning: granbub_model::validity_warning(self.d_star()).map(|w| w.to_string()),
+        }
+    }
+}
+
+/// Measured DEM throughput on 2 cores (`granbub bench dem`), used for wall-time estimates.
+pub const BENCHMARK_PARTICLE_STEPS_PER_SECOND: f64 = 1.0e7;
+
+/// Numbers derived from a case without running it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Derived {
+    pub particles: usize,
+    pub particles_bulk: usize,
+    pub particles_cluster: usize,
+    /// Smallest Rayleigh time T_R \[s\].
+    pub rayleigh_time: f64,
+    pub dt: f64,
+    pub dt_over_rayleigh: f64,
+    /// Ergun U_mf,b at the model's ε \[m/s\].
+    pub u_mf_b: f64,
+    pub u_over_umf: f64,
+    /// Re_b = U d_b/ν of the simulation's U.
+    pub re_b_sim: f64,
+    /// Re_b of the model inputs.
+    pub re_b_model: f64,
+    pub ar_b_sim: f64,
+    pub ar_b_model: f64,
+    pub w_star: f64,
+    pub d_star: f64,
+    pub drho_star: f64,
+    pub d_c: f64,
+    pub rho_c: f64,
+    pub d_c_over_w_c: f64,
+    /// Γ = A (2π f)²/g.
+    pub gamma: f64,
+    pub cells: usize,
+    pub cells_xyz: [usize; 3],
+    pub steps: u64,
+    pub particle_steps: f64,
+    /// At [`BENCHMARK_PARTICLE_STEPS_PER_SECOND`] (DEM alone; the gas adds to it).
+    pub estimated_wall_seconds: f64,
+    pub u_c_star_model: Option<f64>,
+    pub analytic_regime: Option<String>,
+    pub validity_warning: Option<String>,
+}
+
+fn distribution(d: f64, classes: &[[f64; 2]]) -> SizeDistribution {
+    SizeDistribution {
+        classes: classes.iter().map(|c| (c[0] * d, c[1])).collect(),
+    }
+}
+
+fn classes(key: &str, c: &[[f64; 2]]) -> Result<(), CaseError> {
+    if c.is_empty() {
+        return Err(bad(
+            key,
+            "[]",
+            "needs at least one [d/d_mean, mass fraction] class",
+        ));
+    }
+    let mut sum = 0.0;
+    for (k, cl) in c.iter().enumerate() {
+        if !(cl[0].is_finite() && cl[0] > 0.0) {
+            return Err(bad(
+                &format!("{key}[{k}][0]"),
+                cl[0],
+                "relative diameter must be > 0",
+            ));
+        }
+        if !(cl[1].is_finite() && cl[1] > 0.0) {
+            return Err(bad(
+                &format!("{key}[{k}][1]"),
+                cl[1],
+                "mass fraction must be > 0",
+            ));
+        }
+        sum += cl[1];
+    }
+    if (sum - 1.0).abs() > 1e-6 {
+        return Err(bad(
+            key,
+            format!("{c:?}"),
+            &format!("mass fractions sum to {sum}, must sum to 1"),
+        ));
+    }
+    Ok(())
+}
+
+fn one_line(e: &toml::de::Error) -> String {
+    e.message().replace('\n', " ")
+}
+
+fn to_table(c: &Case) -> toml::Table {
+    toml::Table::try_from(c).expect("a case always serialises")
+}
+
+/// The schema: the paper case with every optional field present.
+fn schema() -> toml::Table {
+    let mut c = Case::paper();
+    c.cluster.d_star = Some(1.0);
+    c.cluster.drho_star = Some(1.0);
+    c.time.dt = Some(1e-5);
+    to_table(&c)
+}
+
+/// Alternative keys: setting one removes the other.
+const ALTERNATIVES: [(&str, &str); 3] = [
+    ("cluster.d_star", "cluster.diameter"),
+    ("cluster.drho_star", "cluster.density"),
+    ("time.rayleigh_fraction", "time.dt"),
+];
+
+fn alternative_of(path: &str) -> Option<&'static str> {
+    ALTERNATIVES.iter().find_map(|&(a, b)| {
+        if a == path {
+            Some(b)
+        } else if b == path {
+            Some(a)
+        } else {
+            None
+        }
+    })
+}
+
+fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_string()
+    } else {
+        format!("{prefix}.{key}")
+    }
+}
+
+/// Checks that every key of `user` exists in `schema` (nearest name suggested) with the right type.
+fn check_keys(user: &toml::Table, schema: &toml::Table, prefix: &str) -> Result<(), CaseError> {
+    for (k, v) in user {
+        let path = join(prefix, k);
+        let Some(s) = schema.get(k) else {
+            let names: Vec<&str> = schema.keys().map(|s| s.as_str()).collect();
+            return Err(CaseError(format!(
+                "{path}: unknown key{}; valid keys here: {}",
+                suggest(k, &names),
+                names.join(", ")
+            )));
+        };
+        match (s, v) {
+            (toml::Value::Table(st), toml::Value::Table(ut)) => check_keys(ut, st, &path)?,
+            _ => check_type(&path, s, v)?,
+        }
+    }
+    Ok(())
+}
+
+fn type_name(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::String(_) => "a string",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Float(_) => "a number",
+        toml::Value::Boolean(_) => "true or false",
+        toml::Value::Datetime(_) => "a date",
+        toml::Value::Array(_) => "an array",
+        toml::Value::Table(_) => "a table",
+    }
+}
+
+fn check_type(path: &str, schema: &toml::Value, v: &toml::Value) -> Result<(), CaseError> {
+    use toml::Value as V;
+    let ok = matches!(
+        (schema, v),
+        (V::String(_), V::String(_))
+            | (V::Integer(_), V::Integer(_))
+            | (V::Float(_), V::Float(_) | V::Integer(_))
+            | (V::Boolean(_), V::Boolean(_))
+            | (V::Array(_), V::Array(_))
+    );
+    if ok {
+        Ok(())
+    } else {
+        Err(CaseError(format!(
+            "{path} = {v}: expected {}, got {}",
+            type_name(schema),
+            type_name(v)
+        )))
+    }
+}
+
+/// Deep merge of `user` into `base`; an alternative key removes its partner.
+fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str) {
+    for (k, v) in user {
+        let path = join(prefix, &k);
+        if let Some(alt) = alternative_of(&path) {
+            let alt_key = alt.rsplit('.').next().unwrap_or(alt);
+            base.remove(alt_key);
+        }
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(bt)), toml::Value::Table(ut)) => merge(bt, ut, &path),
+            (_, v) => {
+                base.insert(k, coerce(v, &path));
+            }
+        }
+    }
+}
+
+/// Integers where the schema wants a float become floats.
+fn coerce(v: toml::Value, path: &str) -> toml::Value {
+    let sch = schema();
+    let mut cur: Option<&toml::Value> = None;
+    let mut t = &sch;
+    for part in path.split('.') {
+        cur = t.get(part);
+        if let Some(toml::Value::Table(tt)) = cur {
+            t = tt;
+        }
+    }
+    match (cur, v) {
+        (Some(toml::Value::Float(_)), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+        (_, v) => v,
+    }
+}
+
+/// Applies one `--set key.path=value` override.
+pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
+    let (path, raw) = set.split_once('=').ok_or_else(|| {
+        CaseError(format!(
+            "--set {set}: expected key=value, e.g. --set cluster.d_star=2"
+        ))
+    })?;
+    let path = path.trim();
+    let raw = raw.trim();
+    let sch = schema();
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut s = &sch;
+    for (i, part) in parts.iter().enumerate() {
+        let here = parts[..i].join(".");
+        let Some(v) = s.get(*part) else {
+            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
+            return Err(CaseError(format!(
+                "--set {path}: unknown key `{}`{}; valid keys{}: {}",
+                join(&here, part),
+                suggest(part, &names),
+                if here.is_empty() {
+                    String::new()
+                } else {
+                    format!(" in {here}")
+                },
+                names.join(", ")
+            )));
+        };
+        match v {
+            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
+            toml::Value::Table(_) => {
+                return Err(CaseError(format!(
+                    "--set {path}: `{path}` is a table; set one of its keys, e.g. {path}.{}",
+                    v.as_table()
+                        .and_then(|t| t.keys().next())
+                        .map(|s| s.as_str())
+                        .unwrap_or("key")
+                )))
+            }
+            _ if i + 1 < parts.len() => {
+                return Err(CaseError(format!(
+                    "--set {path}: `{}` is a value, not a table",
+                    join(&here, part)
+                )))
+            }
+            _ => {}
+        }
+    }
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.into()),
+    };
+    let mut leaf_schema = &sch;
+    for part in &parts[..parts.len() - 1] {
+        leaf_schema = leaf_schema[*part].as_table().expect("checked above");
+    }
+    let last = parts[parts.len() - 1];
+    check_type(path, &leaf_schema[last], &value)
+        .map_err(|e| CaseError(format!("--set {}: {}", set, e.0)))?;
+    // Build a nested table and merge it.
+    let mut nested = toml::Table::new();
+    nested.insert(last.to_string(), value);
+    for part in parts[..parts.len() - 1].iter().rev() {
+        let mut t = toml::Table::new();
+        t.insert(part.to_string(), toml::Value::Table(nested));
+        nested = t;
+    }
+    merge(table, nested, "");
+    Ok(())
+}
+
+/// " (did you mean `x`?)" for the nearest name within edit distance 3, else "".
+pub fn suggest(word: &str, names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| (levenshtein(word, n), *n))
+        .filter(|(d, n)| *d <= 3.max(n.len() / 3))
+        .min()
+        .map(|(_, n)| format!(" (did you mean `{n}`?)"))
+        .unwrap_or_default()
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for i in 1..=a.len() {
+        let mut cur = vec![i; b.len() + 1];
+        for j in 1..=b.len() {
+            let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
+            cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}

@@ -1,0 +1,30 @@
+//! # granbub-sim — the paper's experiment end to end
+//!
+//! Metzger et al. (JFM 2022) sections 2 and 5: a cluster of particles (d_c, ρ_c, width W_c) in a
+//! vibrated, aerated bed of bulk particles, run with the DEM of `granbub-dem` coupled to the gas of
+//! `granbub-cfd`, tracked frame by frame, classified into the five regimes and drawn.
+//!
+//! Modules:
+//! - [`case`]: TOML case files (`paper`, `demo`), `--set` overrides, validation, derived numbers;
+//! - [`prepare`]: bulk bed filled to H and settled (cached on disk), cuboid cut out and filled
+//!   with cluster particles, relaxed;
+//! - [`contacts`]: sphere pairs within a gap, overlaps, connected groups;
+//! - [`analysis`]: cluster metrics per frame and `cluster.csv`;
+//! - [`classifier`]: regime from the metric history, with thresholds and a reason;
+//! - [`run`]: the run loop (gas coupling, vibration, stop conditions);
+//! - [`output`]: `case.toml`, VTK series, `cluster.csv`, `summary.json`, snapshots;
+//! - [`render`]: time strip, centroid height, U* profile, regime map.
+//!
+//! Axes: x = width, **y = vertical**, z = depth.
+
+#![allow(clippy::needless_range_loop)]
+
+pub mod analysis;
+pub mod case;
+pub mod classifier;
+pub mod contacts;
+pub mod output;
+pub mod prepare;
+pub mod run;
+
+pub use case::{Case, CaseError};

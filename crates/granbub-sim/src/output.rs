@@ -1,0 +1,180 @@
+//! Outputs of a run in its folder (all written atomically via `granbub_dem::io::atomic`):
+//! - `case.toml`: the fully resolved case;
+//! - `vtk/series.pvd` with `vtk/particles_NNNNNN.vtu` (and `vtk/gas_NNNNNN.vti` with gas);
+//! - `cluster.csv`: the cluster metrics per frame ([`crate::analysis`]);
+//! - `gas_profile.csv`: U* along the horizontal line through the cluster centre (Fig. 2d),
+//!   averaged over the first part of the run;
+//! - `strip/strip_NNN.bin`: the central 0.375 W cut-out at the strip times (for the time strip);
+//! - `summary.json`.
+
+use crate::analysis::{from_csv, FrameMetrics};
+use crate::case::Case;
+use crate::classifier::{classify, StopReason, Verdict};
+use granbub_dem::io::write_atomic_bytes;
+use serde::Serialize;
+use std::path::Path;
+
+/// File names.
+pub const CASE_FILE: &str = "case.toml";
+pub const CLUSTER_CSV: &str = "cluster.csv";
+pub const SUMMARY_JSON: &str = "summary.json";
+pub const PROFILE_CSV: &str = "gas_profile.csv";
+pub const STRIP_DIR: &str = "strip";
+pub const VTK_DIR: &str = "vtk";
+pub const PVD_FILE: &str = "series.pvd";
+
+/// Width of the time strip's central cut-out as a fraction of W (Figs. 1b, 5).
+pub const STRIP_FRACTION: f64 = 0.375;
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub case: String,
+    /// Whether the gas was coupled (false: DEM only, drag zero).
+    pub gas: bool,
+    pub regime: String,
+    pub confidence: String,
+    pub reason: String,
+    pub d_star: f64,
+    pub drho_star: f64,
+    pub w_star: f64,
+    /// Mean U* in the cluster over the first part of the run (null without gas).
+    pub u_c_star_sim: Option<f64>,
+    pub u_c_star_model: Option<f64>,
+    pub analytic_regime: Option<String>,
+    pub particles: usize,
+    pub particles_bulk: usize,
+    pub particles_cluster: usize,
+    pub dt: f64,
+    pub simulated_time: f64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub stop_reason: StopReason,
+    pub frames: usize,
+    pub prepare: crate::prepare::PrepareReport,
+}
+
+/// Writes a text file atomically.
+pub fn write_text(path: &Path, text: &str) -> std::io::Result<()> {
+    write_atomic_bytes(path, text.as_bytes())
+}
+
+/// A strip snapshot: the particles of the central cut-out at one time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    pub time: f64,
+    /// (x, y, r, phase) of each particle.
+    pub particles: Vec<(f32, f32, f32, u8)>,
+}
+
+/// Writes a snapshot (`GBSNAP01`, time, count, then x, y, r as f32 and the phase byte).
+pub fn write_snapshot(path: &Path, s: &Snapshot) -> std::io::Result<()> {
+    let mut b = Vec::with_capacity(24 + 13 * s.particles.len());
+    b.extend_from_slice(b"GBSNAP01");
+    b.extend_from_slice(&s.time.to_le_bytes());
+    b.extend_from_slice(&(s.particles.len() as u64).to_le_bytes());
+    for &(x, y, r, ph) in &s.particles {
+        b.extend_from_slice(&x.to_le_bytes());
+        b.extend_from_slice(&y.to_le_bytes());
+        b.extend_from_slice(&r.to_le_bytes());
+        b.push(ph);
+    }
+    write_atomic_bytes(path, &b)
+}
+
+/// Reads a snapshot written by [`write_snapshot`].
+pub fn read_snapshot(path: &Path) -> Result<Snapshot, String> {
+    let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if b.len() < 24 || &b[..8] != b"GBSNAP01" {
+        return Err(format!("{}: not a granbub snapshot", path.display()));
+    }
+    let time = f64::from_le_bytes(b[8..16].try_into().unwrap());
+    let n = u64::from_le_bytes(b[16..24].try_into().unwrap()) as usize;
+    if b.len() != 24 + 13 * n {
+        return Err(format!("{}: truncated snapshot", path.display()));
+    }
+    let f = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().unwrap());
+    let particles = (0..n)
+        .map(|k| {
+            let o = 24 + 13 * k;
+            (f(o), f(o + 4), f(o + 8), b[o + 12])
+        })
+        .collect();
+    Ok(Snapshot { time, particles })
+}
+
+/// The analysis of a finished run folder.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunAnalysis {
+    pub case: String,
+    pub frames: usize,
+    pub verdict: Verdict,
+    pub d_star: f64,
+    pub drho_star: f64,
+    pub w_star: f64,
+    pub u_c_star_sim: Option<f64>,
+    pub u_c_star_model: Option<f64>,
+    pub analytic_regime: Option<String>,
+    pub last: Option<FrameMetrics>,
+}
+
+/// Mean U_c* over the frames of the first part of the run: t in \[0.05 s, max(0.25 t_end, 0.1 s)\].
+pub fn u_c_star_first_part(frames: &[FrameMetrics], end_time: f64) -> Option<f64> {
+    let t1 = (0.25 * end_time).max(0.1);
+    let v: Vec<f64> = frames
+        .iter()
+        .filter(|f| f.time >= 0.05 && f.time <= t1 && f.u_c_star.is_finite())
+        .map(|f| f.u_c_star)
+        .collect();
+    if v.is_empty() {
+        None
+    } else {
+        Some(v.iter().sum::<f64>() / v.len() as f64)
+    }
+}
+
+/// Re-analyses a run folder: reads `case.toml`, `cluster.csv` and the stop reason of
+/// `summary.json` (end time if absent), classifies, and updates `summary.json` if it exists.
+pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
+    let case_text = std::fs::read_to_string(dir.join(CASE_FILE))
+        .map_err(|e| format!("{}: {e}", dir.join(CASE_FILE).display()))?;
+    let case = Case::from_toml_str(&case_text, &[]).map_err(|e| format!("case.toml: {e}"))?;
+    let csv = std::fs::read_to_string(dir.join(CLUSTER_CSV))
+        .map_err(|e| format!("{}: {e}", dir.join(CLUSTER_CSV).display()))?;
+    let frames = from_csv(&csv)?;
+    let summary_path = dir.join(SUMMARY_JSON);
+    let mut summary: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok());
+    let stop = match summary
+        .as_ref()
+        .and_then(|s| s.get("stop_reason"))
+        .and_then(|v| v.as_str())
+    {
+        Some("reached_surface") => StopReason::ReachedSurface,
+        Some("reached_bottom") => StopReason::ReachedBottom,
+        _ => StopReason::EndTime,
+    };
+    let verdict = classify(&frames, case.cluster.width, stop);
+    let d = case.derived();
+    let a = RunAnalysis {
+        case: case.name.clone(),
+        frames: frames.len(),
+        d_star: d.d_star,
+        drho_star: d.drho_star,
+        w_star: d.w_star,
+        u_c_star_sim: u_c_star_first_part(&frames, case.time.end_time),
+        u_c_star_model: d.u_c_star_model,
+        analytic_regime: d.analytic_regime.clone(),
+        last: frames.last().copied(),
+        verdict,
+    };
+    if let Some(s) = summary.as_mut().and_then(|s| s.as_object_mut()) {
+        s.insert("regime".into(), a.verdict.name().into());
+        s.insert("confidence".into(), a.verdict.confidence.into());
+        s.insert("reason".into(), a.verdict.reason.clone().into());
+        let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
+        write_text(&summary_path, &text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
+    }
+    Ok(a)
+}

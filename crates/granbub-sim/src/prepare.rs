@@ -1,0 +1,462 @@
+//! Bed preparation like the paper (section 2): the bulk bed is filled to H and settled
+//! (`granbub_dem::bed`); the cuboid W_c × W_c × T is cut out and filled with cluster particles at
+//! the packing of the bulk it replaces; the whole bed is relaxed until no cluster particle overlaps
+//! more than the bulk particles at the same depth do (δ/R of the worst cluster contact ≤ 1.05 × that
+//! of the worst bulk contact in the cuboid's height band).
+//!
+//! Settled bulk beds are cached on disk under a key hashed (FNV-1a) from everything they depend on
+//! (geometry, bulk phase, material, gravity, seed, the preparation version), so a sweep over the
+//! cluster prepares each bulk bed once.
+
+use crate::case::Case;
+use crate::contacts::{overlap_ratios, pairs_within};
+use granbub_dem::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions};
+use granbub_dem::container::BoxContainer;
+use granbub_dem::io::write_atomic_bytes;
+use granbub_dem::material::MaterialTable;
+use granbub_dem::particles::Particles;
+use granbub_dem::system::{DemConfig, DemSystem};
+use granbub_dem::timestep::TimeStep;
+use granbub_dem::DemError;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::{Path, PathBuf};
+
+/// Solid fraction the bed builder fills for (random close packing of these spheres: 0.59-0.62).
+pub const BED_SOLID_FRACTION: f64 = 0.6;
+/// Phase index of the bulk particles.
+pub const BULK: u8 = 0;
+/// Phase index of the cluster particles.
+pub const CLUSTER: u8 = 1;
+/// Tolerance of the overlap criterion: worst cluster δ/R ≤ this × worst bulk δ/R at that depth.
+pub const OVERLAP_TOLERANCE: f64 = 1.05;
+const CACHE_VERSION: &str = "granbub-sim bulk bed v1";
+
+/// What the preparation did.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PrepareReport {
+    pub cache_key: String,
+    pub cache_hit: bool,
+    pub bulk_particles: usize,
+    pub cluster_particles: usize,
+    pub removed_bulk: usize,
+    /// Settled height of the bulk bed \[m\].
+    pub bed_height: f64,
+    /// Solid fraction of the bulk particles removed from the cuboid (the target packing).
+    pub cuboid_solid_fraction_bulk: f64,
+    /// Solid fraction of the inserted cluster particles.
+    pub cuboid_solid_fraction_cluster: f64,
+    /// Worst δ/min(R) of the cluster particles after relaxation.
+    pub max_overlap_cluster: f64,
+    /// Worst δ/min(R) of the bulk particles in the cuboid's height band.
+    pub max_overlap_bulk_same_depth: f64,
+    /// Whether the overlap criterion holds.
+    pub overlap_criterion_met: bool,
+    pub relax_steps: u64,
+}
+
+/// The container of a case: open top, \[0, W\] × \[0, H + freeboard\] × \[0, T\], walls material 0.
+pub fn container(case: &Case) -> BoxContainer {
+    let g = &case.geometry;
+    BoxContainer::open_top(g.width, g.fill_height + g.freeboard, g.depth, 0)
+}
+
+/// Materials: 0 = bulk (and walls), 1 = cluster.
+pub fn materials(case: &Case) -> Result<MaterialTable, DemError> {
+    MaterialTable::new(vec![
+        case.material(case.bulk.density),
+        case.material(case.cluster_density()),
+    ])
+}
+
+/// DEM settings of a case (fixed dt from the case).
+pub fn dem_config(case: &Case, dt: f64, threads: Option<usize>) -> DemConfig {
+    DemConfig {
+        gravity: [0.0, -case.gas.gravity, 0.0],
+        time_step: TimeStep::Fixed(dt),
+        threads,
+        ..Default::default()
+    }
+}
+
+/// The cache key of the settled bulk bed of a case.
+pub fn bulk_cache_key(case: &Case) -> String {
+    let text = format!(
+        "{CACHE_VERSION}|{:?}|{:?}|{:?}|{}|{}",
+        case.geometry, case.bulk, case.material, case.gas.gravity, case.seed
+    );
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Default cache folder: `$GRANBUB_CACHE`, else `.granbub-cache` in the working directory.
+pub fn default_cache_dir() -> PathBuf {
+    std::env::var_os("GRANBUB_CACHE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(".granbub-cache"))
+}
+
+struct CachedBed {
+    position: Vec<[f64; 3]>,
+    radius: Vec<f64>,
+    height: f64,
+}
+
+fn save_bed(path: &Path, bed: &CachedBed) -> std::io::Result<()> {
+    let mut b = Vec::with_capacity(24 + bed.position.len() * 32);
+    b.extend_from_slice(b"GBBED001");
+    b.extend_from_slice(&(bed.position.len() as u64).to_le_bytes());
+    b.extend_from_slice(&bed.height.to_le_bytes());
+    for (x, r) in bed.position.iter().zip(&bed.radius) {
+        for v in x.iter().chain(std::iter::once(r)) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    write_atomic_bytes(path, &b)
+}
+
+fn load_bed(path: &Path) -> Option<CachedBed> {
+    let b = std::fs::read(path).ok()?;
+    if b.len() < 24 || &b[..8] != b"GBBED001" {
+        return None;
+    }
+    let f = |o: usize| f64::from_le_bytes(b[o..o + 8].try_into().unwrap());
+    let n = u64::from_le_bytes(b[8..16].try_into().unwrap()) as usize;
+    if b.len() != 24 + 32 * n {
+        return None;
+    }
+    let height = f(16);
+    let mut position = Vec::with_capacity(n);
+    let mut radius = Vec::with_capacity(n);
+    for k in 0..n {
+        let o = 24 + 32 * k;
+        position.push([f(o), f(o + 8), f(o + 16)]);
+        radius.push(f(o + 24));
+    }
+    Some(CachedBed {
+        position,
+        radius,
+        height,
+    })
+}
+
+fn settle_options(n: usize) -> SettleOptions {
+    SettleOptions {
+        max_steps: 400_000.max(50 * n as u64).min(2_000_000),
+        ..Default::default()
+    }
+}
+
+/// The settled bulk bed of a case (from the cache, or built, settled and cached).
+/// Returns the bulk particles, the settled height and whether the cache was hit.
+pub fn settled_bulk_bed(
+    case: &Case,
+    cache_dir: &Path,
+    threads: Option<usize>,
+    log: &mut dyn FnMut(&str),
+) -> Result<(Particles, f64, bool, String), DemError> {
+    let key = bulk_cache_key(case);
+    let path = cache_dir.join(format!("bulk-{key}.bin"));
+    let rho = case.bulk.density;
+    if let Some(bed) = load_bed(&path) {
+        let mut p = Particles::new();
+        for (x, r) in bed.position.iter().zip(&bed.radius) {
+            p.push(*x, *r, rho, 0, BULK);
+        }
+        log(&format!(
+            "bulk bed from cache {} ({} particles)",
+            path.display(),
+            p.len()
+        ));
+        return Ok((p, bed.height, true, key));
+    }
+    let c = container(case);
+    let spec = BedSpec {
+        fill: Fill::Height(case.geometry.fill_height),
+        distribution: case.bulk_distribution(),
+        density: rho,
+        material: 0,
+        phase: BULK,
+        seed: case.seed,
+        initial_speed: 0.05,
+    };
+    let p = insert_lattice(&spec, &c)?;
+    log(&format!("settling the bulk bed: {} particles", p.len()));
+    let mats = MaterialTable::new(vec![case.material(rho)])?;
+    let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
+    let n = p.len();
+    let mut sys = DemSystem::new(p, mats, c, dem_config(case, 0.15 * tr, threads))?;
+    let rep = settle(&mut sys, &settle_options(n))?;
+    log(&format!(
+        "bulk bed settled in {} steps: height {:.4} m, solid fraction {:.3}",
+        rep.steps, rep.packed_height, rep.solid_fraction
+    ));
+    let bed = CachedBed {
+        position: sys.particles.position.clone(),
+        radius: sys.particles.radius.clone(),
+        height: rep.packed_height,
+    };
+    if let Err(e) = save_bed(&path, &bed) {
+        log(&format!(
+            "warning: cannot cache the bulk bed at {}: {e}",
+            path.display()
+        ));
+    }
+    let mut p = Particles::new();
+    for (x, r) in bed.position.iter().zip(&bed.radius) {
+        p.push(*x, *r, rho, 0, BULK);
+    }
+    Ok((p, bed.height, false, key))
+}
+
+/// The cuboid \[x0, x1\] × \[y0, y1\] (full depth) of the cluster.
+pub fn cuboid(case: &Case) -> ([f64; 2], [f64; 2]) {
+    let w = case.geometry.width;
+    let wc = case.cluster.width;
+    let y0 = case.cluster.bottom_offset;
+    ([0.5 * (w - wc), 0.5 * (w + wc)], [y0, y0 + wc])
+}
+
+fn sphere_volume(r: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * r * r * r
+}
+
+/// Cuts the cuboid out of the bulk and fills it with cluster particles at the removed packing:
+/// random positions, then geometric overlap removal (Jacobi pushes, bulk fixed, depth walls) until
+/// δ < 0.5 % of R; if it jams, the worst 1 % are removed and it continues.
+/// Returns (particles, removed bulk, bulk φ in the cuboid, cluster φ).
+pub fn insert_cluster(
+    bulk_all: Particles,
+    case: &Case,
+) -> Result<(Particles, usize, f64, f64), DemError> {
+    let ([x0, x1], [y0, y1]) = cuboid(case);
+    let t = case.geometry.depth;
+    let vc = (x1 - x0) * (y1 - y0) * t;
+    let inside = |x: &[f64; 3]| x[0] >= x0 && x[0] < x1 && x[1] >= y0 && x[1] < y1;
+    let keep: Vec<bool> = bulk_all.position.iter().map(|x| !inside(x)).collect();
+    let removed = keep.iter().filter(|k| !**k).count();
+    let removed_vol: f64 = (0..bulk_all.len())
+        .filter(|&i| !keep[i])
+        .map(|i| sphere_volume(bulk_all.radius[i]))
+        .sum();
+    let phi_b = removed_vol / vc;
+    let mut p = bulk_all;
+    p.retain(|i| keep[i]);
+    let dist = case.cluster_distribution();
+    let n_target = (phi_b * vc / dist.mean_volume()).round() as usize;
+    let mut rng = ChaCha8Rng::seed_from_u64(case.seed ^ 0x005e_edc1_u64);
+    let mut diam = dist.sample(n_target, &mut rng);
+    // Cluster positions: random in the cuboid (centres at least R from the depth walls).
+    let mut pos: Vec<[f64; 3]> = diam
+        .iter()
+        .map(|d| {
+            let r = 0.5 * d;
+            [
+                rng.gen_range(x0 + 0.5 * r..x1 - 0.5 * r),
+                rng.gen_range(y0 + 0.5 * r..y1 - 0.5 * r),
+                rng.gen_range(r..t - r),
+            ]
+        })
+        .collect();
+    // Fixed bulk neighbours of the cuboid.
+    let margin = 2.0 * case.bulk_distribution().max_diameter() + dist.max_diameter();
+    let fixed: Vec<usize> = (0..p.len())
+        .filter(|&i| {
+            let x = p.position[i];
+            x[0] > x0 - margin && x[0] < x1 + margin && x[1] > y0 - margin && x[1] < y1 + margin
+        })
+        .collect();
+    let mut removals = 0;
+    loop {
+        let (converged, worst) = push_apart(&mut pos, &diam, &p, &fixed, t, 4000);
+        if converged || removals >= 30 || pos.is_empty() {
+            break;
+        }
+        // Jammed: drop the worst 1 % and go on.
+        let k = (pos.len() / 100).max(1);
+        let mut order: Vec<usize> = (0..pos.len()).collect();
+        order.sort_by(|&a, &b| worst[b].partial_cmp(&worst[a]).unwrap());
+        let mut drop = vec![false; pos.len()];
+        for &i in order.iter().take(k) {
+            drop[i] = true;
+        }
+        let mut k2 = 0;
+        pos.retain(|_| {
+            k2 += 1;
+            !drop[k2 - 1]
+        });
+        let mut k3 = 0;
+        diam.retain(|_| {
+            k3 += 1;
+            !drop[k3 - 1]
+        });
+        removals += 1;
+    }
+    let rho_c = case.cluster_density();
+    let mut vol = 0.0;
+    for (x, d) in pos.iter().zip(&diam) {
+        p.push(*x, 0.5 * d, rho_c, 1, CLUSTER);
+        vol += sphere_volume(0.5 * d);
+    }
+    for (k, id) in p.id.iter_mut().enumerate() {
+        *id = k as u32;
+    }
+    Ok((p, removed, phi_b, vol / vc))
+}
+
+/// Jacobi overlap removal of the movable spheres `pos` (diameters `diam`) against each other, the
+/// fixed bulk spheres `fixed` and the depth walls z = 0, T. Returns (converged, worst δ/R each).
+fn push_apart(
+    pos: &mut [[f64; 3]],
+    diam: &[f64],
+    bulk: &Particles,
+    fixed: &[usize],
+    depth: f64,
+    max_iter: usize,
+) -> (bool, Vec<f64>) {
+    let n = pos.len();
+    let nf = fixed.len();
+    let mut all_r: Vec<f64> = diam.iter().map(|d| 0.5 * d).collect();
+    all_r.extend(fixed.iter().map(|&i| bulk.radius[i]));
+    let idx: Vec<usize> = (0..n + nf).collect();
+    let mut worst = vec![0.0; n];
+    for _ in 0..max_iter {
+        let mut all_pos: Vec<[f64; 3]> = pos.to_vec();
+        all_pos.extend(fixed.iter().map(|&i| bulk.position[i]));
+        let mut disp = vec![[0.0f64; 3]; n];
+        worst.iter_mut().for_each(|w| *w = 0.0);
+        let mut max_ratio: f64 = 0.0;
+        for pr in pairs_within(&all_pos, &all_r, &idx, 0.0) {
+            let (i, j) = (pr.i, pr.j);
+            if i >= n && j >= n {
+                continue;
+            }
+            let ov = -pr.surface_distance;
+            let mut d = [0.0; 3];
+            for k in 0..3 {
+                d[k] = all_pos[i][k] - all_pos[j][k];
+            }
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
+            let ratio = ov / all_r[i].min(all_r[j]);
+            max_ratio = max_ratio.max(ratio);
+            let share = if i < n && j < n { 0.5 } else { 1.0 };
+            for k in 0..3 {
+                let s = share * ov * d[k] / len;
+                if i < n {
+                    disp[i][k] += s;
+                }
+                if j < n {
+                    disp[j][k] -= s;
+                }
+            }
+            if i < n {
+                worst[i] = f64::max(worst[i], ratio);
+            }
+            if j < n {
+                worst[j] = f64::max(worst[j], ratio);
+            }
+        }
+        for i in 0..n {
+            let r = all_r[i];
+            for k in 0..3 {
+                pos[i][k] += 0.6 * disp[i][k];
+            }
+            // depth walls
+            if pos[i][2] < r {
+                max_ratio = max_ratio.max((r - pos[i][2]) / r);
+                pos[i][2] = r;
+            }
+            if pos[i][2] > depth - r {
+                max_ratio = max_ratio.max((pos[i][2] - depth + r) / r);
+                pos[i][2] = depth - r;
+            }
+        }
+        if max_ratio < 0.005 {
+            return (true, worst);
+        }
+    }
+    (false, worst)
+}
+
+/// The prepared bed: bulk + cluster, settled together; the overlap criterion checked.
+pub fn prepare(
+    case: &Case,
+    cache_dir: &Path,
+    threads: Option<usize>,
+    log: &mut dyn FnMut(&str),
+) -> Result<(DemSystem, PrepareReport), DemError> {
+    let (bulk, height, hit, key) = settled_bulk_bed(case, cache_dir, threads, log)?;
+    let (p, removed, phi_b, phi_c) = insert_cluster(bulk, case)?;
+    let n_c = p.phase.iter().filter(|&&ph| ph == CLUSTER).count();
+    log(&format!(
+        "cluster: {removed} bulk particles removed (φ = {phi_b:.3}), {n_c} cluster particles inserted (φ = {phi_c:.3})"
+    ));
+    let mats = materials(case)?;
+    let mut sys = DemSystem::new(
+        p,
+        mats,
+        container(case),
+        dem_config(case, case.dt(), threads),
+    )?;
+    let mut steps = 0;
+    let mut met = false;
+    let (mut oc, mut ob) = (0.0, 0.0);
+    for round in 0..6 {
+        let opts = settle_options(sys.particles.len());
+        let rep = settle(&mut sys, &opts)?;
+        steps += rep.steps;
+        (oc, ob) = overlap_check(&sys.particles, case);
+        met = oc <= OVERLAP_TOLERANCE * ob.max(1e-4);
+        log(&format!(
+            "relaxation round {round}: worst cluster overlap δ/R = {oc:.4}, bulk at the same depth {ob:.4}{}",
+            if met { " (ok)" } else { "" }
+        ));
+        if met {
+            break;
+        }
+    }
+    for v in sys.particles.velocity.iter_mut() {
+        *v = [0.0; 3];
+    }
+    for w in sys.particles.omega.iter_mut() {
+        *w = [0.0; 3];
+    }
+    let report = PrepareReport {
+        cache_key: key,
+        cache_hit: hit,
+        bulk_particles: sys.particles.len() - n_c,
+        cluster_particles: n_c,
+        removed_bulk: removed,
+        bed_height: height,
+        cuboid_solid_fraction_bulk: phi_b,
+        cuboid_solid_fraction_cluster: phi_c,
+        max_overlap_cluster: oc,
+        max_overlap_bulk_same_depth: ob,
+        overlap_criterion_met: met,
+        relax_steps: steps,
+    };
+    Ok((sys, report))
+}
+
+/// Worst δ/min(R) of the cluster particles and of the bulk particles in the cuboid's height band.
+pub fn overlap_check(p: &Particles, case: &Case) -> (f64, f64) {
+    let ov = overlap_ratios(&p.position, &p.radius);
+    let (_, [y0, y1]) = cuboid(case);
+    let mut oc: f64 = 0.0;
+    let mut ob: f64 = 0.0;
+    for i in 0..p.len() {
+        if p.phase[i] == CLUSTER {
+            oc = oc.max(ov[i]);
+        } else if p.position[i][1] >= y0 && p.position[i][1] < y1 {
+            ob = ob.max(ov[i]);
+        }
+    }
+    (oc, ob)
+}
