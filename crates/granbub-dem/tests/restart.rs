@@ -2,38 +2,14 @@
 //! checkpoint, restoring it into a freshly built system and running n more give identical state
 //! hashes, for 1 and 2 threads. Damaged checkpoints are refused; the older one is used instead.
 
-use granbub_dem::bed::{insert_lattice, BedSpec, Fill};
+mod common;
 use granbub_dem::checkpoint::{self, CheckpointError};
-use granbub_dem::container::{BoxContainer, Vibration};
-use granbub_dem::distribution::SizeDistribution;
+use granbub_dem::container::BoxContainer;
 use granbub_dem::material::{Material, MaterialTable};
 use granbub_dem::system::{DemConfig, DemSystem};
 
 fn fresh(threads: usize) -> DemSystem {
-    let mut c = BoxContainer::open_top(0.02, 0.05, 0.008, 0);
-    c.vibration = Some(Vibration::paper());
-    let spec = BedSpec {
-        fill: Fill::Count(1200),
-        distribution: SizeDistribution::paper(1.16e-3),
-        density: 6000.0,
-        material: 0,
-        phase: 0,
-        seed: 5,
-        initial_speed: 0.05,
-    };
-    let p = insert_lattice(&spec, &c).unwrap();
-    let cfg = DemConfig {
-        threads: Some(threads),
-        resort_every: 2,
-        ..Default::default()
-    };
-    DemSystem::new(
-        p,
-        MaterialTable::new(vec![Material::paper_bulk()]).unwrap(),
-        c,
-        cfg,
-    )
-    .unwrap()
+    common::vibrated_bed(1200, 5, threads)
 }
 
 #[test]

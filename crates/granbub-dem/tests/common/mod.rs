@@ -57,3 +57,35 @@ pub fn run_impact(sys: &mut DemSystem, max_steps: u64) -> u64 {
     }
     panic!("impact did not end within {max_steps} steps");
 }
+
+/// A settling, vibrated, polydisperse bed of `n` paper particles in a 20 x 8 mm box (lattice
+/// insertion with random velocities, re-sorted every 2 list builds).
+pub fn vibrated_bed(n: usize, seed: u64, threads: usize) -> DemSystem {
+    use granbub_dem::bed::{insert_lattice, BedSpec, Fill};
+    use granbub_dem::container::Vibration;
+    use granbub_dem::distribution::SizeDistribution;
+    let mut c = BoxContainer::open_top(0.02, 0.05, 0.008, 0);
+    c.vibration = Some(Vibration::paper());
+    let spec = BedSpec {
+        fill: Fill::Count(n),
+        distribution: SizeDistribution::paper(1.16e-3),
+        density: RHO,
+        material: 0,
+        phase: 0,
+        seed,
+        initial_speed: 0.05,
+    };
+    let p = insert_lattice(&spec, &c).unwrap();
+    let cfg = DemConfig {
+        threads: Some(threads),
+        resort_every: 2,
+        ..Default::default()
+    };
+    DemSystem::new(
+        p,
+        MaterialTable::new(vec![Material::paper_bulk()]).unwrap(),
+        c,
+        cfg,
+    )
+    .unwrap()
+}
