@@ -284,18 +284,48 @@ impl DemSystem {
     pub fn setup(&mut self) -> Result<(), DemError> {
         self.with_pool(|s| {
             s.rebuild();
-            s.compute_forces::<false>(s.time());
+            s.compute_forces::<false, false>(s.time());
         });
         self.initialized = true;
         self.check_overlap()
     }
 
-    /// Advances `n` steps.
+    /// Advances `n` steps. Inside the loop the final half kick of one step and the half kick and
+    /// drift of the next are done in the same pass over the particles (the same operations in the
+    /// same order as [`DemSystem::step`], so the result is bitwise that of `n` calls of `step`, with
+    /// one pass over the particle arrays less per step). After an error the state is not meant for
+    /// continuing (positions may already be drifted).
     pub fn run(&mut self, n: u64) -> Result<(), DemError> {
-        for _ in 0..n {
-            self.step()?;
+        if n == 0 {
+            return Ok(());
         }
-        Ok(())
+        if !self.initialized {
+            self.setup()?;
+        }
+        self.with_pool(|s| {
+            let mut drifted: Option<f64> = None;
+            for k in 0..n {
+                let max_d2 = match drifted.take() {
+                    Some(m) => m,
+                    None => s.initial_integrate(),
+                };
+                if !max_d2.is_finite() {
+                    return Err(s.nonfinite_error());
+                }
+                if s.neighbours.needs_rebuild(max_d2) {
+                    s.rebuild();
+                }
+                let t = (s.step + 1) as f64 * s.dt;
+                if k + 1 < n {
+                    drifted = Some(s.compute_forces::<true, true>(t));
+                } else {
+                    s.compute_forces::<true, false>(t);
+                }
+                s.step += 1;
+                s.check_overlap()?;
+            }
+            Ok(())
+        })
     }
 
     /// One velocity-Verlet step.
@@ -312,7 +342,7 @@ impl DemSystem {
                 s.rebuild();
             }
             let t = (s.step + 1) as f64 * s.dt;
-            s.compute_forces::<true>(t);
+            s.compute_forces::<true, false>(t);
             s.step += 1;
             Ok(())
         });
@@ -436,7 +466,9 @@ impl DemSystem {
 
     /// (3)+(4) Forces at time `t`: pairs, then per particle: gather, walls, gravity, external force;
     /// with `KICK` also the final half kick.
-    fn compute_forces<const KICK: bool>(&mut self, t: f64) {
+    /// With `DRIFT` also the next step's half kick and drift (see [`DemSystem::run`]); returns the
+    /// largest squared displacement since the last list build after that drift (0 without).
+    fn compute_forces<const KICK: bool, const DRIFT: bool>(&mut self, t: f64) -> f64 {
         let dt = self.dt;
         let mode = self.config.normal_mode;
         let n = self.particles.len();
@@ -565,8 +597,10 @@ impl DemSystem {
         let om = SharedMut::new(&mut p.omega);
         let whist = SharedMut::new(&mut self.wall_history);
         let impulse = SharedMut::new(&mut p.drag_impulse);
-        let (pos, rad, mass, mat, inv_m, inv_i, ext) = (
-            &p.position,
+        let x_build = &nl.x_build;
+        let have_xb = x_build.len() == n;
+        let xs = SharedMut::new(&mut p.position);
+        let (rad, mass, mat, inv_m, inv_i, ext) = (
             &p.radius,
             &p.mass,
             &p.material,
@@ -575,11 +609,12 @@ impl DemSystem {
             &p.external_force,
         );
         let (drag_c, fluid_v) = (&p.drag_coefficient, &p.fluid_velocity);
-        let chunk_stats: Vec<([Vec3; 6], f64)> = map_chunks(n, |c| {
+        let chunk_stats: Vec<([Vec3; 6], f64, f64)> = map_chunks(n, |c| {
             let r = chunk_range(c, n);
             // SAFETY: disjoint particle ranges per chunk.
-            let (f_out, t_out, v, w, wh, imp) = unsafe {
+            let (x, f_out, t_out, v, w, wh, imp) = unsafe {
                 (
+                    xs.slice(r.clone()),
                     force.slice(r.clone()),
                     torque.slice(r.clone()),
                     vel.slice(r.clone()),
@@ -590,6 +625,7 @@ impl DemSystem {
             };
             let mut loads = [[0.0; 3]; 6];
             let mut max_ov = 0.0f64;
+            let mut max_d2 = 0.0f64;
             for (k, i) in r.enumerate() {
                 let ri = rad[i];
                 let mi = mass[i];
@@ -617,7 +653,7 @@ impl DemSystem {
                     }
                 }
                 // walls: one slot of history per axis
-                let xi = pos[i];
+                let xi = x[k];
                 for axis in 0..3 {
                     let lo_gap = xi[axis] - wall_pos[2 * axis];
                     let hi_gap = wall_pos[2 * axis + 1] - xi[axis];
@@ -670,14 +706,32 @@ impl DemSystem {
                         v[k][d] += a * f[d];
                         w[k][d] += b * tq[d];
                     }
+                    if DRIFT {
+                        // the next step's (1), exactly as in initial_integrate
+                        for d in 0..3 {
+                            v[k][d] += a * f[d];
+                            w[k][d] += b * tq[d];
+                            x[k][d] += dt * v[k][d];
+                        }
+                        if have_xb {
+                            let xb = x_build[i];
+                            let dx = [x[k][0] - xb[0], x[k][1] - xb[1], x[k][2] - xb[2]];
+                            let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                            if d2 > max_d2 || d2.is_nan() {
+                                max_d2 = if d2.is_nan() { f64::INFINITY } else { d2 };
+                            }
+                        }
+                    }
                 }
             }
-            (loads, max_ov)
+            (loads, max_ov, max_d2)
         });
 
         let mut loads = [[0.0; 3]; 6];
         let mut max_ov = 0.0f64;
-        for (l, m) in &chunk_stats {
+        let mut max_d2 = 0.0f64;
+        for (l, m, d2) in &chunk_stats {
+            max_d2 = max_d2.max(*d2);
             for w in 0..6 {
                 for d in 0..3 {
                     loads[w][d] += l[w][d];
@@ -695,6 +749,7 @@ impl DemSystem {
             max_overlap_ratio: max_ov,
             contacts,
         };
+        max_d2
     }
 
     /// The complete dynamic state as a checkpoint section (`dem`): particles (all arrays), contact

@@ -18,3 +18,19 @@ fn bitwise_identical_for_1_2_3_threads() {
     assert_eq!((h1, b1), (h2, b2), "1 vs 2 threads");
     assert_eq!((h1, b1), (h3, b3), "1 vs 3 threads");
 }
+
+#[test]
+fn fused_run_equals_single_steps() {
+    let mut a = common::vibrated_bed(1500, 8, 2);
+    let mut b = common::vibrated_bed(1500, 8, 2);
+    a.run(700).unwrap();
+    for _ in 0..700 {
+        b.step().unwrap();
+    }
+    assert!(
+        a.neighbours.builds > 2,
+        "no rebuild inside the run: {}",
+        a.neighbours.builds
+    );
+    assert_eq!(a.state_hash(), b.state_hash());
+}
