@@ -33,6 +33,8 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// Verification cases of the gas phase and the CFD-DEM coupling (`all` runs every case).
     Validate(cmd::validate::ValidateArgs),
+    /// Parameter sweeps: plan, run locally or as a Slurm job array, collect the regime map.
+    Sweep(cmd::sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         Command::Plot(args) => cmd::plot::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Validate(args) => cmd::validate::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,4 +5,5 @@ pub mod bench_cfd;
 pub mod map;
 pub mod model;
 pub mod plot;
+pub mod sweep;
 pub mod validate;

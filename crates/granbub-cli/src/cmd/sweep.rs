@@ -1,0 +1,295 @@
+//! `granbub sweep plan|run|run-one|slurm|collect`: parameter sweeps over case keys, run on this
+//! machine (bounded worker pool) or as a Slurm job array, collected into results.csv, the
+//! simulated regime map and the agreement table (`granbub_sweep`).
+
+use crate::error::{CliError, CliResult};
+use clap::{Args, Subcommand};
+use granbub_sweep::exec::{self, Outcome, PoolOptions, Runner};
+use granbub_sweep::plan::Manifest;
+use granbub_sweep::{collect, plan, slurm, SweepError};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    command: SweepCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepCommand {
+    /// Write one resolved case per point, and manifest.csv/json, into DIR (idempotent).
+    Plan {
+        /// The sweep file (TOML: base, [set], [axes] or points, [run]).
+        sweep: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the unfinished points on this machine (Ctrl-C stops; a later call resumes).
+    Run {
+        dir: PathBuf,
+        /// Runs at a time.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Threads per run (default: the sweep file's [run] threads, else the run's default).
+        #[arg(long)]
+        threads_per_run: Option<usize>,
+        /// Also rerun points that failed before.
+        #[arg(long)]
+        rerun_failed: bool,
+    },
+    /// Run one point (what a Slurm array task calls); reruns it if it failed before.
+    RunOne {
+        dir: PathBuf,
+        #[arg(long)]
+        index: usize,
+        #[arg(long)]
+        threads_per_run: Option<usize>,
+    },
+    /// Write DIR/sweep.sbatch (a job array, one index per point) and optionally submit it.
+    Slurm {
+        dir: PathBuf,
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task (e.g. 01:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        #[arg(long)]
+        cpus_per_task: Option<usize>,
+        /// Most array tasks at once (`%K`).
+        #[arg(long)]
+        throttle: Option<usize>,
+        /// Only the failed (and interrupted) points.
+        #[arg(long)]
+        only_failed: bool,
+        /// Submit with sbatch and print the job id.
+        #[arg(long)]
+        submit: bool,
+        /// With --submit: wait until the array has finished (sbatch --wait).
+        #[arg(long, requires = "submit")]
+        wait: bool,
+    },
+    /// Gather the summaries into DIR/results.csv, draw the regime map, print the agreement table.
+    Collect {
+        dir: PathBuf,
+        /// Print JSON (rows, agreement, cone band, maps) instead of the text report.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn fail(e: SweepError) -> CliError {
+    CliError::failure(e.0)
+}
+
+fn stop_flag() -> &'static AtomicBool {
+    exec::stop_on_signals(&|e| eprintln!("warning: no Ctrl-C handler: {e}"))
+}
+
+fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::failure(format!("cannot find the granbub executable: {e}")))?;
+    let threads = match threads {
+        Some(t) => Some(t),
+        None => Manifest::load(dir).map_err(fail)?.threads,
+    };
+    Ok(Runner { exe, threads })
+}
+
+pub fn run(a: SweepArgs) -> CliResult {
+    match a.command {
+        SweepCommand::Plan { sweep, out } => {
+            let (m, r) = plan::plan(&sweep, &out).map_err(|e| CliError::usage(e.0))?;
+            for p in m.points.iter().filter(|p| !p.valid) {
+                eprintln!(
+                    "point {} ({}): invalid case: {}",
+                    p.index,
+                    p.name,
+                    p.error.as_deref().unwrap_or("")
+                );
+            }
+            for s in &r.stale {
+                eprintln!("point {s}: case changed; its previous run moved to run.old");
+            }
+            println!(
+                "planned {} points ({} invalid) in {}: {} file(s) written, manifest {}",
+                r.points,
+                r.invalid,
+                out.display(),
+                r.written,
+                out.join(plan::MANIFEST_CSV).display()
+            );
+            Ok(())
+        }
+        SweepCommand::Run {
+            dir,
+            jobs,
+            threads_per_run,
+            rerun_failed,
+        } => {
+            if jobs == 0 {
+                return Err(CliError::usage("--jobs 0: must be >= 1"));
+            }
+            let runner = runner(&dir, threads_per_run)?;
+            let stop = stop_flag();
+            let log = |s: &str| eprintln!("{s}");
+            let r = exec::run_pool(
+                &dir,
+                &runner,
+                &PoolOptions { jobs, rerun_failed },
+                stop,
+                &log,
+            )
+            .map_err(fail)?;
+            println!("{}", r.line());
+            if stop.load(Ordering::SeqCst) {
+                return Err(CliError::failure(
+                    "interrupted; run `granbub sweep run` again to resume",
+                ));
+            }
+            if !r.failed.is_empty() {
+                return Err(CliError::failure(format!(
+                    "{} point(s) failed (indices {:?}); their errors are in POINT/status.json",
+                    r.failed.len(),
+                    r.failed
+                )));
+            }
+            Ok(())
+        }
+        SweepCommand::RunOne {
+            dir,
+            index,
+            threads_per_run,
+        } => {
+            let runner = runner(&dir, threads_per_run)?;
+            let (p, o) = exec::run_one(&dir, index, &runner, stop_flag()).map_err(fail)?;
+            match o {
+                Outcome::Done {
+                    wall_seconds,
+                    regime,
+                } => {
+                    println!(
+                        "{index} {}: done in {wall_seconds:.1} s, regime {}",
+                        p.name,
+                        regime.as_deref().unwrap_or("?")
+                    );
+                    Ok(())
+                }
+                Outcome::AlreadyDone => {
+                    println!("{index} {}: already done", p.name);
+                    Ok(())
+                }
+                Outcome::Failed(e) => Err(CliError::failure(format!("{index} {}: {e}", p.name))),
+                Outcome::Interrupted => Err(CliError::failure(format!(
+                    "{index} {}: interrupted",
+                    p.name
+                ))),
+                Outcome::Invalid(e) => Err(CliError::usage(format!(
+                    "{index} {}: invalid case: {e}",
+                    p.name
+                ))),
+            }
+        }
+        SweepCommand::Slurm {
+            dir,
+            partition,
+            time,
+            cpus_per_task,
+            throttle,
+            only_failed,
+            submit,
+            wait,
+        } => {
+            let exe = std::env::current_exe()
+                .map_err(|e| CliError::failure(format!("cannot find granbub: {e}")))?;
+            let o = slurm::SlurmOptions {
+                partition,
+                time,
+                cpus_per_task,
+                throttle,
+                only_failed,
+                exe,
+            };
+            let (path, idx) = slurm::write_sbatch(&dir, &o).map_err(|e| CliError::usage(e.0))?;
+            eprintln!(
+                "wrote {} (array {}, {} task(s), logs in {})",
+                path.display(),
+                slurm::compress(&idx),
+                idx.len(),
+                dir.join(slurm::LOG_DIR).display()
+            );
+            if submit {
+                let id = slurm::submit(&path, wait, &|id| {
+                    println!("submitted job {id}");
+                })
+                .map_err(fail)?;
+                if wait {
+                    eprintln!("job {id} finished");
+                }
+            } else {
+                println!("{}", path.display());
+            }
+            Ok(())
+        }
+        SweepCommand::Collect { dir, json } => {
+            let c = collect::collect(&dir).map_err(fail)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&c).expect("collect serialises")
+                );
+            } else {
+                print_report(&c);
+            }
+            Ok(())
+        }
+    }
+}
+
+fn print_report(c: &collect::Collected) {
+    let done = c.with_status("done").len();
+    println!(
+        "{} points: {done} done; results in {}",
+        c.rows.len(),
+        c.results_csv.display()
+    );
+    for r in c.rows.iter().filter(|r| r.status != "done") {
+        println!(
+            "  {} {}: {}{}",
+            r.index,
+            r.name,
+            r.status,
+            r.note
+                .as_deref()
+                .map(|n| format!(" ({n})"))
+                .unwrap_or_default()
+        );
+    }
+    for r in c.rows.iter().filter(|r| r.status == "done") {
+        println!(
+            "  {} {}: simulated {}, analytic {}, U_c* sim {} model {}",
+            r.index,
+            r.name,
+            r.regime.as_deref().unwrap_or("?"),
+            r.analytic_regime.as_deref().unwrap_or("?"),
+            r.u_c_star_sim.map_or("-".into(), |u| format!("{u:.3}")),
+            r.u_c_star_model.map_or("-".into(), |u| format!("{u:.3}")),
+        );
+    }
+    println!("\nagreement (finished runs):");
+    print!("{}", collect::agreement_table(&c.agreement));
+    if !c.cone_band.is_empty() {
+        println!(
+            "\nstagnant cone band, upper bound per d* (largest Δρ* classified stagnant cone):"
+        );
+        for (d, up) in &c.cone_band {
+            println!("  d* = {d}: Δρ*_upper ≥ {up}");
+        }
+        if c.cone_band.len() < 2 {
+            println!("  (one d* only: not drawn; the band needs two)");
+        }
+    }
+    for m in &c.maps {
+        println!("map: {}", m.display());
+    }
+}

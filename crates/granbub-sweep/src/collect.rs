@@ -1,0 +1,327 @@
+//! `granbub sweep collect`: `results.csv`, the simulated regime map and the agreement table.
+//!
+//! Every point of the manifest gets a row, whatever state it is in: `done` (summary.json read),
+//! `partial` (a run folder without a usable summary.json: the run was killed, is still running
+//! or wrote a damaged file — the row says what is missing), `failed`, `interrupted`, `invalid`,
+//! `running`, `pending` (never run: no outputs at all).
+//!
+//! **Map:** one `regime_map.png` per distinct W* (`regime_map_wstar=W.png` when there are
+//! several): the analytic regions and NB lines for that W* with each finished run drawn as the
+//! symbol of its simulated regime (runs the classifier called ambiguous are listed, not drawn).
+//!
+//! **Cone band:** where runs were classified `stagnant_cone`, the band's upper bound at each d*
+//! is estimated as the largest Δρ* classified stagnant cone at that d* (runs at d* ≤ 1 or
+//! Δρ* < 1 do not count: the model's cone lies at d* > 1, Δρ* ≥ 1). With two or more such d*
+//! the piecewise-linear band through them is drawn on the map.
+
+use crate::exec::{point_state, PointState, RUN_DIR, SUMMARY_JSON};
+use crate::plan::{Manifest, PointEntry};
+use crate::{write_if_changed, SweepError};
+use granbub_model::{ConeBand, Regime, RegimeMap};
+use granbub_plot::{MapPoint, Source};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+pub const RESULTS_CSV: &str = "results.csv";
+
+/// One row of results.csv.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub index: usize,
+    pub name: String,
+    pub params: BTreeMap<String, String>,
+    pub d_star: Option<f64>,
+    pub drho_star: Option<f64>,
+    pub w_star: Option<f64>,
+    /// done, partial, failed, interrupted, invalid, running, pending.
+    pub status: String,
+    pub regime: Option<String>,
+    pub confidence: Option<String>,
+    pub analytic_regime: Option<String>,
+    pub u_c_star_sim: Option<f64>,
+    pub u_c_star_model: Option<f64>,
+    pub wall_seconds: Option<f64>,
+    /// The error or what is missing.
+    pub note: Option<String>,
+}
+
+/// The collected sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct Collected {
+    pub rows: Vec<Row>,
+    /// analytic region → simulated regime → count (finished runs only).
+    pub agreement: BTreeMap<String, BTreeMap<String, usize>>,
+    /// (d*, largest Δρ* classified stagnant cone).
+    pub cone_band: Vec<(f64, f64)>,
+    pub maps: Vec<PathBuf>,
+    pub results_csv: PathBuf,
+}
+
+impl Collected {
+    /// Indices of the rows in `status`.
+    pub fn with_status(&self, status: &str) -> Vec<&Row> {
+        self.rows.iter().filter(|r| r.status == status).collect()
+    }
+}
+
+fn f(v: &serde_json::Value, k: &str) -> Option<f64> {
+    v.get(k)?.as_f64()
+}
+fn s(v: &serde_json::Value, k: &str) -> Option<String> {
+    v.get(k)?.as_str().map(str::to_string)
+}
+
+/// Keys summary.json must have for a row to count as done.
+pub const REQUIRED_KEYS: [&str; 4] = ["regime", "d_star", "drho_star", "w_star"];
+
+fn row(dir: &Path, p: &PointEntry) -> Row {
+    let pdir = Manifest::point_dir(dir, p);
+    let mut r = Row {
+        index: p.index,
+        name: p.name.clone(),
+        params: p.params.clone(),
+        d_star: p.d_star,
+        drho_star: p.drho_star,
+        w_star: p.w_star,
+        status: String::new(),
+        regime: None,
+        confidence: None,
+        analytic_regime: p.analytic_regime.clone(),
+        u_c_star_sim: None,
+        u_c_star_model: p.u_c_star_model,
+        wall_seconds: None,
+        note: None,
+    };
+    let summary_path = pdir.join(RUN_DIR).join(SUMMARY_JSON);
+    let state = point_state(dir, p);
+    if summary_path.exists() {
+        let parsed = std::fs::read_to_string(&summary_path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()));
+        match parsed {
+            Ok(v) => {
+                let missing: Vec<&str> = REQUIRED_KEYS
+                    .iter()
+                    .copied()
+                    .filter(|k| v.get(k).is_none())
+                    .collect();
+                r.regime = s(&v, "regime");
+                r.confidence = s(&v, "confidence");
+                r.d_star = f(&v, "d_star").or(r.d_star);
+                r.drho_star = f(&v, "drho_star").or(r.drho_star);
+                r.w_star = f(&v, "w_star").or(r.w_star);
+                r.u_c_star_sim = f(&v, "u_c_star_sim");
+                r.u_c_star_model = f(&v, "u_c_star_model").or(r.u_c_star_model);
+                r.analytic_regime = s(&v, "analytic_regime").or(r.analytic_regime);
+                r.wall_seconds = f(&v, "wall_seconds");
+                if missing.is_empty() {
+                    r.status = "done".into();
+                } else {
+                    r.status = "partial".into();
+                    r.note = Some(format!("summary.json lacks {}", missing.join(", ")));
+                }
+            }
+            Err(e) => {
+                r.status = "partial".into();
+                r.note = Some(format!("summary.json unreadable: {e}"));
+            }
+        }
+        return r;
+    }
+    let status = crate::exec::Status::load(&pdir);
+    r.wall_seconds = status.as_ref().and_then(|s| s.wall_seconds);
+    r.status = state.name().into();
+    match state {
+        PointState::Failed(e) | PointState::Invalid(e) => r.note = Some(e),
+        PointState::Pending if pdir.join(RUN_DIR).exists() => {
+            r.status = "partial".into();
+            r.note = Some("run folder without summary.json (no status)".into());
+        }
+        PointState::Pending => r.note = Some("not run: no outputs".into()),
+        PointState::Interrupted | PointState::Running => {
+            r.note = Some(if pdir.join(RUN_DIR).exists() {
+                "run folder without summary.json".into()
+            } else {
+                "no outputs".into()
+            })
+        }
+        PointState::Done => {}
+    }
+    r
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn o(x: Option<f64>) -> String {
+    x.map(|v| format!("{v}")).unwrap_or_default()
+}
+
+/// Cone band estimate from the rows (see the module docs).
+pub fn cone_band(rows: &[Row]) -> Vec<(f64, f64)> {
+    let mut best: BTreeMap<i64, (f64, f64)> = BTreeMap::new();
+    for r in rows {
+        if r.status != "done" || r.regime.as_deref() != Some("stagnant_cone") {
+            continue;
+        }
+        let (Some(d), Some(rho)) = (r.d_star, r.drho_star) else {
+            continue;
+        };
+        if d <= 1.0 || rho < 1.0 {
+            continue;
+        }
+        let e = best.entry((d * 1e9).round() as i64).or_insert((d, rho));
+        e.1 = e.1.max(rho);
+    }
+    best.into_values().collect()
+}
+
+/// The agreement table as text: rows analytic region, columns simulated regime.
+pub fn agreement_table(a: &BTreeMap<String, BTreeMap<String, usize>>) -> String {
+    let mut cols: Vec<String> = Vec::new();
+    for m in a.values() {
+        for k in m.keys() {
+            if !cols.contains(k) {
+                cols.push(k.clone());
+            }
+        }
+    }
+    let order = |c: &String| {
+        Regime::ALL
+            .iter()
+            .position(|r| r.name() == c)
+            .unwrap_or(Regime::ALL.len())
+    };
+    cols.sort_by_key(|c| (order(c), c.clone()));
+    let head = "analytic \\ simulated";
+    let w0 = a.keys().map(|k| k.len()).max().unwrap_or(0).max(head.len());
+    let mut t = format!("{head:<w0$}");
+    for c in &cols {
+        t.push_str(&format!("  {c:>w$}", w = c.len().max(3)));
+    }
+    t.push_str("  total  agree\n");
+    for (an, m) in a {
+        t.push_str(&format!("{an:<w0$}"));
+        for c in &cols {
+            let n = m.get(c).copied().unwrap_or(0);
+            t.push_str(&format!("  {n:>w$}", w = c.len().max(3)));
+        }
+        let total: usize = m.values().sum();
+        let agree = m.get(an).copied().unwrap_or(0);
+        t.push_str(&format!("  {total:>5}  {agree:>5}\n"));
+    }
+    t
+}
+
+fn model_inputs(dir: &Path, m: &Manifest) -> granbub_model::ModelInputs {
+    m.points
+        .iter()
+        .filter(|p| p.valid)
+        .find_map(|p| {
+            let t = std::fs::read_to_string(Manifest::point_dir(dir, p).join("case.toml")).ok()?;
+            granbub_sim::Case::from_toml_str(&t, &[])
+                .ok()?
+                .model_inputs()
+                .ok()
+        })
+        .unwrap_or_default()
+}
+
+/// Collects the sweep in `dir`: writes results.csv and the map(s).
+pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
+    let m = Manifest::load(dir)?;
+    let rows: Vec<Row> = m.points.iter().map(|p| row(dir, p)).collect();
+    // results.csv
+    let mut csv = String::from("index,name");
+    for k in &m.keys {
+        csv.push(',');
+        csv.push_str(&csv_field(k));
+    }
+    csv.push_str(",d_star,drho_star,w_star,status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,wall_seconds,note\n");
+    for r in &rows {
+        csv.push_str(&format!("{},{}", r.index, csv_field(&r.name)));
+        for k in &m.keys {
+            csv.push(',');
+            csv.push_str(&csv_field(r.params.get(k).map_or("", |s| s.as_str())));
+        }
+        csv.push_str(&format!(
+            ",{},{},{},{},{},{},{},{},{},{},{}\n",
+            o(r.d_star),
+            o(r.drho_star),
+            o(r.w_star),
+            r.status,
+            r.regime.as_deref().unwrap_or(""),
+            r.confidence.as_deref().unwrap_or(""),
+            r.analytic_regime.as_deref().unwrap_or(""),
+            o(r.u_c_star_sim),
+            o(r.u_c_star_model),
+            r.wall_seconds
+                .map(|w| format!("{w:.2}"))
+                .unwrap_or_default(),
+            csv_field(r.note.as_deref().unwrap_or(""))
+        ));
+    }
+    let results_csv = dir.join(RESULTS_CSV);
+    write_if_changed(&results_csv, &csv)?;
+    // Agreement.
+    let mut agreement: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.status == "done") {
+        let an = r.analytic_regime.clone().unwrap_or_else(|| "none".into());
+        let sim = r.regime.clone().unwrap_or_else(|| "none".into());
+        *agreement.entry(an).or_default().entry(sim).or_default() += 1;
+    }
+    let band = cone_band(&rows);
+    // Maps, one per W*.
+    let inputs = model_inputs(dir, &m);
+    let mut groups: BTreeMap<i64, (f64, Vec<MapPoint>)> = BTreeMap::new();
+    for r in &rows {
+        let Some(w) = r.w_star else { continue };
+        let g = groups
+            .entry((w * 1e9).round() as i64)
+            .or_insert((w, Vec::new()));
+        if r.status != "done" {
+            continue;
+        }
+        let (Some(d), Some(rho), Some(reg)) = (r.d_star, r.drho_star, r.regime.as_deref()) else {
+            continue;
+        };
+        if let Ok(regime) = reg.parse::<Regime>() {
+            g.1.push(MapPoint {
+                d_star: d,
+                delta_rho: rho,
+                regime,
+                source: Source::Sim,
+            });
+        }
+    }
+    let cone = (band.len() >= 2)
+        .then(|| ConeBand::new(band.clone()).ok())
+        .flatten();
+    let mut maps = Vec::new();
+    let several = groups.len() > 1;
+    for (w, pts) in groups.values() {
+        let path = if several {
+            dir.join(format!("regime_map_wstar={w}.png"))
+        } else {
+            dir.join("regime_map.png")
+        };
+        let map = RegimeMap::new(inputs, *w, cone.clone())
+            .map_err(|e| SweepError(format!("regime map at W* = {w}: {e}")))?;
+        granbub_plot::regime_map(&path, &map, pts)
+            .map_err(|e| SweepError(format!("{}: {e}", path.display())))?;
+        maps.push(path);
+    }
+    Ok(Collected {
+        rows,
+        agreement,
+        cone_band: band,
+        maps,
+        results_csv,
+    })
+}

@@ -1,0 +1,564 @@
+//! Running points: `granbub sweep run` (a bounded pool of worker threads, each running one point
+//! at a time as a subprocess `EXE run POINT/case.toml --out POINT/run`) and `granbub sweep
+//! run-one` (one point, what a Slurm array task calls).
+//!
+//! A point is **finished** when `POINT/run/summary.json` exists; finished points are skipped.
+//! `POINT/status.json` records the state of the last attempt: `running`, `done`, `failed` (with
+//! the error: the run's last `error:` line, or its last log lines), `interrupted` (stopped by
+//! Ctrl-C/SIGTERM; rerun by the next call) or `invalid` (the case did not validate at plan time;
+//! never run). Failed points are rerun only with `--rerun-failed` (the pool) or by `run-one`.
+//!
+//! **Bulk beds:** the children get `GRANBUB_CACHE=DIR/bed-cache` (unless it is set already), and
+//! the first run of each distinct bulk bed runs alone (holding `DIR/locks/bulk-KEY.lock`; later
+//! points of that bed wait, locally by scheduling other beds first, under Slurm on the lock), so
+//! each bulk bed is prepared once and then read from the cache.
+
+use crate::plan::{Manifest, PointEntry};
+use crate::{write_if_changed, SweepError};
+use serde::{Deserialize, Serialize};
+use std::collections::{HashSet, VecDeque};
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+pub const STATUS_JSON: &str = "status.json";
+pub const RUN_DIR: &str = "run";
+pub const RUN_LOG: &str = "run.log";
+pub const SUMMARY_JSON: &str = "summary.json";
+pub const CACHE_DIR: &str = "bed-cache";
+pub const LOCK_DIR: &str = "locks";
+
+/// `status.json` of a point.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Status {
+    /// running, done, failed, interrupted, invalid.
+    pub state: String,
+    pub error: Option<String>,
+    pub exit_code: Option<i32>,
+    /// Unix seconds.
+    pub started: Option<f64>,
+    pub finished: Option<f64>,
+    pub wall_seconds: Option<f64>,
+    pub attempts: u32,
+    pub host: Option<String>,
+    /// `JOBID_INDEX` under Slurm.
+    pub slurm_task: Option<String>,
+}
+
+impl Status {
+    pub fn invalid(error: String) -> Self {
+        Status {
+            state: "invalid".into(),
+            error: Some(error),
+            ..Default::default()
+        }
+    }
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("status serialises") + "\n"
+    }
+    /// Reads `POINT/status.json` (None if missing or unreadable).
+    pub fn load(point_dir: &Path) -> Option<Self> {
+        let t = std::fs::read_to_string(point_dir.join(STATUS_JSON)).ok()?;
+        serde_json::from_str(&t).ok()
+    }
+    fn save(&self, point_dir: &Path) -> Result<(), SweepError> {
+        write_if_changed(&point_dir.join(STATUS_JSON), &self.to_json()).map(|_| ())
+    }
+}
+
+/// State of a point as found on disk.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PointState {
+    /// Never run (or its last attempt left no status).
+    Pending,
+    Done,
+    Failed(String),
+    Interrupted,
+    Invalid(String),
+    /// A status says running (another process runs it, or a run that was killed hard).
+    Running,
+}
+
+impl PointState {
+    pub fn name(&self) -> &'static str {
+        match self {
+            PointState::Pending => "pending",
+            PointState::Done => "done",
+            PointState::Failed(_) => "failed",
+            PointState::Interrupted => "interrupted",
+            PointState::Invalid(_) => "invalid",
+            PointState::Running => "running",
+        }
+    }
+}
+
+/// The state of point `p` of the sweep in `dir`.
+pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
+    let pdir = Manifest::point_dir(dir, p);
+    if !p.valid {
+        return PointState::Invalid(p.error.clone().unwrap_or_default());
+    }
+    if pdir.join(RUN_DIR).join(SUMMARY_JSON).exists() {
+        return PointState::Done;
+    }
+    match Status::load(&pdir) {
+        None => PointState::Pending,
+        Some(s) => match s.state.as_str() {
+            "failed" => PointState::Failed(s.error.unwrap_or_default()),
+            "interrupted" => PointState::Interrupted,
+            "running" => PointState::Running,
+            "invalid" => PointState::Invalid(s.error.unwrap_or_default()),
+            _ => PointState::Pending,
+        },
+    }
+}
+
+/// How points are run.
+#[derive(Debug, Clone)]
+pub struct Runner {
+    /// The `granbub` executable (`std::env::current_exe()` in the CLI).
+    pub exe: PathBuf,
+    /// Threads per run (`--threads T` of `granbub run`); None: the run's default.
+    pub threads: Option<usize>,
+}
+
+/// The result of one attempt.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    Done {
+        wall_seconds: f64,
+        regime: Option<String>,
+    },
+    Failed(String),
+    Interrupted,
+    Invalid(String),
+    AlreadyDone,
+}
+
+fn now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+fn hostname() -> Option<String> {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|s| s.trim().to_string())
+}
+
+/// The error of a failed run from its log: the last `error:` line, else the last 3 lines.
+fn error_from_log(log: &Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    if let Some(l) = lines.iter().rev().find(|l| l.starts_with("error")) {
+        return l.to_string();
+    }
+    let n = lines.len();
+    lines[n.saturating_sub(3)..].join(" | ")
+}
+
+fn regime_of(summary: &Path) -> Option<String> {
+    let t = std::fs::read_to_string(summary).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&t).ok()?;
+    v.get("regime")?.as_str().map(str::to_string)
+}
+
+/// Holds `DIR/locks/bulk-KEY.lock` while the first run of a bulk bed prepares it.
+struct BedGuard {
+    _file: Option<File>,
+    ready: Option<PathBuf>,
+}
+
+fn bed_guard(dir: &Path, p: &PointEntry) -> BedGuard {
+    let none = BedGuard {
+        _file: None,
+        ready: None,
+    };
+    let Some(key) = &p.bulk_key else { return none };
+    let locks = dir.join(LOCK_DIR);
+    let ready = locks.join(format!("bulk-{key}.ready"));
+    if ready.exists() || std::fs::create_dir_all(&locks).is_err() {
+        return none;
+    }
+    let Ok(f) = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(locks.join(format!("bulk-{key}.lock")))
+    else {
+        return none;
+    };
+    if f.lock().is_err() {
+        return none;
+    }
+    if ready.exists() {
+        return none;
+    }
+    BedGuard {
+        _file: Some(f),
+        ready: Some(ready),
+    }
+}
+
+/// Runs point `p` of the sweep in `dir` (unless finished); `stop` interrupts it.
+pub fn run_point(
+    dir: &Path,
+    p: &PointEntry,
+    runner: &Runner,
+    stop: &AtomicBool,
+) -> Result<Outcome, SweepError> {
+    let pdir = Manifest::point_dir(dir, p);
+    if !p.valid {
+        return Ok(Outcome::Invalid(p.error.clone().unwrap_or_default()));
+    }
+    let run = pdir.join(RUN_DIR);
+    let summary = run.join(SUMMARY_JSON);
+    if summary.exists() {
+        return Ok(Outcome::AlreadyDone);
+    }
+    let io = |path: &Path, e: std::io::Error| SweepError(format!("{}: {e}", path.display()));
+    let case = pdir.join("case.toml");
+    if !case.exists() {
+        return Err(SweepError(format!(
+            "{}: missing (re-plan the sweep)",
+            case.display()
+        )));
+    }
+    let guard = bed_guard(dir, p);
+    if stop.load(Ordering::SeqCst) {
+        return Ok(Outcome::Interrupted);
+    }
+    if run.exists() {
+        std::fs::remove_dir_all(&run).map_err(|e| io(&run, e))?;
+    }
+    let prev = Status::load(&pdir).unwrap_or_default();
+    let mut status = Status {
+        state: "running".into(),
+        started: Some(now()),
+        attempts: prev.attempts + 1,
+        host: hostname(),
+        slurm_task: match (
+            std::env::var("SLURM_ARRAY_JOB_ID"),
+            std::env::var("SLURM_ARRAY_TASK_ID"),
+        ) {
+            (Ok(j), Ok(t)) => Some(format!("{j}_{t}")),
+            _ => std::env::var("SLURM_JOB_ID").ok(),
+        },
+        ..Default::default()
+    };
+    status.save(&pdir)?;
+    let log_path = pdir.join(RUN_LOG);
+    let log = File::create(&log_path).map_err(|e| io(&log_path, e))?;
+    let log2 = log.try_clone().map_err(|e| io(&log_path, e))?;
+    let mut cmd = Command::new(&runner.exe);
+    cmd.arg("run").arg(&case).arg("--out").arg(&run);
+    if let Some(t) = runner.threads {
+        cmd.arg("--threads").arg(t.to_string());
+        cmd.env("RAYON_NUM_THREADS", t.to_string());
+    }
+    if std::env::var_os("GRANBUB_CACHE").is_none() {
+        cmd.env("GRANBUB_CACHE", dir.join(CACHE_DIR));
+    }
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::from(log))
+        .stderr(Stdio::from(log2));
+    let t0 = Instant::now();
+    let finish = |status: &mut Status, state: &str, error: Option<String>, code: Option<i32>| {
+        status.state = state.into();
+        status.error = error;
+        status.exit_code = code;
+        status.finished = Some(now());
+        status.wall_seconds = Some(t0.elapsed().as_secs_f64());
+        status.save(&pdir)
+    };
+    let mut child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => {
+            let msg = format!("cannot start {}: {e}", runner.exe.display());
+            finish(&mut status, "failed", Some(msg.clone()), None)?;
+            return Ok(Outcome::Failed(msg));
+        }
+    };
+    let exit = loop {
+        if stop.load(Ordering::SeqCst) {
+            let _ = child.kill();
+            let _ = child.wait();
+            finish(&mut status, "interrupted", None, None)?;
+            return Ok(Outcome::Interrupted);
+        }
+        match child.try_wait() {
+            Ok(Some(s)) => break s,
+            Ok(None) => std::thread::sleep(Duration::from_millis(50)),
+            Err(e) => return Err(SweepError(format!("waiting for the run: {e}"))),
+        }
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    let outcome = if summary.exists() {
+        finish(&mut status, "done", None, exit.code())?;
+        Outcome::Done {
+            wall_seconds: wall,
+            regime: regime_of(&summary),
+        }
+    } else if stop.load(Ordering::SeqCst) {
+        // The terminal's SIGINT reached the child too.
+        finish(&mut status, "interrupted", None, exit.code())?;
+        return Ok(Outcome::Interrupted);
+    } else {
+        let msg = if exit.success() {
+            "the run exited 0 but wrote no summary.json".to_string()
+        } else {
+            let e = error_from_log(&log_path);
+            let code = exit
+                .code()
+                .map_or("a signal".to_string(), |c| format!("code {c}"));
+            if e.is_empty() {
+                format!("the run exited with {code}")
+            } else {
+                format!("the run exited with {code}: {e}")
+            }
+        };
+        finish(&mut status, "failed", Some(msg.clone()), exit.code())?;
+        Outcome::Failed(msg)
+    };
+    if let Some(ready) = &guard.ready {
+        let _ = std::fs::write(ready, b"");
+    }
+    drop(guard);
+    Ok(outcome)
+}
+
+/// Options of `granbub sweep run`.
+#[derive(Debug, Clone)]
+pub struct PoolOptions {
+    pub jobs: usize,
+    pub rerun_failed: bool,
+}
+
+/// What a pool call did.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct PoolReport {
+    pub points: usize,
+    /// Finished by this call.
+    pub done: Vec<usize>,
+    /// Skipped as finished before.
+    pub skipped_done: Vec<usize>,
+    /// Skipped because they failed before (no --rerun-failed).
+    pub skipped_failed: Vec<usize>,
+    pub failed: Vec<usize>,
+    pub invalid: Vec<usize>,
+    pub interrupted: Vec<usize>,
+}
+
+impl PoolReport {
+    /// One line: "12 points: 4 done now, 6 already done, 1 failed, 1 invalid".
+    pub fn line(&self) -> String {
+        let mut parts = vec![format!("{} done now", self.done.len())];
+        for (n, what) in [
+            (self.skipped_done.len(), "already done"),
+            (self.failed.len(), "failed"),
+            (
+                self.skipped_failed.len(),
+                "failed before (not rerun; --rerun-failed reruns them)",
+            ),
+            (self.invalid.len(), "invalid"),
+            (self.interrupted.len(), "interrupted (a later call resumes)"),
+        ] {
+            if n > 0 {
+                parts.push(format!("{n} {what}"));
+            }
+        }
+        format!("{} points: {}", self.points, parts.join(", "))
+    }
+}
+
+struct Sched {
+    pending: VecDeque<usize>,
+    /// Bulk keys whose first run is in flight.
+    first_in_flight: HashSet<String>,
+    /// Bulk keys with a finished run (the bed is cached).
+    ready: HashSet<String>,
+}
+
+/// Runs every unfinished point of the sweep in `dir` on `opts.jobs` workers.
+pub fn run_pool(
+    dir: &Path,
+    runner: &Runner,
+    opts: &PoolOptions,
+    stop: &AtomicBool,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<PoolReport, SweepError> {
+    let m = Manifest::load(dir)?;
+    let mut report = PoolReport {
+        points: m.points.len(),
+        ..Default::default()
+    };
+    let mut pending = VecDeque::new();
+    for p in &m.points {
+        match point_state(dir, p) {
+            PointState::Done => report.skipped_done.push(p.index),
+            PointState::Invalid(e) => {
+                log(&format!(
+                    "[{}] {}: invalid case, not run: {e}",
+                    p.index, p.name
+                ));
+                report.invalid.push(p.index)
+            }
+            PointState::Failed(e) if !opts.rerun_failed => {
+                log(&format!(
+                    "[{}] {}: failed before, not rerun (--rerun-failed): {e}",
+                    p.index, p.name
+                ));
+                report.skipped_failed.push(p.index)
+            }
+            _ => pending.push_back(p.index),
+        }
+    }
+    let total = pending.len();
+    log(&format!(
+        "{}: {} points, {} to run on {} worker(s), {} already done",
+        dir.display(),
+        m.points.len(),
+        total,
+        opts.jobs.max(1),
+        report.skipped_done.len()
+    ));
+    let sched = Mutex::new(Sched {
+        pending,
+        first_in_flight: HashSet::new(),
+        ready: HashSet::new(),
+    });
+    let cv = Condvar::new();
+    let results = Mutex::new(Vec::<(usize, Result<Outcome, SweepError>)>::new());
+    let started = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|s| {
+        for _ in 0..opts.jobs.max(1) {
+            s.spawn(|| loop {
+                let idx = {
+                    let mut g = sched.lock().unwrap();
+                    loop {
+                        if stop.load(Ordering::SeqCst) || g.pending.is_empty() {
+                            break None;
+                        }
+                        let pos = g.pending.iter().position(|&i| {
+                            m.points[i].bulk_key.as_ref().is_none_or(|k| {
+                                g.ready.contains(k) || !g.first_in_flight.contains(k)
+                            })
+                        });
+                        if let Some(pos) = pos {
+                            let i = g.pending.remove(pos).unwrap();
+                            if let Some(k) = &m.points[i].bulk_key {
+                                if !g.ready.contains(k) {
+                                    g.first_in_flight.insert(k.clone());
+                                }
+                            }
+                            break Some(i);
+                        }
+                        g = cv.wait_timeout(g, Duration::from_millis(200)).unwrap().0;
+                    }
+                };
+                let Some(i) = idx else { break };
+                let p = &m.points[i];
+                let n = started.fetch_add(1, Ordering::SeqCst) + 1;
+                log(&format!("[{n}/{total}] {} (index {i}): started", p.name));
+                let r = run_point(dir, p, runner, stop);
+                match &r {
+                    Ok(Outcome::Done {
+                        wall_seconds,
+                        regime,
+                    }) => log(&format!(
+                        "[{n}/{total}] {}: done in {wall_seconds:.1} s, regime {}",
+                        p.name,
+                        regime.as_deref().unwrap_or("?")
+                    )),
+                    Ok(Outcome::Failed(e)) => {
+                        log(&format!("[{n}/{total}] {}: FAILED: {e}", p.name))
+                    }
+                    Ok(Outcome::Interrupted) => {
+                        log(&format!("[{n}/{total}] {}: interrupted", p.name))
+                    }
+                    Ok(_) => {}
+                    Err(e) => log(&format!("[{n}/{total}] {}: error: {e}", p.name)),
+                }
+                {
+                    let mut g = sched.lock().unwrap();
+                    if let Some(k) = &p.bulk_key {
+                        g.first_in_flight.remove(k);
+                        g.ready.insert(k.clone());
+                    }
+                }
+                cv.notify_all();
+                results.lock().unwrap().push((i, r));
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap();
+    results.sort_by_key(|r| r.0);
+    let mut first_err = None;
+    for (i, r) in results {
+        match r {
+            Ok(Outcome::Done { .. }) => report.done.push(i),
+            Ok(Outcome::AlreadyDone) => report.skipped_done.push(i),
+            Ok(Outcome::Failed(_)) => report.failed.push(i),
+            Ok(Outcome::Interrupted) => report.interrupted.push(i),
+            Ok(Outcome::Invalid(_)) => report.invalid.push(i),
+            Err(e) => {
+                report.failed.push(i);
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    // Points never started because of a stop.
+    for i in sched.into_inner().unwrap().pending {
+        report.interrupted.push(i);
+    }
+    report.interrupted.sort();
+    if let Some(e) = first_err {
+        log(&format!("error: {e}"));
+    }
+    Ok(report)
+}
+
+/// Runs point `index` of the sweep in `dir` (`granbub sweep run-one`).
+pub fn run_one(
+    dir: &Path,
+    index: usize,
+    runner: &Runner,
+    stop: &AtomicBool,
+) -> Result<(PointEntry, Outcome), SweepError> {
+    let m = Manifest::load(dir)?;
+    let p = m.points.get(index).cloned().ok_or_else(|| {
+        SweepError(format!(
+            "--index {index}: the sweep has {} points (0..={})",
+            m.points.len(),
+            m.points.len().saturating_sub(1)
+        ))
+    })?;
+    let o = run_point(dir, &p, runner, stop)?;
+    Ok((p, o))
+}
+
+/// The process's stop flag, set by Ctrl-C (SIGINT) or SIGTERM (Slurm's time limit, `scancel`);
+/// the handler is installed on the first call. `warn` gets the error if it cannot be.
+pub fn stop_on_signals(warn: &dyn Fn(&str)) -> &'static AtomicBool {
+    static STOP: AtomicBool = AtomicBool::new(false);
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        if let Err(e) = ctrlc::set_handler(|| {
+            if !STOP.swap(true, Ordering::SeqCst) {
+                eprintln!("stopping: killing the running points (a later call resumes)");
+            }
+        }) {
+            warn(&e.to_string());
+        }
+    });
+    &STOP
+}

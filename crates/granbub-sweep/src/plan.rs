@@ -1,0 +1,343 @@
+//! `granbub sweep plan`: one fully resolved case per point, a stable name per point, the manifest.
+//!
+//! Layout of a sweep folder:
+//! - `manifest.json`, `manifest.csv`: every point (index, name, parameters, validity, d*, Δρ*, W*,
+//!   analytic regime, bulk-bed key);
+//! - `sweep.toml`: the sweep file as planned;
+//! - `points/NAME/case.toml`: the point's resolved case (absent for an invalid point, whose
+//!   `status.json` says why);
+//! - `points/NAME/run/`: the run's outputs (`summary.json` = finished), `points/NAME/run.log`,
+//!   `points/NAME/status.json` (state, error, wall time);
+//! - `bed-cache/`: the settled bulk beds shared by the points; `logs/`: Slurm logs.
+//!
+//! **Names** are the swept parameters, `key=value` joined by `__` (`d_star=1.5__drho_star=0.9`),
+//! with the last segment of each key when that is unique among the swept keys and the full key
+//! otherwise. Values are written in Rust's shortest round-trip form, so distinct values give
+//! distinct names. A name gets a suffix `__h` + 8 hex digits of a hash of the full parameters
+//! when it is lossy: a value needed characters outside `[A-Za-z0-9.+-]` replaced, or the name
+//! was longer than [`MAX_NAME`] and was cut. Names therefore depend only on the point itself (and
+//! the set of swept keys), never on the other points, and are stable across re-plans.
+
+use crate::spec::{set_arg, Params, Sweep};
+use crate::{write_if_changed, SweepError};
+use granbub_sim::Case;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// Longest point name before it is cut and hashed.
+pub const MAX_NAME: usize = 120;
+/// Manifest file names.
+pub const MANIFEST_JSON: &str = "manifest.json";
+pub const MANIFEST_CSV: &str = "manifest.csv";
+pub const POINTS_DIR: &str = "points";
+
+/// One point of the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointEntry {
+    pub index: usize,
+    pub name: String,
+    /// Swept parameters (case key → value as TOML text).
+    pub params: BTreeMap<String, String>,
+    /// Whether the case resolved and validated.
+    pub valid: bool,
+    pub error: Option<String>,
+    pub d_star: Option<f64>,
+    pub drho_star: Option<f64>,
+    pub w_star: Option<f64>,
+    pub analytic_regime: Option<String>,
+    pub u_c_star_model: Option<f64>,
+    /// Key of the settled bulk bed (points with equal keys share one bed).
+    pub bulk_key: Option<String>,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub version: u32,
+    pub name: String,
+    pub sweep_file: String,
+    pub base: String,
+    /// The swept keys (the parameter columns).
+    pub keys: Vec<String>,
+    /// Fixed overrides of every point.
+    pub set: Vec<String>,
+    /// Threads per run from the sweep file's `[run]`.
+    pub threads: Option<usize>,
+    pub points: Vec<PointEntry>,
+}
+
+impl Manifest {
+    /// Reads `DIR/manifest.json`.
+    pub fn load(dir: &Path) -> Result<Self, SweepError> {
+        let p = dir.join(MANIFEST_JSON);
+        let text = std::fs::read_to_string(&p).map_err(|e| {
+            SweepError(format!(
+                "{}: {e} (is {} a planned sweep? run `granbub sweep plan` first)",
+                p.display(),
+                dir.display()
+            ))
+        })?;
+        serde_json::from_str(&text).map_err(|e| SweepError(format!("{}: {e}", p.display())))
+    }
+
+    /// The folder of a point.
+    pub fn point_dir(dir: &Path, p: &PointEntry) -> PathBuf {
+        dir.join(POINTS_DIR).join(&p.name)
+    }
+}
+
+fn fnv(s: &str) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in s.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) => format!("{f}"),
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Boolean(b) => b.to_string(),
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn short_keys(keys: &[String]) -> BTreeMap<String, String> {
+    let last = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
+    keys.iter()
+        .map(|k| {
+            let l = last(k);
+            let unique = keys.iter().filter(|o| last(o) == l).count() == 1;
+            (k.clone(), if unique { l } else { k.clone() })
+        })
+        .collect()
+}
+
+/// The stable name of a point (see the module docs).
+pub fn point_name(params: &Params, keys: &[String]) -> String {
+    let short = short_keys(keys);
+    let mut lossy = false;
+    let parts: Vec<String> = params
+        .iter()
+        .map(|(k, v)| {
+            let raw = value_text(v);
+            let clean: String = raw
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || ".+-".contains(c) {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            if clean != raw || clean.is_empty() || clean.starts_with('.') {
+                lossy = true;
+            }
+            format!(
+                "{}={clean}",
+                short.get(k).map_or(k.as_str(), |s| s.as_str())
+            )
+        })
+        .collect();
+    let mut name = parts.join("__");
+    if name.len() > MAX_NAME {
+        name.truncate(MAX_NAME);
+        lossy = true;
+    }
+    if lossy {
+        let canon: String = params.iter().map(|(k, v)| format!("{k}={v};")).collect();
+        name = format!("{name}__h{:08x}", fnv(&canon) as u32);
+    }
+    name
+}
+
+/// Resolves the case of a point: base + fixed overrides + the point's values.
+pub fn resolve(sweep: &Sweep, base_dir: &Path, params: &Params) -> Result<Case, String> {
+    let sets: Vec<String> = sweep
+        .fixed
+        .iter()
+        .chain(params.iter())
+        .map(|(k, v)| set_arg(k, v))
+        .collect();
+    let base = &sweep.file.base;
+    let case = if granbub_sim::case::BUILTIN.contains(&base.as_str()) {
+        Case::builtin_with(base, &sets)
+    } else {
+        let path = base_dir.join(base);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!(
+                "base = {base:?}: not a built-in case ({}) and {}: {e}",
+                granbub_sim::case::BUILTIN.join(", "),
+                path.display()
+            )
+        })?;
+        Case::from_toml_str(&text, &sets)
+    };
+    case.map_err(|e| e.0)
+}
+
+/// What a plan did.
+#[derive(Debug, Clone, Default)]
+pub struct PlanReport {
+    pub points: usize,
+    pub invalid: usize,
+    /// Case files written or changed.
+    pub written: usize,
+    /// Points whose case changed and whose previous run was moved to `run.old`.
+    pub stale: Vec<String>,
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map(|v| format!("{v}")).unwrap_or_default()
+}
+
+/// Plans `sweep_path` into `out` (idempotent: unchanged files are not touched).
+pub fn plan(sweep_path: &Path, out: &Path) -> Result<(Manifest, PlanReport), SweepError> {
+    let sweep = Sweep::load(sweep_path)?;
+    let abs = std::fs::canonicalize(sweep_path)
+        .map_err(|e| SweepError(format!("{}: {e}", sweep_path.display())))?;
+    let base_dir = abs.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let name = sweep.file.name.clone().unwrap_or_else(|| {
+        abs.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "sweep".into())
+    });
+    let mut entries = Vec::new();
+    let mut cases = Vec::new();
+    let mut seen = HashSet::new();
+    for (index, params) in sweep.points.iter().enumerate() {
+        let pname = point_name(params, &sweep.keys);
+        if !seen.insert(pname.clone()) {
+            return Err(SweepError(format!(
+                "point {index} ({pname}) repeats an earlier point"
+            )));
+        }
+        let resolved = resolve(&sweep, &base_dir, params);
+        let mut e = PointEntry {
+            index,
+            name: pname.clone(),
+            params: params
+                .iter()
+                .map(|(k, v)| (k.clone(), v.to_string()))
+                .collect(),
+            valid: resolved.is_ok(),
+            error: resolved.as_ref().err().cloned(),
+            d_star: None,
+            drho_star: None,
+            w_star: None,
+            analytic_regime: None,
+            u_c_star_model: None,
+            bulk_key: None,
+        };
+        let case = resolved.ok().map(|mut c| {
+            c.name = pname.clone();
+            let d = c.derived();
+            e.d_star = Some(d.d_star);
+            e.drho_star = Some(d.drho_star);
+            e.w_star = Some(d.w_star);
+            e.analytic_regime = d.analytic_regime.clone();
+            e.u_c_star_model = d.u_c_star_model;
+            e.bulk_key = Some(granbub_sim::prepare::bulk_cache_key(&c));
+            c
+        });
+        entries.push(e);
+        cases.push(case);
+    }
+    let manifest = Manifest {
+        version: 1,
+        name,
+        sweep_file: abs.display().to_string(),
+        base: sweep.file.base.clone(),
+        keys: sweep.keys.clone(),
+        set: sweep.fixed.iter().map(|(k, v)| set_arg(k, v)).collect(),
+        threads: sweep.file.run.threads,
+        points: entries,
+    };
+    let io = |p: &Path, e: std::io::Error| SweepError(format!("{}: {e}", p.display()));
+    std::fs::create_dir_all(out.join(POINTS_DIR)).map_err(|e| io(out, e))?;
+    let mut report = PlanReport {
+        points: manifest.points.len(),
+        ..Default::default()
+    };
+    for (e, case) in manifest.points.iter().zip(&cases) {
+        let pdir = Manifest::point_dir(out, e);
+        std::fs::create_dir_all(&pdir).map_err(|er| io(&pdir, er))?;
+        match case {
+            Some(c) => {
+                let path = pdir.join("case.toml");
+                let old = std::fs::read_to_string(&path).ok();
+                let text = c.to_toml();
+                if old.as_deref() != Some(text.as_str()) {
+                    let run = pdir.join("run");
+                    if old.is_some() && run.exists() {
+                        let old_run = pdir.join("run.old");
+                        let _ = std::fs::remove_dir_all(&old_run);
+                        std::fs::rename(&run, &old_run).map_err(|er| io(&run, er))?;
+                        report.stale.push(e.name.clone());
+                    }
+                    let st = pdir.join(crate::exec::STATUS_JSON);
+                    if st.exists() {
+                        std::fs::remove_file(&st).map_err(|er| io(&st, er))?;
+                    }
+                    write_if_changed(&path, &text)?;
+                    report.written += 1;
+                }
+            }
+            None => {
+                report.invalid += 1;
+                let status = crate::exec::Status::invalid(e.error.clone().unwrap_or_default());
+                let st = pdir.join(crate::exec::STATUS_JSON);
+                if write_if_changed(&st, &status.to_json())? {
+                    report.written += 1;
+                }
+                let case = pdir.join("case.toml");
+                if case.exists() {
+                    std::fs::remove_file(&case).map_err(|er| io(&case, er))?;
+                }
+            }
+        }
+    }
+    let json = serde_json::to_string_pretty(&manifest).expect("manifest serialises") + "\n";
+    write_if_changed(&out.join(MANIFEST_JSON), &json)?;
+    let mut csv = String::from("index,name");
+    for k in &manifest.keys {
+        csv.push(',');
+        csv.push_str(&csv_field(k));
+    }
+    csv.push_str(",valid,d_star,drho_star,w_star,analytic_regime,u_c_star_model,bulk_key,error\n");
+    for e in &manifest.points {
+        csv.push_str(&format!("{},{}", e.index, csv_field(&e.name)));
+        for k in &manifest.keys {
+            csv.push(',');
+            csv.push_str(&csv_field(e.params.get(k).map_or("", |s| s.as_str())));
+        }
+        csv.push_str(&format!(
+            ",{},{},{},{},{},{},{},{}\n",
+            e.valid,
+            opt(e.d_star),
+            opt(e.drho_star),
+            opt(e.w_star),
+            e.analytic_regime.as_deref().unwrap_or(""),
+            opt(e.u_c_star_model),
+            e.bulk_key.as_deref().unwrap_or(""),
+            csv_field(e.error.as_deref().unwrap_or(""))
+        ));
+    }
+    write_if_changed(&out.join(MANIFEST_CSV), &csv)?;
+    let text = std::fs::read_to_string(sweep_path).map_err(|e| io(sweep_path, e))?;
+    write_if_changed(&out.join("sweep.toml"), &text)?;
+    Ok((manifest, report))
+}
