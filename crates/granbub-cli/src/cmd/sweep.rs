@@ -87,8 +87,13 @@ fn stop_flag() -> &'static AtomicBool {
 }
 
 fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
-    let exe = std::env::current_exe()
-        .map_err(|e| CliError::failure(format!("cannot find the granbub executable: {e}")))?;
+    // GRANBUB_SWEEP_RUNNER replaces the executable that runs the points (`EXE run CASE --out
+    // DIR`): a wrapper (profiler, container) or a stand-in in tests.
+    let exe = match std::env::var_os("GRANBUB_SWEEP_RUNNER") {
+        Some(p) => PathBuf::from(p),
+        None => std::env::current_exe()
+            .map_err(|e| CliError::failure(format!("cannot find the granbub executable: {e}")))?,
+    };
     let threads = match threads {
         Some(t) => Some(t),
         None => Manifest::load(dir).map_err(fail)?.threads,

@@ -1,0 +1,65 @@
+//! Shared helpers: a stand-in for `granbub run` (a bash script writing a summary.json) so that
+//! the pool, resume, failure and collect logic is tested without the simulator.
+#![allow(dead_code)]
+
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+
+/// A stand-in runner: `SCRIPT run CASE --out DIR [--threads T]`. It appends the point name to
+/// `SWEEP/runs.log`; fails with `error: injected failure` when `SWEEP/fail-when` holds the
+/// point's name; sleeps 30 s when `SWEEP/slow` exists (to be interrupted); otherwise writes a
+/// summary.json whose regime follows (d*, Δρ*): Δρ* < 1 rising bubble, d* > 1 and Δρ* ≤ 1.5
+/// stagnant cone, else sinking droplet.
+pub fn fake_runner(dir: &Path) -> PathBuf {
+    let p = dir.join("fake-granbub.sh");
+    std::fs::write(
+        &p,
+        r#"#!/bin/bash
+set -eu
+[ "$1" = run ] || { echo "error: fake runner: expected run" >&2; exit 2; }
+case_file="$2"; out="$4"
+point="$(dirname "$case_file")"; name="$(basename "$point")"; sweep="$(dirname "$(dirname "$point")")"
+echo "$name" >> "$sweep/runs.log"
+if [ -f "$sweep/fail-when" ] && [ "$(cat "$sweep/fail-when")" = "$name" ]; then
+  echo "preparing" ; echo "error: injected failure" >&2; exit 3
+fi
+if [ -f "$sweep/slow" ]; then sleep 30; fi
+d=$(grep -E '^d_star = ' "$case_file" | head -1 | sed 's/.*= //')
+r=$(grep -E '^drho_star = ' "$case_file" | head -1 | sed 's/.*= //')
+w=$(awk -v d="$d" -v r="$r" 'BEGIN { if (r < 1) print "rising_bubble"; else if (d > 1 && r <= 1.5) print "stagnant_cone"; else print "sinking_droplet" }')
+mkdir -p "$out"
+cat > "$out/summary.json" <<JSON
+{"case": "$name", "regime": "$w", "confidence": "high", "d_star": $d, "drho_star": $r, "w_star": 0.25,
+ "u_c_star_sim": 1.1, "u_c_star_model": 1.2, "analytic_regime": "rising_bubble", "wall_seconds": 0.1}
+JSON
+"#,
+    )
+    .unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+/// Writes a sweep file into `dir` and returns its path.
+pub fn sweep_file(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("sweep.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A 2×2 grid over d* and Δρ* of the demo case.
+pub const GRID_2X2: &str = r#"
+base = "demo"
+[set]
+time.end_time = 0.1
+[axes]
+cluster.d_star = [0.5, 1.5]
+cluster.drho_star = { start = 0.5, stop = 1.5, step = 1.0 }
+"#;
+
+pub fn runs_logged(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("runs.log"))
+        .unwrap_or_default()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
