@@ -25,6 +25,7 @@ pub mod classifier;
 pub mod contacts;
 pub mod output;
 pub mod prepare;
+pub mod render;
 pub mod run;
 
 pub use case::{Case, CaseError};

@@ -118,12 +118,18 @@ pub struct RunAnalysis {
     pub last: Option<FrameMetrics>,
 }
 
-/// Mean U_c* over the frames of the first part of the run: t in \[0.05 s, max(0.25 t_end, 0.1 s)\].
+/// The first part of a run, where the gas shift is measured: t in \[min(0.05 s, 0.25 t_end),
+/// max(0.25 t_end, 0.1 s)\] (after the start-up of the gas, before the cluster deforms much).
+pub fn first_part(end_time: f64) -> (f64, f64) {
+    ((0.25 * end_time).min(0.05), (0.25 * end_time).max(0.1))
+}
+
+/// Mean U_c* over the frames of the first part of the run ([`first_part`]).
 pub fn u_c_star_first_part(frames: &[FrameMetrics], end_time: f64) -> Option<f64> {
-    let t1 = (0.25 * end_time).max(0.1);
+    let (t0, t1) = first_part(end_time);
     let v: Vec<f64> = frames
         .iter()
-        .filter(|f| f.time >= 0.05 && f.time <= t1 && f.u_c_star.is_finite())
+        .filter(|f| f.time >= t0 - 1e-9 && f.time <= t1 + 1e-9 && f.u_c_star.is_finite())
         .map(|f| f.u_c_star)
         .collect();
     if v.is_empty() {

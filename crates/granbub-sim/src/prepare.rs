@@ -1,8 +1,9 @@
 //! Bed preparation like the paper (section 2): the bulk bed is filled to H and settled
 //! (`granbub_dem::bed`); the cuboid W_c × W_c × T is cut out and filled with cluster particles at
-//! the packing of the bulk it replaces; the whole bed is relaxed until no cluster particle overlaps
-//! more than the bulk particles at the same depth do (δ/R of the worst cluster contact ≤ 1.05 × that
-//! of the worst bulk contact in the cuboid's height band).
+//! the packing of the bulk it replaces, relaxed (geometric overlap removal) until no cluster
+//! particle overlaps more than the bulk particles at the same depth do (δ/R of the worst cluster
+//! contact ≤ that of the worst bulk contact in the cuboid's height band), then the whole bed is
+//! settled under gravity so that the cluster carries its weight.
 //!
 //! Settled bulk beds are cached on disk under a key hashed (FNV-1a) from everything they depend on
 //! (geometry, bulk phase, material, gravity, seed, the preparation version), so a sweep over the
@@ -29,7 +30,9 @@ pub const BULK: u8 = 0;
 /// Phase index of the cluster particles.
 pub const CLUSTER: u8 = 1;
 /// Tolerance of the overlap criterion: worst cluster δ/R ≤ this × worst bulk δ/R at that depth.
-pub const OVERLAP_TOLERANCE: f64 = 1.05;
+pub const OVERLAP_TOLERANCE: f64 = 1.0;
+/// Smallest overlap target of the insertion (δ/R), for beds too shallow to overlap by their weight.
+pub const MIN_OVERLAP_TARGET: f64 = 0.005;
 const CACHE_VERSION: &str = "granbub-sim bulk bed v1";
 
 /// What the preparation did.
@@ -46,7 +49,10 @@ pub struct PrepareReport {
     pub cuboid_solid_fraction_bulk: f64,
     /// Solid fraction of the inserted cluster particles.
     pub cuboid_solid_fraction_cluster: f64,
-    /// Worst δ/min(R) of the cluster particles after relaxation.
+    /// Worst δ/min(R) of the cluster particles as inserted (the criterion is checked here).
+    pub max_overlap_cluster_inserted: f64,
+    /// Worst δ/min(R) of the cluster particles after the relaxation under gravity (they then
+    /// carry their own weight: a denser cluster overlaps more, as the bulk below it does).
     pub max_overlap_cluster: f64,
     /// Worst δ/min(R) of the bulk particles in the cuboid's height band.
     pub max_overlap_bulk_same_depth: f64,
@@ -230,7 +236,8 @@ fn sphere_volume(r: f64) -> f64 {
 
 /// Cuts the cuboid out of the bulk and fills it with cluster particles at the removed packing:
 /// random positions, then geometric overlap removal (Jacobi pushes, bulk fixed, depth walls) until
-/// δ < 0.5 % of R; if it jams, the worst 1 % are removed and it continues.
+/// no cluster overlap δ/R exceeds the worst bulk overlap in the cuboid's height band (at least
+/// [`MIN_OVERLAP_TARGET`]); if it jams (200 sweeps), the worst 2 % are removed and it continues.
 /// Returns (particles, removed bulk, bulk φ in the cuboid, cluster φ).
 pub fn insert_cluster(
     bulk_all: Particles,
@@ -240,6 +247,16 @@ pub fn insert_cluster(
     let t = case.geometry.depth;
     let vc = (x1 - x0) * (y1 - y0) * t;
     let inside = |x: &[f64; 3]| x[0] >= x0 && x[0] < x1 && x[1] >= y0 && x[1] < y1;
+    // Target: the worst overlap of the settled bulk in the cuboid's height band.
+    let ov_bulk = overlap_ratios(&bulk_all.position, &bulk_all.radius);
+    let band_max = (0..bulk_all.len())
+        .filter(|&i| {
+            let x = &bulk_all.position[i];
+            x[1] >= y0 && x[1] < y1 && !inside(x)
+        })
+        .map(|i| ov_bulk[i])
+        .fold(0.0, f64::max);
+    let target = band_max.max(MIN_OVERLAP_TARGET);
     let keep: Vec<bool> = bulk_all.position.iter().map(|x| !inside(x)).collect();
     let removed = keep.iter().filter(|k| !**k).count();
     let removed_vol: f64 = (0..bulk_all.len())
@@ -275,12 +292,12 @@ pub fn insert_cluster(
         .collect();
     let mut removals = 0;
     loop {
-        let (converged, worst) = push_apart(&mut pos, &diam, &p, &fixed, t, 4000);
-        if converged || removals >= 30 || pos.is_empty() {
+        let (converged, worst) = push_apart(&mut pos, &diam, &p, &fixed, t, 200, target);
+        if converged || removals >= 40 || pos.is_empty() {
             break;
         }
-        // Jammed: drop the worst 1 % and go on.
-        let k = (pos.len() / 100).max(1);
+        // Jammed: drop the worst 2 % and go on.
+        let k = (pos.len() / 50).max(1);
         let mut order: Vec<usize> = (0..pos.len()).collect();
         order.sort_by(|&a, &b| worst[b].partial_cmp(&worst[a]).unwrap());
         let mut drop = vec![false; pos.len()];
@@ -312,7 +329,8 @@ pub fn insert_cluster(
 }
 
 /// Jacobi overlap removal of the movable spheres `pos` (diameters `diam`) against each other, the
-/// fixed bulk spheres `fixed` and the depth walls z = 0, T. Returns (converged, worst δ/R each).
+/// fixed bulk spheres `fixed` and the depth walls z = 0, T, until no overlap exceeds `target` × the
+/// smaller radius. Returns (converged, worst δ/R of each movable sphere).
 fn push_apart(
     pos: &mut [[f64; 3]],
     diam: &[f64],
@@ -320,6 +338,7 @@ fn push_apart(
     fixed: &[usize],
     depth: f64,
     max_iter: usize,
+    target: f64,
 ) -> (bool, Vec<f64>) {
     let n = pos.len();
     let nf = fixed.len();
@@ -378,7 +397,7 @@ fn push_apart(
                 pos[i][2] = depth - r;
             }
         }
-        if max_ratio < 0.005 {
+        if max_ratio <= target {
             return (true, worst);
         }
     }
@@ -393,10 +412,17 @@ pub fn prepare(
     log: &mut dyn FnMut(&str),
 ) -> Result<(DemSystem, PrepareReport), DemError> {
     let (bulk, height, hit, key) = settled_bulk_bed(case, cache_dir, threads, log)?;
+    log("inserting the cluster");
     let (p, removed, phi_b, phi_c) = insert_cluster(bulk, case)?;
     let n_c = p.phase.iter().filter(|&&ph| ph == CLUSTER).count();
     log(&format!(
         "cluster: {removed} bulk particles removed (φ = {phi_b:.3}), {n_c} cluster particles inserted (φ = {phi_c:.3})"
+    ));
+    let (oc_inserted, ob) = overlap_check(&p, case);
+    let met = oc_inserted <= OVERLAP_TOLERANCE * ob.max(MIN_OVERLAP_TARGET) + 1e-12;
+    log(&format!(
+        "inserted: worst cluster overlap δ/R = {oc_inserted:.4}, bulk at the same depth {ob:.4}{}",
+        if met { " (ok)" } else { " (NOT met)" }
     ));
     let mats = materials(case)?;
     let mut sys = DemSystem::new(
@@ -405,23 +431,13 @@ pub fn prepare(
         container(case),
         dem_config(case, case.dt(), threads),
     )?;
-    let mut steps = 0;
-    let mut met = false;
-    let (mut oc, mut ob) = (0.0, 0.0);
-    for round in 0..6 {
-        let opts = settle_options(sys.particles.len());
-        let rep = settle(&mut sys, &opts)?;
-        steps += rep.steps;
-        (oc, ob) = overlap_check(&sys.particles, case);
-        met = oc <= OVERLAP_TOLERANCE * ob.max(1e-4);
-        log(&format!(
-            "relaxation round {round}: worst cluster overlap δ/R = {oc:.4}, bulk at the same depth {ob:.4}{}",
-            if met { " (ok)" } else { "" }
-        ));
-        if met {
-            break;
-        }
-    }
+    let opts = settle_options(sys.particles.len());
+    let rep = settle(&mut sys, &opts)?;
+    let steps = rep.steps;
+    let (oc, ob_settled) = overlap_check(&sys.particles, case);
+    log(&format!(
+        "relaxed under gravity in {steps} steps: worst cluster overlap δ/R = {oc:.4} (bulk at the same depth {ob_settled:.4})"
+    ));
     for v in sys.particles.velocity.iter_mut() {
         *v = [0.0; 3];
     }
@@ -437,6 +453,7 @@ pub fn prepare(
         bed_height: height,
         cuboid_solid_fraction_bulk: phi_b,
         cuboid_solid_fraction_cluster: phi_c,
+        max_overlap_cluster_inserted: oc_inserted,
         max_overlap_cluster: oc,
         max_overlap_bulk_same_depth: ob,
         overlap_criterion_met: met,

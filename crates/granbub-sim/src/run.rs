@@ -238,7 +238,7 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     let mut profile_frames = 0usize;
     let (mut vtk_index, mut strip_index) = (0usize, 0usize);
     let (mut next_metrics, mut next_vtk, mut next_strip) = (0.0f64, 0.0f64, 0.0f64);
-    let t_first = (0.25 * case.time.end_time).max(0.1);
+    let (t_first0, t_first) = output::first_part(case.time.end_time);
     let mut stop = StopReason::EndTime;
     let run0 = Instant::now();
     let mut steps_done = 0u64;
@@ -253,7 +253,7 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
             if let Engine::Coupled(c) = &engine {
                 let (u, prof, share) = gas_in_cluster(c, m.centroid_y);
                 m.u_c_star = u;
-                if t >= 0.05 - eps && t <= t_first + eps {
+                if t >= t_first0 - eps && t <= t_first + eps {
                     if profile_sum.is_empty() {
                         profile_sum = vec![0.0; prof.len()];
                         share_sum = vec![0.0; prof.len()];
@@ -307,6 +307,10 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     }
     let sim_time = engine.dem().time();
     let wall_run = run0.elapsed().as_secs_f64();
+    (opts.log)(&format!(
+        "run ended at t = {sim_time:.4} s ({stop:?}): {steps_done} steps in {wall_run:.1} s, {:.3e} particle-steps/s",
+        steps_done as f64 * n as f64 / wall_run.max(1e-9)
+    ));
     output::write_text(&out.join(output::CLUSTER_CSV), &to_csv(&frames))
         .map_err(|e| io_err(&out, e))?;
     if profile_frames > 0 {

@@ -1,0 +1,356 @@
+//! Figures of a run folder (`granbub render DIR`), PNG, written atomically:
+//! - `time_strip.png`: the central cut-out 0.375 W wide and the bed height, cluster white, bulk
+//!   black, at the strip times (like Figs. 1b and 5), times labelled;
+//! - `centroid_height.png`: cluster centroid, 5 %/95 % height quantiles and the bed surface vs t;
+//! - `u_star_profile.png`: U* = |ε u|/U along the horizontal line through the cluster centre,
+//!   averaged over the first part of the run, with the model's U_c* and U_b* levels (Fig. 2d);
+//! - `regime_map.png`: the analytic regime map (Fig. 4) with this run's point
+//!   (granbub-plot's `regime_map`; no point when the classifier said "ambiguous").
+
+use crate::analysis::{from_csv, FrameMetrics};
+use crate::case::Case;
+use crate::output::{self, read_snapshot, Snapshot};
+use granbub_model::{Regime, RegimeMap};
+use granbub_plot::font::FAMILY;
+use granbub_plot::render::{render, Figure};
+use granbub_plot::{MapPoint, Source};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+fn msg<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Draws every figure of a run folder; returns the files written.
+pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let case_text = std::fs::read_to_string(dir.join(output::CASE_FILE))
+        .map_err(|e| format!("{}: {e}", dir.join(output::CASE_FILE).display()))?;
+    let case = Case::from_toml_str(&case_text, &[]).map_err(|e| format!("case.toml: {e}"))?;
+    let frames = from_csv(
+        &std::fs::read_to_string(dir.join(output::CLUSTER_CSV))
+            .map_err(|e| format!("{}: {e}", dir.join(output::CLUSTER_CSV).display()))?,
+    )?;
+    let mut written = Vec::new();
+    // Time strip.
+    let mut snaps: Vec<Snapshot> = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir.join(output::STRIP_DIR)) {
+        let mut files: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "bin"))
+            .collect();
+        files.sort();
+        for f in files {
+            snaps.push(read_snapshot(&f)?);
+        }
+    }
+    if !snaps.is_empty() {
+        let pick = pick_evenly(snaps.len(), 6);
+        let chosen: Vec<&Snapshot> = pick.iter().map(|&k| &snaps[k]).collect();
+        let path = dir.join("time_strip.png");
+        time_strip(&path, &case, &chosen)?;
+        written.push(path);
+    }
+    let path = dir.join("centroid_height.png");
+    render(
+        &path,
+        &HeightFigure {
+            frames: &frames,
+            case: &case,
+        },
+    )
+    .map_err(msg)?;
+    written.push(path);
+    if let Ok(text) = std::fs::read_to_string(dir.join(output::PROFILE_CSV)) {
+        let rows: Vec<[f64; 3]> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let v: Vec<f64> = l.split(',').filter_map(|c| c.parse().ok()).collect();
+                (v.len() == 3).then(|| [v[0], v[1], v[2]])
+            })
+            .collect();
+        if !rows.is_empty() {
+            let path = dir.join("u_star_profile.png");
+            render(
+                &path,
+                &ProfileFigure {
+                    rows: &rows,
+                    case: &case,
+                },
+            )
+            .map_err(msg)?;
+            written.push(path);
+        }
+    }
+    let inputs = case.model_inputs().map_err(msg)?;
+    let map = RegimeMap::new(inputs, case.w_star(), None).map_err(msg)?;
+    let summary: Option<serde_json::Value> =
+        std::fs::read_to_string(dir.join(output::SUMMARY_JSON))
+            .ok()
+            .and_then(|s| serde_json::from_str(&s).ok());
+    let regime: Option<Regime> = summary
+        .as_ref()
+        .and_then(|s| s.get("regime"))
+        .and_then(|r| r.as_str())
+        .and_then(|r| r.parse().ok());
+    let points: Vec<MapPoint> = regime
+        .map(|r| MapPoint {
+            d_star: case.d_star(),
+            delta_rho: case.drho_star(),
+            regime: r,
+            source: Source::Sim,
+        })
+        .into_iter()
+        .collect();
+    let path = dir.join("regime_map.png");
+    granbub_plot::regime_map(&path, &map, &points).map_err(msg)?;
+    written.push(path);
+    Ok(written)
+}
+
+/// `k` indices spread evenly over 0..n (first and last included).
+pub fn pick_evenly(n: usize, k: usize) -> Vec<usize> {
+    if n <= k {
+        return (0..n).collect();
+    }
+    let mut v: Vec<usize> = (0..k)
+        .map(|i| ((i as f64) * (n - 1) as f64 / (k - 1) as f64).round() as usize)
+        .collect();
+    v.dedup();
+    v
+}
+
+/// The time strip: one panel per snapshot, the cut-out |x − W/2| ≤ 0.1875 W, 0 ≤ y ≤ H + freeboard.
+fn time_strip(path: &Path, case: &Case, snaps: &[&Snapshot]) -> Result<(), String> {
+    granbub_plot::font::register();
+    let w = case.geometry.width;
+    let half = 0.5 * output::STRIP_FRACTION * w;
+    let x0 = 0.5 * w - half;
+    let ymax = case.geometry.fill_height + 0.5 * case.geometry.freeboard;
+    let panel_w: u32 = 260;
+    let scale = panel_w as f64 / (2.0 * half);
+    let panel_h = (ymax * scale).round() as u32;
+    let label_h = 60u32;
+    let gap = 16u32;
+    let n = snaps.len() as u32;
+    let size = (n * panel_w + (n + 1) * gap, panel_h + label_h + 2 * gap);
+    let tmp = path.with_extension(format!("tmp.{}.png", std::process::id()));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE).map_err(msg)?;
+        for (k, s) in snaps.iter().enumerate() {
+            let ox = gap + k as u32 * (panel_w + gap);
+            let oy = gap;
+            root.draw(&Rectangle::new(
+                [
+                    (ox as i32, oy as i32),
+                    ((ox + panel_w) as i32, (oy + panel_h) as i32),
+                ],
+                RGBColor(120, 120, 120).filled(),
+            ))
+            .map_err(msg)?;
+            // Bulk first, cluster on top.
+            for pass in [0u8, 1u8] {
+                for &(x, y, r, ph) in &s.particles {
+                    if (ph == 1) != (pass == 1) {
+                        continue;
+                    }
+                    let px = ox as f64 + (x as f64 - x0) * scale;
+                    let py = oy as f64 + (ymax - y as f64) * scale;
+                    if px < ox as f64 || px > (ox + panel_w) as f64 || py < oy as f64 {
+                        continue;
+                    }
+                    let rad = ((r as f64) * scale).max(1.0);
+                    let colour = if ph == 1 { WHITE } else { BLACK };
+                    root.draw(&Circle::new(
+                        (px.round() as i32, py.round() as i32),
+                        rad.round() as i32,
+                        colour.filled(),
+                    ))
+                    .map_err(msg)?;
+                }
+            }
+            root.draw(&Text::new(
+                format!("t = {:.2} s", s.time),
+                (ox as i32 + 40, (oy + panel_h + 14) as i32),
+                (FAMILY, 30).into_font().color(&BLACK),
+            ))
+            .map_err(msg)?;
+        }
+        root.present().map_err(msg)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// (label, colour, value of a frame).
+type Series = (&'static str, RGBColor, fn(&FrameMetrics) -> f64);
+
+struct HeightFigure<'a> {
+    frames: &'a [FrameMetrics],
+    case: &'a Case,
+}
+
+impl Figure for HeightFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(msg)?;
+        let t1 = self.frames.last().map_or(1.0, |f| f.time).max(1e-3);
+        let ymax = 1e3 * (self.case.geometry.fill_height + self.case.geometry.freeboard);
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "{}: d* = {:.2}, Δρ* = {:.2}, W* = {:.2}",
+                    self.case.name,
+                    self.case.d_star(),
+                    self.case.drho_star(),
+                    self.case.w_star()
+                ),
+                (FAMILY, 32),
+            )
+            .margin(30)
+            .x_label_area_size(80)
+            .y_label_area_size(100)
+            .build_cartesian_2d(0.0..t1, 0.0..ymax)
+            .map_err(msg)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("t [s]")
+            .y_desc("height [mm]")
+            .label_style((FAMILY, 24))
+            .axis_desc_style((FAMILY, 28))
+            .draw()
+            .map_err(msg)?;
+        let series: [Series; 4] = [
+            ("centroid", RGBColor(200, 30, 30), |f| f.centroid_y),
+            ("95 % height", RGBColor(30, 90, 200), |f| f.y_top),
+            ("5 % height", RGBColor(30, 160, 60), |f| f.y_bottom),
+            ("bed surface", BLACK, |f| f.bed_surface),
+        ];
+        for (name, colour, get) in series {
+            let pts: Vec<(f64, f64)> = self
+                .frames
+                .iter()
+                .filter(|f| get(f).is_finite())
+                .map(|f| (f.time, 1e3 * get(f)))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts, colour.stroke_width(3)))
+                .map_err(msg)?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 30, y)], colour.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FAMILY, 24))
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(msg)?;
+        Ok(())
+    }
+}
+
+struct ProfileFigure<'a> {
+    rows: &'a [[f64; 3]],
+    case: &'a Case,
+}
+
+impl Figure for ProfileFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(msg)?;
+        let w = self.case.geometry.width;
+        let umax = self.rows.iter().map(|r| r[1]).fold(1.5, f64::max).min(5.0) * 1.1;
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "U* through the cluster centre, d* = {:.2}, W* = {:.2}",
+                    self.case.d_star(),
+                    self.case.w_star()
+                ),
+                (FAMILY, 32),
+            )
+            .margin(30)
+            .x_label_area_size(80)
+            .y_label_area_size(100)
+            .build_cartesian_2d(0.0..1.0, 0.0..umax)
+            .map_err(msg)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x / W")
+            .y_desc("U* = |ε u| / U")
+            .label_style((FAMILY, 24))
+            .axis_desc_style((FAMILY, 28))
+            .draw()
+            .map_err(msg)?;
+        // The cluster's initial extent.
+        let (c0, c1) = (
+            0.5 - 0.5 * self.case.w_star(),
+            0.5 + 0.5 * self.case.w_star(),
+        );
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(c0, 0.0), (c1, umax)],
+                RGBColor(255, 230, 150).mix(0.6).filled(),
+            )))
+            .map_err(msg)?;
+        let pts: Vec<(f64, f64)> = self.rows.iter().map(|r| (r[0] / w, r[1])).collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(3)))
+            .map_err(msg)?
+            .label("simulation")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(3)));
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 5, BLACK.filled())))
+            .map_err(msg)?;
+        if let Ok(gs) = self
+            .case
+            .model_inputs()
+            .and_then(|i| i.gas_shift(self.case.d_star(), self.case.w_star()))
+        {
+            let red = RGBColor(200, 30, 30);
+            let blue = RGBColor(30, 90, 200);
+            let uc = gs.u_c_star;
+            let ub = gs.u_b_star;
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(c0, uc), (c1, uc)],
+                    red.stroke_width(3),
+                ))
+                .map_err(msg)?
+                .label(format!("model U_c* = {uc:.3}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 30, y)], red.stroke_width(3))
+                });
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(0.0, ub), (c0, ub)],
+                    blue.stroke_width(3),
+                ))
+                .map_err(msg)?
+                .label(format!("model U_b* = {ub:.3}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 30, y)], blue.stroke_width(3))
+                });
+            chart
+                .draw_series(LineSeries::new(
+                    vec![(c1, ub), (1.0, ub)],
+                    blue.stroke_width(3),
+                ))
+                .map_err(msg)?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FAMILY, 24))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(msg)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,130 @@
+//! A short real run (a few thousand particles, gas coupled) end to end: every output exists and
+//! parses, cluster.csv is monotone in time, summary.json has the keys; a second preparation hits
+//! the bulk-bed cache; the out folder is refused without --force.
+
+use granbub_sim::analysis::from_csv;
+use granbub_sim::case::Case;
+use granbub_sim::output::{analyze_dir, read_snapshot};
+use granbub_sim::run::{run_case, RunOptions};
+
+fn small_case() -> Case {
+    let sets: Vec<String> = [
+        "name=\"tiny\"",
+        "geometry.width=0.03",
+        "geometry.fill_height=0.02",
+        "geometry.freeboard=0.01",
+        "cluster.width=0.01",
+        "cluster.bottom_offset=0.005",
+        "cluster.d_star=1.5",
+        "cluster.drho_star=0.5",
+        "time.end_time=0.04",
+        "output.metrics_interval=0.005",
+        "output.vtk_interval=0.02",
+        "output.strip_interval=0.02",
+        "stop.min_time=1.0",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    Case::builtin_with("demo", &sets).unwrap()
+}
+
+#[test]
+fn short_coupled_run_writes_every_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let cache = tmp.path().join("cache");
+    let case = small_case();
+    let d = case.derived();
+    assert!(d.particles > 2000 && d.particles < 8000, "{}", d.particles);
+    let t0 = std::time::Instant::now();
+    let mut log = |m: &str| eprintln!("[{:7.2} s] {m}", t0.elapsed().as_secs_f64());
+    let mut prog = |_: &granbub_sim::run::Progress| {};
+    let mut opts = RunOptions {
+        out: out.clone(),
+        cache_dir: cache.clone(),
+        threads: Some(2),
+        force: false,
+        log: &mut log,
+        progress: &mut prog,
+    };
+    let s = run_case(&case, &mut opts).unwrap();
+    assert!(!s.prepare.cache_hit);
+    assert!(s.prepare.overlap_criterion_met, "{:?}", s.prepare);
+    assert!(s.particles_cluster > 10, "{:?}", s.prepare);
+    assert!(s.gas);
+    assert!(
+        (s.simulated_time - 0.04).abs() < 1e-3,
+        "{}",
+        s.simulated_time
+    );
+
+    // case.toml: the resolved case, parses back to the same case.
+    let text = std::fs::read_to_string(out.join("case.toml")).unwrap();
+    assert_eq!(Case::from_toml_str(&text, &[]).unwrap(), case);
+    // cluster.csv: parses, monotone in time, one row per metrics interval.
+    let frames = from_csv(&std::fs::read_to_string(out.join("cluster.csv")).unwrap()).unwrap();
+    assert!(frames.len() >= 8, "{}", frames.len());
+    assert!(frames.windows(2).all(|w| w[1].time > w[0].time));
+    assert!(frames
+        .iter()
+        .all(|f| f.coherence > 0.0 && f.coherence <= 1.0));
+    assert!(frames
+        .iter()
+        .all(|f| f.bed_surface > 0.015 && f.bed_surface < 0.03));
+    // summary.json has the keys.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "regime",
+        "d_star",
+        "drho_star",
+        "w_star",
+        "u_c_star_sim",
+        "u_c_star_model",
+        "analytic_regime",
+        "gas",
+    ] {
+        assert!(v.get(k).is_some(), "summary.json lacks {k}: {v}");
+    }
+    assert!(v["u_c_star_sim"].as_f64().unwrap() > 0.0, "{v}");
+    assert!((v["d_star"].as_f64().unwrap() - 1.5).abs() < 1e-9);
+    // VTK series and strip snapshots.
+    let pvd = std::fs::read_to_string(out.join("vtk/series.pvd")).unwrap();
+    assert!(
+        pvd.contains("particles_000000.vtu") && pvd.contains("gas_000000.vti"),
+        "{pvd}"
+    );
+    assert!(out.join("vtk/particles_000002.vtu").exists());
+    let snap = read_snapshot(&out.join("strip/strip_000.bin")).unwrap();
+    assert!(snap.particles.iter().any(|p| p.3 == 1));
+    assert!(out.join("gas_profile.csv").exists());
+    // analyze re-reads the folder.
+    let a = analyze_dir(&out).unwrap();
+    assert_eq!(a.frames, frames.len());
+    assert_eq!(a.verdict.name(), v["regime"].as_str().unwrap());
+    // figures
+    let figs = granbub_sim::render::render_dir(&out).unwrap();
+    assert!(figs.len() >= 4, "{figs:?}");
+    for f in &figs {
+        let b = std::fs::read(f).unwrap();
+        assert_eq!(&b[..4], b"\x89PNG", "{}", f.display());
+    }
+
+    // The folder holds a run: refused without force.
+    let mut opts = RunOptions {
+        out: out.clone(),
+        cache_dir: cache.clone(),
+        threads: Some(2),
+        force: false,
+        log: &mut log,
+        progress: &mut prog,
+    };
+    let e = run_case(&case, &mut opts).unwrap_err().to_string();
+    assert!(e.contains("holds another run"), "{e}");
+    // A different cluster on the same bulk bed hits the cache.
+    let case2 = Case::from_toml_str(&case.to_toml(), &["cluster.drho_star=1.5".into()]).unwrap();
+    let (_, rep) = granbub_sim::prepare::prepare(&case2, &cache, Some(2), &mut log).unwrap();
+    assert!(rep.cache_hit);
+    assert_eq!(rep.cache_key, s.prepare.cache_key);
+}
