@@ -7,6 +7,16 @@
 set -euo pipefail
 D="${GRANBUB_SLURM_DIR:-/tmp/granbub-slurm}"
 HOST="$(hostname -s)"
+if [ -f "$D/env" ]; then
+    # Already up (both daemons alive): nothing to do.
+    # shellcheck disable=SC1091
+    . "$D/env"
+    if kill -0 "${SLURMCTLD_PID:-0}" 2>/dev/null && kill -0 "${SLURMD_PID:-0}" 2>/dev/null; then
+        echo "slurm already up: $D/env"
+        cat "$D/env"
+        exit 0
+    fi
+fi
 mkdir -p "$D/state" "$D/spool" "$D/log"
 if [ ! -f /etc/munge/munge.key ]; then
     mungekey -c -f

@@ -49,6 +49,11 @@ pub struct PointEntry {
     pub u_c_star_model: Option<f64>,
     /// Key of the settled bulk bed (points with equal keys share one bed).
     pub bulk_key: Option<String>,
+    /// Particles and estimated wall seconds of the run (`granbub check`'s estimate).
+    #[serde(default)]
+    pub particles: Option<usize>,
+    #[serde(default)]
+    pub estimated_wall_seconds: Option<f64>,
 }
 
 /// `manifest.json`.
@@ -241,6 +246,8 @@ pub fn plan(sweep_path: &Path, out: &Path) -> Result<(Manifest, PlanReport), Swe
             analytic_regime: None,
             u_c_star_model: None,
             bulk_key: None,
+            particles: None,
+            estimated_wall_seconds: None,
         };
         let case = resolved.ok().map(|mut c| {
             c.name = pname.clone();
@@ -250,6 +257,8 @@ pub fn plan(sweep_path: &Path, out: &Path) -> Result<(Manifest, PlanReport), Swe
             e.w_star = Some(d.w_star);
             e.analytic_regime = d.analytic_regime.clone();
             e.u_c_star_model = d.u_c_star_model;
+            e.particles = Some(d.particles);
+            e.estimated_wall_seconds = Some(d.estimated_wall_seconds);
             e.bulk_key = Some(granbub_sim::prepare::bulk_cache_key(&c));
             c
         });

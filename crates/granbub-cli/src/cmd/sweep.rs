@@ -116,6 +116,21 @@ pub fn run(a: SweepArgs) -> CliResult {
             for s in &r.stale {
                 eprintln!("point {s}: case changed; its previous run moved to run.old");
             }
+            let est: f64 = m
+                .points
+                .iter()
+                .filter_map(|p| p.estimated_wall_seconds)
+                .sum();
+            let beds: std::collections::BTreeSet<_> = m
+                .points
+                .iter()
+                .filter_map(|p| p.bulk_key.as_ref())
+                .collect();
+            eprintln!(
+                "{} distinct bulk bed(s); estimated {:.0} s of runs in all (DEM at the benchmark speed)",
+                beds.len(),
+                est
+            );
             println!(
                 "planned {} points ({} invalid) in {}: {} file(s) written, manifest {}",
                 r.points,
