@@ -35,6 +35,16 @@ enum Command {
     Validate(cmd::validate::ValidateArgs),
     /// Parameter sweeps: plan, run locally or as a Slurm job array, collect the regime map.
     Sweep(cmd::sweep::SweepArgs),
+    /// Validate a cluster case (file or --case paper|demo) and print its derived numbers.
+    Check(cmd::check::CheckArgs),
+    /// Prepare the bed and run a cluster case (gas on, box vibrating) into --out DIR.
+    Run(cmd::run::RunArgs),
+    /// Classify the cluster of a run folder into a regime (updates summary.json).
+    Analyze(cmd::analyze::AnalyzeArgs),
+    /// Draw the figures of a run folder.
+    Render(cmd::render::RenderArgs),
+    /// Run the demo: a reduced bed in which a granular bubble rises (minutes on 2 cores).
+    Demo(cmd::demo::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +56,11 @@ fn main() -> ExitCode {
         Command::Bench(args) => cmd::bench::run(args),
         Command::Validate(args) => cmd::validate::run(args),
         Command::Sweep(args) => cmd::sweep::run(args),
+        Command::Check(args) => cmd::check::run(args),
+        Command::Run(args) => cmd::run::run(args),
+        Command::Analyze(args) => cmd::analyze::run(args),
+        Command::Render(args) => cmd::render::run(args),
+        Command::Demo(args) => cmd::demo::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

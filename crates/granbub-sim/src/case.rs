@@ -978,15 +978,30 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// " (did you mean `x`?)" for the nearest name within edit distance 3, else "".
+/// " (did you mean `x`?)" for the nearest name: a name that starts with the word (or the word
+/// with it), else the nearest within edit distance max(3, len/3); "" if none.
 pub fn suggest(word: &str, names: &[&str]) -> String {
-    names
+    let prefix = names
         .iter()
-        .map(|n| (levenshtein(word, n), *n))
-        .filter(|(d, n)| *d <= 3.max(n.len() / 3))
-        .min()
-        .map(|(_, n)| format!(" (did you mean `{n}`?)"))
-        .unwrap_or_default()
+        .filter(|n| n.len() > 1 && (n.starts_with(word) || word.starts_with(**n)))
+        .min_by_key(|n| n.len().abs_diff(word.len()));
+    let near = || {
+        names
+            .iter()
+            .map(|n| (levenshtein(word, n), *n))
+            .filter(|(d, n)| *d <= 3.max(n.len() / 3))
+            .min()
+            .map(|(_, n)| n)
+    };
+    match (word.len() >= 2)
+        .then_some(prefix)
+        .flatten()
+        .copied()
+        .or_else(near)
+    {
+        Some(n) => format!(" (did you mean `{n}`?)"),
+        None => String::new(),
+    }
 }
 
 fn levenshtein(a: &str, b: &str) -> usize {

@@ -1,0 +1,49 @@
+//! `granbub analyze DIR [--json]`: re-reads a run folder (case.toml, cluster.csv), classifies the
+//! cluster's history into a regime (thresholds: `granbub_sim::classifier`) and updates
+//! summary.json.
+
+use crate::error::{CliError, CliResult};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// Run folder.
+    dir: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: AnalyzeArgs) -> CliResult {
+    if !a.dir.join("case.toml").exists() {
+        return Err(CliError::usage(format!(
+            "DIR {}: not a run folder (no case.toml)",
+            a.dir.display()
+        )));
+    }
+    let r = granbub_sim::output::analyze_dir(&a.dir).map_err(CliError::usage)?;
+    if a.json {
+        let v = serde_json::to_value(&r).map_err(|e| CliError::failure(e.to_string()))?;
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "{}: {} frames; regime {} ({} confidence); analytic model {}",
+        r.case,
+        r.frames,
+        r.verdict.name(),
+        r.verdict.confidence,
+        r.analytic_regime.as_deref().unwrap_or("-")
+    );
+    println!("  {}", r.verdict.reason);
+    println!(
+        "  d* = {:.3}, Δρ* = {:.3}, W* = {:.3}; U_c* simulated {}, model {}",
+        r.d_star,
+        r.drho_star,
+        r.w_star,
+        r.u_c_star_sim.map_or("-".into(), |u| format!("{u:.3}")),
+        r.u_c_star_model.map_or("-".into(), |u| format!("{u:.3}"))
+    );
+    Ok(())
+}

@@ -1,0 +1,26 @@
+//! `granbub render DIR`: the figures of a run folder (time strip, centroid height, U* profile
+//! through the cluster centre, regime map with this run's point).
+
+use crate::error::{CliError, CliResult};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Run folder.
+    dir: PathBuf,
+}
+
+pub fn run(a: RenderArgs) -> CliResult {
+    if !a.dir.join("case.toml").exists() {
+        return Err(CliError::usage(format!(
+            "DIR {}: not a run folder (no case.toml)",
+            a.dir.display()
+        )));
+    }
+    let figs = granbub_sim::render::render_dir(&a.dir).map_err(CliError::failure)?;
+    for f in figs {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
