@@ -63,34 +63,44 @@ pub struct Timing {
     pub neighbour_builds: u64,
 }
 
-/// Times `gas_steps` coupling intervals (after `warm` intervals), then the same number of DEM
-/// steps without the gas. Returns (coupled, DEM alone).
+/// Times `gas_steps` coupling intervals (after `warm` intervals) and as many DEM steps alone
+/// (the gas forces of the last coupling frozen: no gas steps, no coupling work, but the same
+/// particle dynamics, since a bed without its gas would pack and collide differently),
+/// interleaved in 3 rounds so that both see the same machine load. Returns (coupled, DEM alone),
+/// summed over the rounds.
 pub fn time(s: &mut CfdDem, warm: u64, gas_steps: u64) -> Result<(Timing, Timing), CfdError> {
     s.run(warm)?;
     let n = s.dem.particles.len() as f64;
-    let steps = gas_steps * s.config.dem_steps_per_gas_step;
-    let b0 = s.dem.neighbours.builds;
-    let t = Instant::now();
-    s.run(gas_steps)?;
-    let wall = t.elapsed().as_secs_f64();
-    let coupled = Timing {
-        steps,
-        wall_seconds: wall,
-        particle_steps_per_second: n * steps as f64 / wall,
-        neighbour_builds: s.dem.neighbours.builds - b0,
+    let rounds = 3u64.min(gas_steps);
+    let mut coupled = Timing {
+        steps: 0,
+        wall_seconds: 0.0,
+        particle_steps_per_second: 0.0,
+        neighbour_builds: 0,
     };
-    let p = &mut s.dem.particles;
-    p.drag_coefficient.iter_mut().for_each(|c| *c = 0.0);
-    p.external_force.iter_mut().for_each(|f| *f = [0.0; 3]);
-    let b0 = s.dem.neighbours.builds;
-    let t = Instant::now();
-    s.dem.run(steps)?;
-    let wall = t.elapsed().as_secs_f64();
-    let alone = Timing {
-        steps,
-        wall_seconds: wall,
-        particle_steps_per_second: n * steps as f64 / wall,
-        neighbour_builds: s.dem.neighbours.builds - b0,
-    };
+    let mut alone = coupled;
+    for r in 0..rounds {
+        let g = gas_steps * (r + 1) / rounds - gas_steps * r / rounds;
+        let steps = g * s.config.dem_steps_per_gas_step;
+        let b0 = s.dem.neighbours.builds;
+        let t = Instant::now();
+        if r == 0 {
+            s.wall_dem = 0.0;
+            s.wall_coupling = 0.0;
+        }
+        s.run(g)?;
+        coupled.wall_seconds += t.elapsed().as_secs_f64();
+        coupled.steps += steps;
+        coupled.neighbour_builds += s.dem.neighbours.builds - b0;
+        let b0 = s.dem.neighbours.builds;
+        let t = Instant::now();
+        s.dem.run(steps)?;
+        alone.wall_seconds += t.elapsed().as_secs_f64();
+        alone.steps += steps;
+        alone.neighbour_builds += s.dem.neighbours.builds - b0;
+        s.resync()?;
+    }
+    coupled.particle_steps_per_second = n * coupled.steps as f64 / coupled.wall_seconds;
+    alone.particle_steps_per_second = n * alone.steps as f64 / alone.wall_seconds;
     Ok((coupled, alone))
 }

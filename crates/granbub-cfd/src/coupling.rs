@@ -120,6 +120,10 @@ pub struct CfdDem {
     pub last: CouplingReport,
     /// Time of the gas \[s\] (equals the DEM time unless particles are held fixed).
     pub time: f64,
+    /// Wall-clock seconds spent in the DEM steps and in the coupling work (void fraction, gas
+    /// step, exchange, particle update) by [`CfdDem::step`], for the benchmark.
+    pub wall_dem: f64,
+    pub wall_coupling: f64,
     weights: ParticleWeights,
     /// Per cell and component: the (up to two) faces that receive the cell's share and their
     /// fractions (see [`CfdDem::cell_faces`]).
@@ -179,6 +183,8 @@ impl CfdDem {
             ledger: MomentumLedger::default(),
             last: CouplingReport::default(),
             time: dem.time(),
+            wall_dem: 0.0,
+            wall_coupling: 0.0,
             weights: ParticleWeights::default(),
             shares: Vec::new(),
             correction: Vec::new(),
@@ -475,7 +481,10 @@ impl CfdDem {
             *imp = [0.0; 3];
         }
         let t0 = self.time;
+        let clock = std::time::Instant::now();
         self.dem.run(self.config.dem_steps_per_gas_step)?;
+        let clock2 = std::time::Instant::now();
+        self.wall_dem += (clock2 - clock).as_secs_f64();
         self.time = self.dem.time();
         let p = &self.dem.particles;
         let n = p.len();
@@ -498,7 +507,9 @@ impl CfdDem {
         }
         self.fields.eps_old = std::mem::take(&mut self.fields.eps);
         let floor = self.update_void_fraction()?;
-        self.gas_step(&vbar, t0, floor)
+        let r = self.gas_step(&vbar, t0, floor);
+        self.wall_coupling += clock2.elapsed().as_secs_f64();
+        r
     }
 
     /// One gas step with the particles held fixed (not moved, their velocities kept): the drag
@@ -542,6 +553,19 @@ impl CfdDem {
             time: self.time,
         };
         Ok(self.last)
+    }
+
+    /// Recomputes the weights and ε from the current particle positions (ε_old = ε) and sets every
+    /// particle's C_d, u_f and −V_p ∇p from the current gas, dropping any pending drag correction
+    /// (so the momentum ledger restarts). For use after the particles were moved outside the
+    /// coupling, e.g. by DEM steps run alone.
+    pub fn resync(&mut self) -> Result<(), CfdError> {
+        self.last.floor = self.update_void_fraction()?;
+        self.fields.eps_old = self.fields.eps.clone();
+        self.update_particles(false);
+        self.ledger = MomentumLedger::default();
+        self.time = self.dem.time();
+        Ok(())
     }
 
     /// Runs `n` coupling intervals (particles moving).

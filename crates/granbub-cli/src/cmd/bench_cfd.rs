@@ -77,6 +77,9 @@ pub fn run(a: CfdDemBenchArgs) -> CliResult {
         "dem_alone_wall_seconds": d.wall_seconds,
         "dem_alone_particle_steps_per_second": d.particle_steps_per_second,
         "coupling_overhead": overhead,
+        "coupled_dem_seconds": s.wall_dem,
+        "coupled_coupling_seconds": s.wall_coupling,
+        "coupling_work_over_dem": s.wall_coupling / s.wall_dem,
     });
     if a.json {
         println!("{v}");
