@@ -282,25 +282,25 @@ impl Case {
         }
     }
 
-    /// The demo: a reduced bed (W = 80 mm, H = 80 mm, T = 10 mm, W_c = 20 mm so W* = 0.25,
-    /// lower edge 15 mm above the bottom) with the Fig. 5a rising bubble (d* = 1.75,
-    /// Δρ* = 0.5); about 4.8e4 particles, a rise of ~45 mm.
+    /// The demo: a reduced bed (W = 60 mm, H = 60 mm, T = 10 mm as the paper, freeboard 15 mm;
+    /// W_c = 20 mm so W* = 0.33, lower edge 10 mm above the bottom) with the Fig. 5a rising
+    /// bubble (d* = 1.75, Δρ* = 0.5); about 2.6e4 particles, a rise of ~30 mm.
     pub fn demo() -> Self {
         let mut c = Case::paper();
         c.name = "demo".into();
         c.base = "demo".into();
-        c.geometry.width = 0.08;
-        c.geometry.fill_height = 0.08;
-        c.geometry.freeboard = 0.02;
+        c.geometry.width = 0.06;
+        c.geometry.fill_height = 0.06;
+        c.geometry.freeboard = 0.015;
         c.cluster.width = 0.02;
-        c.cluster.bottom_offset = 0.015;
+        c.cluster.bottom_offset = 0.01;
         c.cluster.diameter = None;
         c.cluster.density = None;
         c.cluster.d_star = Some(1.75);
         c.cluster.drho_star = Some(0.5);
-        c.time.end_time = 2.0;
+        c.time.end_time = 1.5;
         c.output.vtk_interval = 0.1;
-        c.output.strip_interval = 0.25;
+        c.output.strip_interval = 0.1;
         c.stop.min_time = 0.1;
         c
     }

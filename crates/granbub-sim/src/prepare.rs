@@ -153,8 +153,15 @@ fn load_bed(path: &Path) -> Option<CachedBed> {
     })
 }
 
-fn settle_options(n: usize) -> SettleOptions {
+/// Mean particle speed below which a bed counts as settled here \[m/s\]: 5 mm/s (the vibrated,
+/// aerated run that follows stirs the bed far more; `granbub_dem::bed`'s default is 1 mm/s, which
+/// costs several times more steps on these soft, weakly damped spheres).
+pub const SETTLED_SPEED: f64 = 5e-3;
+
+fn settle_options(p: &Particles) -> SettleOptions {
+    let n = p.len().max(1);
     SettleOptions {
+        ke_threshold: Some(0.5 * p.total_mass() / n as f64 * SETTLED_SPEED * SETTLED_SPEED),
         max_steps: 400_000.max(50 * n as u64).min(2_000_000),
         ..Default::default()
     }
@@ -197,9 +204,9 @@ pub fn settled_bulk_bed(
     log(&format!("settling the bulk bed: {} particles", p.len()));
     let mats = MaterialTable::new(vec![case.material(rho)])?;
     let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
-    let n = p.len();
     let mut sys = DemSystem::new(p, mats, c, dem_config(case, 0.15 * tr, threads))?;
-    let rep = settle(&mut sys, &settle_options(n))?;
+    let opts = settle_options(&sys.particles);
+    let rep = settle(&mut sys, &opts)?;
     log(&format!(
         "bulk bed settled in {} steps: height {:.4} m, solid fraction {:.3}",
         rep.steps, rep.packed_height, rep.solid_fraction
@@ -238,6 +245,8 @@ fn sphere_volume(r: f64) -> f64 {
 /// random positions, then geometric overlap removal (Jacobi pushes, bulk fixed, depth walls) until
 /// no cluster overlap δ/R exceeds the worst bulk overlap in the cuboid's height band (at least
 /// [`MIN_OVERLAP_TARGET`]); if it jams (200 sweeps), the worst 2 % are removed and it continues.
+/// Larger cluster particles (d* > 1) then pack looser than the bulk they replace, mostly by the
+/// wall effect of the 10 mm depth (φ ≈ 0.50-0.54 for d* = 1.5-1.75 against the bulk's 0.60).
 /// Returns (particles, removed bulk, bulk φ in the cuboid, cluster φ).
 pub fn insert_cluster(
     bulk_all: Particles,
@@ -431,7 +440,7 @@ pub fn prepare(
         container(case),
         dem_config(case, case.dt(), threads),
     )?;
-    let opts = settle_options(sys.particles.len());
+    let opts = settle_options(&sys.particles);
     let rep = settle(&mut sys, &opts)?;
     let steps = rep.steps;
     let (oc, ob_settled) = overlap_check(&sys.particles, case);

@@ -1,5 +1,5 @@
-//! `granbub demo`: the README's main job. Runs the built-in `demo` case (a reduced bed, W = 80 mm,
-//! H = 80 mm, T = 10 mm, W_c = 20 mm, the Fig. 5a rising bubble d* = 1.75, Δρ* = 0.5) and ends
+//! `granbub demo`: the README's main job. Runs the built-in `demo` case (a reduced bed, W = 60 mm,
+//! H = 60 mm, T = 10 mm, W_c = 20 mm (W* = 0.33), the Fig. 5a rising bubble d* = 1.75, Δρ* = 0.5) and ends
 //! with the regime, the pictures and where they are.
 
 use crate::cmd::run::{execute, report};
