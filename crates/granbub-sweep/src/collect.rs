@@ -6,7 +6,7 @@
 //! `running`, `pending` (never run: no outputs at all).
 //!
 //! **Map:** one `regime_map.png` per distinct W* (`regime_map_wstar=W.png` when there are
-//! several): the analytic regions and NB lines for that W* with each finished run drawn as the
+//! several; W* to 4 decimals): the analytic regions and NB lines for that W* with each finished run drawn as the
 //! symbol of its simulated regime (runs the classifier called ambiguous are listed, not drawn).
 //!
 //! **Cone band:** where runs were classified `stagnant_cone`, the band's upper bound at each d*
@@ -281,7 +281,10 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
     let inputs = model_inputs(dir, &m);
     let mut groups: BTreeMap<i64, (f64, Vec<MapPoint>)> = BTreeMap::new();
     for r in &rows {
-        let Some(w) = r.w_star else { continue };
+        // W* to 4 decimals: 1/3 is drawn (and labelled) as 0.3333.
+        let Some(w) = r.w_star.map(|w| (w * 1e4).round() / 1e4) else {
+            continue;
+        };
         let g = groups
             .entry((w * 1e9).round() as i64)
             .or_insert((w, Vec::new()));
