@@ -548,6 +548,58 @@ impl Case {
         }
         self.model_inputs()
             .map_err(|e| CaseError(format!("model: {e}")))?;
+        self.validate_size()?;
+        Ok(())
+    }
+
+    /// Upper bounds that keep every derived count representable (found by the mutated-input test:
+    /// e.g. `cluster.drho_star = 1e308` made the cluster density infinite).
+    fn validate_size(&self) -> Result<(), CaseError> {
+        let c = &self.cluster;
+        if let Some(d) = c.d_star {
+            if d > 100.0 {
+                return Err(bad("cluster.d_star", d, "must be in (0, 100]"));
+            }
+        }
+        if let Some(d) = c.drho_star {
+            if d > 100.0 {
+                return Err(bad("cluster.drho_star", d, "must be in (0, 100]"));
+            }
+        }
+        let (dc, rc) = (self.cluster_diameter(), self.cluster_density());
+        if !(dc.is_finite() && dc > 0.0 && rc.is_finite() && rc > 0.0) {
+            return Err(CaseError(format!(
+                "cluster: diameter {dc} m and density {rc} kg/m3 must be finite and > 0"
+            )));
+        }
+        let g = &self.geometry;
+        let vb = self.bulk_distribution().mean_volume();
+        let vc = self.cluster_distribution().mean_volume();
+        let n = crate::prepare::BED_SOLID_FRACTION
+            * (g.width * g.depth * g.fill_height / vb
+                + c.width * c.width * g.depth / vc.max(f64::MIN_POSITIVE));
+        if !(n.is_finite() && n <= 1e8) {
+            return Err(CaseError(format!(
+                "geometry: the bed would hold {n:.3e} particles (at most 1e8): reduce geometry.width, geometry.depth or geometry.fill_height, or raise bulk.diameter"
+            )));
+        }
+        let h = self.gas.cell_size;
+        let cells = g.width / h * (g.fill_height + g.freeboard) / h * g.depth / h;
+        if !(cells.is_finite() && cells <= 1e9) {
+            return Err(bad(
+                "gas.cell_size",
+                h,
+                "gives more than 1e9 gas cells: raise it",
+            ));
+        }
+        let steps = self.time.end_time / self.dt();
+        if !(steps.is_finite() && steps <= 1e12) {
+            return Err(bad(
+                "time.end_time",
+                self.time.end_time,
+                "needs more than 1e12 time steps: shorten it",
+            ));
+        }
         Ok(())
     }
 
