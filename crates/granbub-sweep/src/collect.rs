@@ -6,8 +6,9 @@
 //! `running`, `pending` (never run: no outputs at all).
 //!
 //! **Map:** one `regime_map.png` per distinct W* (`regime_map_wstar=W.png` when there are
-//! several; W* to 4 decimals): the analytic regions and NB lines for that W* with each finished run drawn as the
-//! symbol of its simulated regime (runs the classifier called ambiguous are listed, not drawn).
+//! several; W* to 4 decimals): the analytic regions and NB lines for that W* with each finished
+//! run drawn as the symbol of its simulated regime (runs the classifier called ambiguous are
+//! listed, not drawn).
 //!
 //! **Cone band:** where runs were classified `stagnant_cone`, the band's upper bound at each d*
 //! is estimated as the largest Δρ* classified stagnant cone at that d* (runs at d* ≤ 1 or

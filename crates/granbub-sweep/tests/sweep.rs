@@ -287,7 +287,7 @@ fn collect_tolerates_missing_and_partial_outputs_and_says_which() {
     std::fs::write(pd(1).join("run/summary.json"), "{\"regime\": ").unwrap();
     std::fs::write(
         pd(2).join("run/summary.json"),
-        "{\"d_star\": 1.5, \"drho_star\": 1.5, \"w_star\": 0.25}",
+        "{\"d_star\": 1.5, \"drho_star\": 1.5}",
     )
     .unwrap();
     std::fs::remove_dir_all(pd(3).join("run")).unwrap();
@@ -312,6 +312,7 @@ fn collect_tolerates_missing_and_partial_outputs_and_says_which() {
     ));
     assert!(csv.contains(",partial,"));
     // Map drawn; agreement counts the 8 finished runs.
+    assert_eq!(c.maps, vec![dir.join("regime_map.png")]);
     assert!(std::fs::metadata(dir.join("regime_map.png")).unwrap().len() > 1000);
     let total: usize = c.agreement.values().flat_map(|m| m.values()).sum();
     assert_eq!(total, 8);

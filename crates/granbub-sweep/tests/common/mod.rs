@@ -26,10 +26,11 @@ fi
 if [ -f "$sweep/slow" ]; then sleep 30; fi
 d=$(grep -E '^d_star = ' "$case_file" | head -1 | sed 's/.*= //')
 r=$(grep -E '^drho_star = ' "$case_file" | head -1 | sed 's/.*= //')
+ws=$(awk '/^\[/ { sec = $0 } /^width = / { if (sec == "[geometry]") W = $3; if (sec == "[cluster]") c = $3 } END { print c / W }' "$case_file")
 w=$(awk -v d="$d" -v r="$r" 'BEGIN { if (r < 1) print "rising_bubble"; else if (d > 1 && r <= 1.5) print "stagnant_cone"; else print "sinking_droplet" }')
 mkdir -p "$out"
 cat > "$out/summary.json" <<JSON
-{"case": "$name", "regime": "$w", "confidence": "high", "d_star": $d, "drho_star": $r, "w_star": 0.25,
+{"case": "$name", "regime": "$w", "confidence": "high", "d_star": $d, "drho_star": $r, "w_star": $ws,
  "u_c_star_sim": 1.1, "u_c_star_model": 1.2, "analytic_regime": "rising_bubble", "wall_seconds": 0.1}
 JSON
 "#,
