@@ -4,6 +4,8 @@
 //! - `cluster.csv`: the cluster metrics per frame ([`crate::analysis`]);
 //! - `gas_profile.csv`: U* along the horizontal line through the cluster centre (Fig. 2d),
 //!   averaged over the first part of the run;
+//! - `gas_map.csv`: the superficial gas velocity ε u/U per cell (averaged over depth and the
+//!   first part of the run), for the gas-speed map with streamlines (Fig. 2a-b);
 //! - `strip/strip_NNN.bin`: the central 0.375 W cut-out at the strip times (for the time strip);
 //! - `summary.json`.
 
@@ -19,6 +21,7 @@ pub const CASE_FILE: &str = "case.toml";
 pub const CLUSTER_CSV: &str = "cluster.csv";
 pub const SUMMARY_JSON: &str = "summary.json";
 pub const PROFILE_CSV: &str = "gas_profile.csv";
+pub const GAS_MAP_CSV: &str = "gas_map.csv";
 pub const STRIP_DIR: &str = "strip";
 pub const VTK_DIR: &str = "vtk";
 pub const PVD_FILE: &str = "series.pvd";

@@ -4,6 +4,8 @@
 //! - `centroid_height.png`: cluster centroid, 5 %/95 % height quantiles and the bed surface vs t;
 //! - `u_star_profile.png`: U* = |ε u|/U along the horizontal line through the cluster centre,
 //!   averaged over the first part of the run, with the model's U_c* and U_b* levels (Fig. 2d);
+//! - `gas_map.png`: |U*| per gas cell (depth-averaged, first part of the run) with streamlines of
+//!   the superficial gas velocity (Fig. 2a-b);
 //! - `regime_map.png`: the analytic regime map (Fig. 4) with this run's point
 //!   (granbub-plot's `regime_map`; no point when the classifier said "ambiguous").
 
@@ -76,6 +78,28 @@ pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
                 &path,
                 &ProfileFigure {
                     rows: &rows,
+                    case: &case,
+                },
+            )
+            .map_err(msg)?;
+            written.push(path);
+        }
+    }
+    if let Ok(text) = std::fs::read_to_string(dir.join(output::GAS_MAP_CSV)) {
+        let cells: Vec<[f64; 4]> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let v: Vec<f64> = l.split(',').filter_map(|c| c.parse().ok()).collect();
+                (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
+            })
+            .collect();
+        if !cells.is_empty() {
+            let path = dir.join("gas_map.png");
+            render(
+                &path,
+                &GasMapFigure {
+                    cells: &cells,
                     case: &case,
                 },
             )
@@ -351,6 +375,128 @@ impl Figure for ProfileFigure<'_> {
             .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(msg)?;
+        Ok(())
+    }
+}
+
+struct GasMapFigure<'a> {
+    /// x, y, U*_x, U*_y per cell (row-major, x fastest).
+    cells: &'a [[f64; 4]],
+    case: &'a Case,
+}
+
+/// Blue (0) → green → yellow (1) colour scale.
+fn colour_scale(f: f64) -> RGBColor {
+    let f = f.clamp(0.0, 1.0);
+    let stops = [
+        (20.0, 30.0, 110.0),
+        (30.0, 150.0, 140.0),
+        (250.0, 230.0, 60.0),
+    ];
+    let (a, b, t) = if f < 0.5 {
+        (stops[0], stops[1], f / 0.5)
+    } else {
+        (stops[1], stops[2], (f - 0.5) / 0.5)
+    };
+    let m = |x: f64, y: f64| (x + (y - x) * t).round() as u8;
+    RGBColor(m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
+}
+
+impl Figure for GasMapFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(msg)?;
+        let h = self.case.gas.cell_size;
+        let w = self.case.geometry.width;
+        let ht = self.case.geometry.fill_height + self.case.geometry.freeboard;
+        let nx = (w / h).round() as usize;
+        let ny = (ht / h).round() as usize;
+        if self.cells.len() != nx * ny {
+            return Err(format!(
+                "gas_map.csv: {} cells, expected {nx} x {ny}",
+                self.cells.len()
+            ));
+        }
+        let mag = |c: &[f64; 4]| (c[2] * c[2] + c[3] * c[3]).sqrt();
+        let umax = self.cells.iter().map(mag).fold(1e-9, f64::max).min(4.0);
+        let umin = self
+            .cells
+            .iter()
+            .map(mag)
+            .fold(f64::INFINITY, f64::min)
+            .min(umax - 1e-9);
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "gas speed U* = |ε u|/U (blue {umin:.2} … yellow {umax:.2}) and streamlines, d* = {:.2}",
+                    self.case.d_star()
+                ),
+                (FAMILY, 28),
+            )
+            .margin(30)
+            .x_label_area_size(70)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..1e3 * w, 0.0..1e3 * ht)
+            .map_err(msg)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x [mm]")
+            .y_desc("y [mm]")
+            .label_style((FAMILY, 22))
+            .axis_desc_style((FAMILY, 26))
+            .draw()
+            .map_err(msg)?;
+        chart
+            .draw_series(self.cells.iter().map(|c| {
+                let (x0, y0) = (1e3 * (c[0] - 0.5 * h), 1e3 * (c[1] - 0.5 * h));
+                Rectangle::new(
+                    [(x0, y0), (x0 + 1e3 * h, y0 + 1e3 * h)],
+                    colour_scale((mag(c) - umin) / (umax - umin)).filled(),
+                )
+            }))
+            .map_err(msg)?;
+        // Streamlines: RK2 through the bilinear field of cell-centre velocities.
+        let at = |x: f64, y: f64| -> [f64; 2] {
+            let fx = (x / h - 0.5).clamp(0.0, (nx - 1) as f64);
+            let fy = (y / h - 0.5).clamp(0.0, (ny - 1) as f64);
+            let (i, j) = (
+                (fx.floor() as usize).min(nx.saturating_sub(2)),
+                (fy.floor() as usize).min(ny.saturating_sub(2)),
+            );
+            let (tx, ty) = (fx - i as f64, fy - j as f64);
+            let v = |i: usize, j: usize| {
+                let c = &self.cells[i.min(nx - 1) + nx * j.min(ny - 1)];
+                [c[2], c[3]]
+            };
+            let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i, j + 1), v(i + 1, j + 1));
+            [0, 1].map(|k| {
+                (1.0 - ty) * ((1.0 - tx) * a[k] + tx * b[k]) + ty * ((1.0 - tx) * c[k] + tx * d[k])
+            })
+        };
+        let seeds = 16;
+        for s in 0..seeds {
+            let mut p = [(s as f64 + 0.5) * w / seeds as f64, 0.5 * h];
+            let mut line = vec![(1e3 * p[0], 1e3 * p[1])];
+            for _ in 0..2000 {
+                let v = at(p[0], p[1]);
+                let sp = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                if sp < 1e-6 {
+                    break;
+                }
+                let ds = 0.25 * h;
+                let mid = [p[0] + 0.5 * ds * v[0] / sp, p[1] + 0.5 * ds * v[1] / sp];
+                let vm = at(mid[0], mid[1]);
+                let sm = (vm[0] * vm[0] + vm[1] * vm[1]).sqrt().max(1e-9);
+                p = [p[0] + ds * vm[0] / sm, p[1] + ds * vm[1] / sm];
+                if p[0] < 0.0 || p[0] > w || p[1] < 0.0 || p[1] > ht {
+                    break;
+                }
+                line.push((1e3 * p[0], 1e3 * p[1]));
+            }
+            chart
+                .draw_series(LineSeries::new(line, BLACK.stroke_width(2)))
+                .map_err(msg)?;
+        }
         Ok(())
     }
 }

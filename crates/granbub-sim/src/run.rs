@@ -152,6 +152,27 @@ fn gas_in_cluster(c: &CfdDem, centroid_y: f64) -> (f64, Vec<f64>, Vec<f64>) {
     )
 }
 
+/// Superficial gas velocity ε u / U at the cell centres, averaged over depth: (x, y) per (i, j),
+/// row-major with i fastest.
+fn gas_map(c: &CfdDem) -> Vec<[f64; 2]> {
+    let g = &c.grid;
+    let u_in = c.config.inlet_velocity.max(1e-12);
+    let mut out = vec![[0.0; 2]; g.n[0] * g.n[1]];
+    for j in 0..g.n[1] {
+        for i in 0..g.n[0] {
+            let mut a = [0.0; 2];
+            for k in 0..g.n[2] {
+                let s = c.fields.superficial_centre(g, g.cell(i, j, k));
+                a[0] += s[0];
+                a[1] += s[1];
+            }
+            let nz = g.n[2] as f64 * u_in;
+            out[i + g.n[0] * j] = [a[0] / nz, a[1] / nz];
+        }
+    }
+    out
+}
+
 fn snapshot(d: &DemSystem, width: f64, time: f64) -> Snapshot {
     let p = &d.particles;
     let half = 0.5 * output::STRIP_FRACTION * width;
@@ -236,6 +257,7 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     let mut profile_sum: Vec<f64> = Vec::new();
     let mut share_sum: Vec<f64> = Vec::new();
     let mut profile_frames = 0usize;
+    let mut map_sum: Vec<[f64; 2]> = Vec::new();
     let (mut vtk_index, mut strip_index) = (0usize, 0usize);
     let (mut next_metrics, mut next_vtk, mut next_strip) = (0.0f64, 0.0f64, 0.0f64);
     let (t_first0, t_first) = output::first_part(case.time.end_time);
@@ -263,6 +285,14 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
                         share_sum[i] += share[i];
                     }
                     profile_frames += 1;
+                    let gm = gas_map(c);
+                    if map_sum.is_empty() {
+                        map_sum = vec![[0.0; 2]; gm.len()];
+                    }
+                    for (a, b) in map_sum.iter_mut().zip(&gm) {
+                        a[0] += b[0];
+                        a[1] += b[1];
+                    }
                 }
             }
             frames.push(m);
@@ -325,6 +355,19 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
             ));
         }
         output::write_text(&out.join(output::PROFILE_CSV), &s).map_err(|e| io_err(&out, e))?;
+        let nx = profile_sum.len();
+        let mut s = String::from("x,y,ux_star,uy_star\n");
+        for (c, v) in map_sum.iter().enumerate() {
+            let (i, j) = (c % nx, c / nx);
+            s.push_str(&format!(
+                "{:.6e},{:.6e},{:.6e},{:.6e}\n",
+                (i as f64 + 0.5) * h,
+                (j as f64 + 0.5) * h,
+                v[0] / profile_frames as f64,
+                v[1] / profile_frames as f64
+            ));
+        }
+        output::write_text(&out.join(output::GAS_MAP_CSV), &s).map_err(|e| io_err(&out, e))?;
     }
     let verdict = classify(&frames, case.cluster.width, stop);
     let d = case.derived();

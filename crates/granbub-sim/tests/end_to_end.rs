@@ -99,13 +99,14 @@ fn short_coupled_run_writes_every_output() {
     let snap = read_snapshot(&out.join("strip/strip_000.bin")).unwrap();
     assert!(snap.particles.iter().any(|p| p.3 == 1));
     assert!(out.join("gas_profile.csv").exists());
+    assert!(out.join("gas_map.csv").exists());
     // analyze re-reads the folder.
     let a = analyze_dir(&out).unwrap();
     assert_eq!(a.frames, frames.len());
     assert_eq!(a.verdict.name(), v["regime"].as_str().unwrap());
     // figures
     let figs = granbub_sim::render::render_dir(&out).unwrap();
-    assert!(figs.len() >= 4, "{figs:?}");
+    assert!(figs.len() >= 5, "{figs:?}");
     for f in &figs {
         let b = std::fs::read(f).unwrap();
         assert_eq!(&b[..4], b"\x89PNG", "{}", f.display());
