@@ -7,42 +7,14 @@
 use crate::coupling::{CfdDem, CouplingConfig};
 use crate::error::CfdError;
 use crate::grid::DEFAULT_CELL_SIZE;
-use granbub_dem::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions};
-use granbub_dem::benchmark::{width_for, DEPTH, DT};
-use granbub_dem::container::{BoxContainer, Vibration, VibrationFrame};
-use granbub_dem::distribution::SizeDistribution;
-use granbub_dem::material::{Material, MaterialTable};
-use granbub_dem::system::{DemConfig, DemSystem};
-use granbub_dem::timestep::TimeStep;
+use granbub_dem::benchmark::{bed_container, build_bed_in};
+use granbub_dem::container::{Vibration, VibrationFrame};
 use std::time::Instant;
 
 /// Builds and settles the benchmark bed of `n` particles on a grid of 5 mm cells, couples it.
 pub fn build(n: usize, threads: usize, seed: u64, u: f64) -> Result<CfdDem, CfdError> {
-    let h = DEFAULT_CELL_SIZE;
-    let w = (width_for(n) / h).round().max(2.0) * h;
-    let d = 1.16e-3;
-    let est_h = 1.3 * n as f64 * SizeDistribution::paper(d).mean_volume() / (0.6 * w * DEPTH);
-    let height = ((2.0 * est_h + 0.02) / h).ceil() * h;
-    let container = BoxContainer::open_top(w, height, DEPTH, 0);
-    let spec = BedSpec {
-        fill: Fill::Count(n),
-        distribution: SizeDistribution::paper(d),
-        density: 6000.0,
-        material: 0,
-        phase: 0,
-        seed,
-        initial_speed: 0.05,
-    };
-    let p = insert_lattice(&spec, &container)?;
-    let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
-    let cfg = DemConfig {
-        time_step: TimeStep::Fixed(DT),
-        skin: 0.3e-3,
-        threads: Some(threads),
-        ..Default::default()
-    };
-    let mut dem = DemSystem::new(p, mats, container, cfg)?;
-    settle(&mut dem, &SettleOptions::default())?;
+    let container = bed_container(n, Some(DEFAULT_CELL_SIZE));
+    let (mut dem, _) = build_bed_in(container, n, threads, seed)?;
     dem.container.vibration = Some(Vibration::paper());
     dem.container.frame = VibrationFrame::Box;
     CfdDem::new(

@@ -34,19 +34,40 @@ fn config(threads: usize) -> DemConfig {
     }
 }
 
-/// Builds and settles the benchmark bed of `n` particles (seeded).
+/// The benchmark container for `n` particles: W = [`width_for`]`(n)` (rounded to whole cells of
+/// edge `cell` if given, for a gas grid), 10 mm deep, twice the expected bed height plus 20 mm high.
+pub fn bed_container(n: usize, cell: Option<f64>) -> BoxContainer {
+    let round = |x: f64| match cell {
+        Some(h) => (x / h).ceil().max(2.0) * h,
+        None => x,
+    };
+    let w = match cell {
+        Some(h) => (width_for(n) / h).round().max(2.0) * h,
+        None => width_for(n),
+    };
+    let est_h = 1.3 * n as f64 * SizeDistribution::paper(1.16e-3).mean_volume() / (0.6 * w * DEPTH);
+    BoxContainer::open_top(w, round(2.0 * est_h + 0.02), DEPTH, 0)
+}
+
+/// Builds and settles the benchmark bed of `n` particles (seeded) in [`bed_container`]`(n, None)`.
 pub fn build_bed(
     n: usize,
     threads: usize,
     seed: u64,
 ) -> Result<(DemSystem, SettleReport), DemError> {
-    let w = width_for(n);
-    let d = 1.16e-3;
-    let est_h = 1.3 * n as f64 * SizeDistribution::paper(d).mean_volume() / (0.6 * w * DEPTH);
-    let container = BoxContainer::open_top(w, 2.0 * est_h + 0.02, DEPTH, 0);
+    build_bed_in(bed_container(n, None), n, threads, seed)
+}
+
+/// Builds and settles the benchmark bed of `n` particles in `container`; the time restarts at 0.
+pub fn build_bed_in(
+    container: BoxContainer,
+    n: usize,
+    threads: usize,
+    seed: u64,
+) -> Result<(DemSystem, SettleReport), DemError> {
     let spec = BedSpec {
         fill: Fill::Count(n),
-        distribution: SizeDistribution::paper(d),
+        distribution: SizeDistribution::paper(1.16e-3),
         density: 6000.0,
         material: 0,
         phase: 0,
