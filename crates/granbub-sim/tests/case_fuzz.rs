@@ -77,7 +77,7 @@ fn apply(text: &str, m: &Mutation) -> String {
         }
         Mutation::InsertKey(l, key, v) => {
             let mut out: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
-            out.insert(l % (n + 1), format!("{key} = {v}"));
+            out.insert(l % (lines.len() + 1), format!("{key} = {v}"));
             out.join("\n")
         }
         Mutation::DeleteLine(l) => {
