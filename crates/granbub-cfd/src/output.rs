@@ -4,7 +4,6 @@
 
 use crate::coupling::CfdDem;
 use granbub_dem::io::vtk::{write_vti_cell_data, write_vtu, PvdCollection};
-use granbub_dem::io::ParticleFields;
 use std::io;
 use std::path::Path;
 
@@ -31,15 +30,7 @@ pub fn write_frame(
     s: &CfdDem,
     index: usize,
 ) -> io::Result<()> {
-    let p = &s.dem.particles;
-    let pf = ParticleFields {
-        position: &p.position,
-        velocity: &p.velocity,
-        omega: &p.omega,
-        radius: &p.radius,
-        phase: &p.phase,
-        id: &p.id,
-    };
+    let pf = s.dem.particle_fields();
     let pname = format!("particles_{index:06}.vtu");
     let gname = format!("gas_{index:06}.vti");
     write_vtu(dir.join(&pname), &pf, s.time)?;

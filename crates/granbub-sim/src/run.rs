@@ -18,7 +18,6 @@ use granbub_cfd::Gas;
 use granbub_dem::bed::packed_height;
 use granbub_dem::container::{Vibration, VibrationFrame};
 use granbub_dem::io::vtk::{write_vtu, PvdCollection};
-use granbub_dem::io::ParticleFields;
 use granbub_dem::system::DemSystem;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -426,15 +425,7 @@ fn write_vtk(
             granbub_cfd::output::write_frame(&dir, pvd, c, index).map_err(|e| io_err(&dir, e))
         }
         Engine::DemOnly(d, _) => {
-            let p = &d.particles;
-            let pf = ParticleFields {
-                position: &p.position,
-                velocity: &p.velocity,
-                omega: &p.omega,
-                radius: &p.radius,
-                phase: &p.phase,
-                id: &p.id,
-            };
+            let pf = d.particle_fields();
             let name = format!("particles_{index:06}.vtu");
             write_vtu(dir.join(&name), &pf, d.time()).map_err(|e| io_err(&dir, e))?;
             pvd.add(d.time(), &name, 0).map_err(|e| io_err(&dir, e))
