@@ -52,6 +52,9 @@ struct DemBenchArgs {
     /// particles) to measure how the cost per particle-step scales.
     #[arg(long, default_value_t = 1)]
     tile: usize,
+    /// Re-sort the particles by cell every this many neighbour-list builds (0 = never).
+    #[arg(long, default_value_t = 4)]
+    resort_every: u64,
     /// Seed of the bed builder.
     #[arg(long, default_value_t = 2024)]
     seed: u64,
@@ -116,6 +119,7 @@ fn dem(a: DemBenchArgs) -> CliResult {
             sys
         }
     };
+    sys.config.resort_every = a.resort_every;
     let r = time_steps(&mut sys, a.warm, a.steps, !a.static_bed)
         .map_err(|e| CliError::failure(e.to_string()))?;
     print_report(&r, a.json);
