@@ -316,16 +316,10 @@ impl CfdDem {
         let f = &self.fields;
         // face pressure gradients
         let gradp: [Vec<f64>; 3] = [0, 1, 2].map(|d| {
-            let m = g.face_dims(d);
             let mut v = vec![0.0; g.n_faces(d)];
-            for k in 0..m[2] {
-                for j in 0..m[1] {
-                    for i in 0..m[0] {
-                        let ijk = [i, j, k];
-                        if is_unknown(d, ijk[d], g.n[d]) {
-                            v[g.face(d, ijk)] = self.face_gradp(d, ijk);
-                        }
-                    }
+            for (ijk, fi) in g.faces(d) {
+                if is_unknown(d, ijk[d], g.n[d]) {
+                    v[fi] = self.face_gradp(d, ijk);
                 }
             }
             v

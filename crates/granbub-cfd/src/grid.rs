@@ -84,6 +84,12 @@ impl Grid {
         let m = self.face_dims(d);
         m[0] * m[1] * m[2]
     }
+    /// Every face normal to d as ((i, j, k), face index), in face-index order (i fastest).
+    pub fn faces(&self, d: usize) -> impl Iterator<Item = ([usize; 3], usize)> {
+        let m = self.face_dims(d);
+        (0..m[0] * m[1] * m[2])
+            .map(move |fi| ([fi % m[0], (fi / m[0]) % m[1], fi / (m[0] * m[1])], fi))
+    }
     /// Index of the face (i, j, k) normal to d (index along d runs 0..=n_d).
     #[inline]
     pub fn face(&self, d: usize, ijk: [usize; 3]) -> usize {

@@ -180,19 +180,12 @@ impl GasSolver {
         // superficial fluxes of the old velocity with the old void fraction
         let mut flux: [Vec<f64>; 3] = [0, 1, 2].map(|d| vec![0.0; g.n_faces(d)]);
         for (d, fl) in flux.iter_mut().enumerate() {
-            let m = g.face_dims(d);
-            for k in 0..m[2] {
-                for j in 0..m[1] {
-                    for i in 0..m[0] {
-                        let ijk = [i, j, k];
-                        let fi = g.face(d, ijk);
-                        fl[fi] = if d == 1 && j == 0 {
-                            u_in
-                        } else {
-                            f.eps_face(g, d, ijk, &f.eps_old) * f.u[d][fi]
-                        };
-                    }
-                }
+            for (ijk, fi) in g.faces(d) {
+                fl[fi] = if d == 1 && ijk[1] == 0 {
+                    u_in
+                } else {
+                    f.eps_face(g, d, ijk, &f.eps_old) * f.u[d][fi]
+                };
             }
         }
 
@@ -200,58 +193,44 @@ impl GasSolver {
         let mut u_star: [Vec<f64>; 3] = f.u.clone();
         let mut diag: [Vec<f64>; 3] = [0, 1, 2].map(|d| vec![0.0; g.n_faces(d)]);
         for d in 0..3 {
-            let m = g.face_dims(d);
-            for k in 0..m[2] {
-                for j in 0..m[1] {
-                    for i in 0..m[0] {
-                        let ijk = [i, j, k];
-                        if !is_unknown(d, ijk[d], n[d]) {
-                            continue;
-                        }
-                        let fi = g.face(d, ijk);
-                        let conv = convection(g, f, &flux, d, ijk);
-                        let lap = laplacian(g, f, d, ijk);
-                        let md = ijk[d];
-                        let mut lo = ijk;
-                        lo[d] = md - 1;
-                        let p_lo = f.p[g.cell(lo[0], lo[1], lo[2])];
-                        let gradp = if md < n[d] {
-                            (f.p[g.cell(i, j, k)] - p_lo) / h
-                        } else {
-                            (p_out - p_lo) / (0.5 * h)
-                        };
-                        let e_new = f.eps_face(g, d, ijk, &f.eps);
-                        let e_old = f.eps_face(g, d, ijk, &f.eps_old);
-                        let dd = rho * e_new / dt + f.k_face[d][fi];
-                        let rhs = rho * e_old * f.u[d][fi] / dt - rho * conv
-                            + rho * e_new * nu * lap
-                            - e_new * gradp
-                            + rho * e_new * g_eff[d]
-                            + f.s_face[d][fi];
-                        u_star[d][fi] = rhs / dd;
-                        diag[d][fi] = dd;
-                    }
+            for (ijk, fi) in g.faces(d) {
+                let [i, j, k] = ijk;
+                if !is_unknown(d, ijk[d], n[d]) {
+                    continue;
                 }
+                let conv = convection(g, f, &flux, d, ijk);
+                let lap = laplacian(g, f, d, ijk);
+                let md = ijk[d];
+                let mut lo = ijk;
+                lo[d] = md - 1;
+                let p_lo = f.p[g.cell(lo[0], lo[1], lo[2])];
+                let gradp = if md < n[d] {
+                    (f.p[g.cell(i, j, k)] - p_lo) / h
+                } else {
+                    (p_out - p_lo) / (0.5 * h)
+                };
+                let e_new = f.eps_face(g, d, ijk, &f.eps);
+                let e_old = f.eps_face(g, d, ijk, &f.eps_old);
+                let dd = rho * e_new / dt + f.k_face[d][fi];
+                let rhs = rho * e_old * f.u[d][fi] / dt - rho * conv + rho * e_new * nu * lap
+                    - e_new * gradp
+                    + rho * e_new * g_eff[d]
+                    + f.s_face[d][fi];
+                u_star[d][fi] = rhs / dd;
+                diag[d][fi] = dd;
             }
         }
 
         // --- pressure equation ---
         let mut coef: [Vec<f64>; 3] = [0, 1, 2].map(|d| vec![0.0; g.n_faces(d)]);
         for d in 0..3 {
-            let m = g.face_dims(d);
-            for k in 0..m[2] {
-                for j in 0..m[1] {
-                    for i in 0..m[0] {
-                        let ijk = [i, j, k];
-                        if !is_unknown(d, ijk[d], n[d]) {
-                            continue;
-                        }
-                        let fi = g.face(d, ijk);
-                        let e = f.eps_face(g, d, ijk, &f.eps);
-                        let dist = if ijk[d] < n[d] { h } else { 0.5 * h };
-                        coef[d][fi] = area * e * e / (diag[d][fi] * dist);
-                    }
+            for (ijk, fi) in g.faces(d) {
+                if !is_unknown(d, ijk[d], n[d]) {
+                    continue;
                 }
+                let e = f.eps_face(g, d, ijk, &f.eps);
+                let dist = if ijk[d] < n[d] { h } else { 0.5 * h };
+                coef[d][fi] = area * e * e / (diag[d][fi] * dist);
             }
         }
         let net_out = |u: &[Vec<f64>; 3], f: &Fields, c: usize| -> f64 {
@@ -281,28 +260,22 @@ impl GasSolver {
         // --- corrector ---
         let phi = &self.phi;
         for d in 0..3 {
-            let m = g.face_dims(d);
-            for k in 0..m[2] {
-                for j in 0..m[1] {
-                    for i in 0..m[0] {
-                        let ijk = [i, j, k];
-                        if !is_unknown(d, ijk[d], n[d]) {
-                            continue;
-                        }
-                        let fi = g.face(d, ijk);
-                        let md = ijk[d];
-                        let mut lo = ijk;
-                        lo[d] = md - 1;
-                        let phi_lo = phi[g.cell(lo[0], lo[1], lo[2])];
-                        let gphi = if md < n[d] {
-                            (phi[g.cell(i, j, k)] - phi_lo) / h
-                        } else {
-                            (0.0 - phi_lo) / (0.5 * h)
-                        };
-                        let e = f.eps_face(g, d, ijk, &f.eps);
-                        u_star[d][fi] -= e * gphi / diag[d][fi];
-                    }
+            for (ijk, fi) in g.faces(d) {
+                let [i, j, k] = ijk;
+                if !is_unknown(d, ijk[d], n[d]) {
+                    continue;
                 }
+                let md = ijk[d];
+                let mut lo = ijk;
+                lo[d] = md - 1;
+                let phi_lo = phi[g.cell(lo[0], lo[1], lo[2])];
+                let gphi = if md < n[d] {
+                    (phi[g.cell(i, j, k)] - phi_lo) / h
+                } else {
+                    (0.0 - phi_lo) / (0.5 * h)
+                };
+                let e = f.eps_face(g, d, ijk, &f.eps);
+                u_star[d][fi] -= e * gphi / diag[d][fi];
             }
         }
         f.u = u_star;
