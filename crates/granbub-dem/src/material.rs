@@ -104,9 +104,7 @@ impl PairParams {
         let g_star = 1.0
             / (2.0 * (2.0 - a.poisson_ratio) * (1.0 + a.poisson_ratio) / a.youngs_modulus
                 + 2.0 * (2.0 - b.poisson_ratio) * (1.0 + b.poisson_ratio) / b.youngs_modulus);
-        let e = a.restitution.min(b.restitution);
-        let ln_e = e.ln();
-        let beta = ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt();
+        let beta = crate::contact::damping::beta(a.restitution.min(b.restitution));
         PairParams {
             e_star,
             g_star,

@@ -275,13 +275,6 @@ impl NeighbourList {
         self.builds += 1;
     }
 
-    /// Zeroes all tangential history.
-    pub fn clear_history(&mut self) {
-        for s in &mut self.pairs {
-            s.history = [0.0; 3];
-        }
-    }
-
     /// Bytes held per particle by the list (capacity, including history and scratch).
     pub fn bytes(&self) -> usize {
         let u = std::mem::size_of::<u32>();
@@ -295,34 +288,7 @@ impl NeighbourList {
                 + self.cell_of.capacity())
                 * u
     }
-
-    /// Max squared displacement since the last build, computed in parallel (max is exact).
-    pub fn max_displacement2(&self, pos: &[Vec3]) -> f64 {
-        if self.x_build.len() != pos.len() {
-            return f64::INFINITY;
-        }
-        let xb = SharedRead(&self.x_build);
-        map_chunks(pos.len(), |c| {
-            let mut m = 0.0f64;
-            for i in chunk_range(c, pos.len()) {
-                let d = [
-                    pos[i][0] - xb.0[i][0],
-                    pos[i][1] - xb.0[i][1],
-                    pos[i][2] - xb.0[i][2],
-                ];
-                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if d2 > m || d2.is_nan() {
-                    m = if d2.is_nan() { f64::INFINITY } else { d2 };
-                }
-            }
-            m
-        })
-        .into_iter()
-        .fold(0.0, f64::max)
-    }
 }
-
-struct SharedRead<'a>(&'a [Vec3]);
 
 /// History of the pair (i, j) (new indices) at the previous build, oriented as (i, j).
 #[inline]
