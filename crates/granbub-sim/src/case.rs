@@ -592,7 +592,20 @@ impl Case {
                 "gives more than 1e9 gas cells: raise it",
             ));
         }
-        let steps = self.time.end_time / self.dt();
+        let dt = self.dt();
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CaseError(format!(
+                "time step dt = {dt:e} s is not usable: it follows from the smallest Rayleigh time, so check material.youngs_modulus, bulk.density and bulk.diameter"
+            )));
+        }
+        for (what, v) in [("d* = d_c/d_b", self.d_star()), ("Δρ*", self.drho_star())] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(CaseError(format!(
+                    "cluster: {what} = {v:e} is not usable: check cluster.diameter/cluster.density against bulk.diameter/bulk.density"
+                )));
+            }
+        }
+        let steps = self.time.end_time / dt;
         if !(steps.is_finite() && steps <= 1e12) {
             return Err(bad(
                 "time.end_time",

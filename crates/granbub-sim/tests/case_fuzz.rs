@@ -151,3 +151,18 @@ proptest! {
         check(Case::builtin_with("demo", &[set]))?;
     }
 }
+
+/// Inputs the mutation tests found: each must be a clean error, not a case with an unusable number.
+#[test]
+fn found_by_mutation_are_clean_errors() {
+    for set in [
+        "cluster.drho_star=1e308",
+        "material.youngs_modulus=7.318805039147057e-309",
+        "bulk.diameter=7.318805039147057e-309",
+    ] {
+        let e = Case::builtin_with("demo", &[set.to_string()])
+            .unwrap_err()
+            .to_string();
+        assert!(!e.contains('\n') && !e.is_empty(), "{set}: {e}");
+    }
+}
