@@ -26,6 +26,7 @@ use crate::grid::{Grid, DEFAULT_CELL_SIZE};
 use crate::solver::{GasSolver, GasStepReport, SolverConfig};
 use crate::void_fraction::{self, FloorReport, ParticleWeights, VoidFractionScheme};
 use crate::Gas;
+use granbub_dem::checkpoint::{CheckpointError, Decoder, Encoder};
 use granbub_dem::container::VibrationFrame;
 use granbub_dem::system::DemSystem;
 use rayon::prelude::*;
@@ -560,6 +561,115 @@ impl CfdDem {
         self.ledger = MomentumLedger::default();
         self.time = self.dem.time();
         Ok(())
+    }
+
+    /// The gas side of a checkpoint (section `gas`): ε and ε of the previous coupling, u, p,
+    /// K_sl and the particle source on cells and faces, the pending drag correction per particle,
+    /// the momentum ledger, the gas time and step counter. With [`DemSystem::save_state`] it is
+    /// the complete state of a coupled run.
+    pub fn save_state(&self) -> Vec<u8> {
+        let f = &self.fields;
+        let mut e = Encoder::default();
+        e.u64(self.grid.n_cells() as u64);
+        e.u64(self.solver.step);
+        e.f64(self.time);
+        e.f64(self.gas_dt());
+        for a in [&f.eps, &f.eps_old, &f.p, &f.k_cell] {
+            e.f64s(a);
+        }
+        for d in 0..3 {
+            e.f64s(&f.u[d]);
+            e.f64s(&f.k_face[d]);
+            e.f64s(&f.s_face[d]);
+        }
+        e.vec3s(&self.correction);
+        e.f64s(&self.correction_total);
+        let l = &self.ledger;
+        for a in [l.to_particles, l.to_gas, l.pending] {
+            e.f64s(&a);
+        }
+        e.0
+    }
+
+    /// Restores a state written by [`CfdDem::save_state`] into a system built from the same case
+    /// (same grid and gas step), then the DEM state `dem` over what [`CfdDem::new`] set on the
+    /// particles (drag coefficient, gas velocity, external force).
+    pub fn load_state(&mut self, gas: &[u8], dem: &[u8]) -> Result<(), CheckpointError> {
+        let mismatch = |what: String| CheckpointError::Mismatch {
+            section: "gas".into(),
+            what,
+        };
+        let mut d = Decoder::new("gas", gas);
+        let nc = d.u64()? as usize;
+        if nc != self.grid.n_cells() {
+            return Err(mismatch(format!(
+                "{nc} gas cells, the case has {} (a checkpoint of another case?)",
+                self.grid.n_cells()
+            )));
+        }
+        let step = d.u64()?;
+        let time = d.f64()?;
+        let dt = d.f64()?;
+        if dt.to_bits() != self.gas_dt().to_bits() {
+            return Err(mismatch(format!(
+                "gas step {dt:e} s, the case has {:e} s",
+                self.gas_dt()
+            )));
+        }
+        let mut cells = Vec::new();
+        for _ in 0..4 {
+            cells.push(d.f64s()?);
+        }
+        let mut faces = Vec::new();
+        for _ in 0..9 {
+            faces.push(d.f64s()?);
+        }
+        let correction = d.vec3s()?;
+        let total = d.f64s()?;
+        let mut ledger = Vec::new();
+        for _ in 0..3 {
+            ledger.push(d.f64s()?);
+        }
+        d.finish()?;
+        let g = &self.grid;
+        let ok = cells.iter().all(|a| a.len() == nc)
+            && (0..3).all(|k| (0..3).all(|m| faces[3 * k + m].len() == g.n_faces(k)))
+            && correction.len() == self.dem.particles.len()
+            && total.len() == 3
+            && ledger.iter().all(|a| a.len() == 3);
+        if !ok {
+            return Err(mismatch("inconsistent array lengths".into()));
+        }
+        self.dem.load_state(dem)?;
+        let f = &mut self.fields;
+        let mut it = cells.into_iter();
+        f.eps = it.next().unwrap();
+        f.eps_old = it.next().unwrap();
+        f.p = it.next().unwrap();
+        f.k_cell = it.next().unwrap();
+        let mut it = faces.into_iter();
+        for k in 0..3 {
+            f.u[k] = it.next().unwrap();
+            f.k_face[k] = it.next().unwrap();
+            f.s_face[k] = it.next().unwrap();
+        }
+        self.correction = correction;
+        self.correction_total = [total[0], total[1], total[2]];
+        let v3 = |a: &Vec<f64>| [a[0], a[1], a[2]];
+        self.ledger = MomentumLedger {
+            to_particles: v3(&ledger[0]),
+            to_gas: v3(&ledger[1]),
+            pending: v3(&ledger[2]),
+        };
+        self.solver.step = step;
+        self.time = time;
+        self.last.time = time;
+        Ok(())
+    }
+
+    /// FNV-1a hash of the gas state (the bytes of [`CfdDem::save_state`]).
+    pub fn gas_state_hash(&self) -> u64 {
+        granbub_dem::checkpoint::fnv1a(&self.save_state())
     }
 
     /// Runs `n` coupling intervals (particles moving).

@@ -282,11 +282,19 @@ impl GasSolver {
         for c in 0..nc {
             f.p[c] += phi[c];
         }
-        if f.u.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(CfdError::Unstable {
-                step: self.step,
-                what: "non-finite gas velocity".into(),
-            });
+        for d in 0..3 {
+            if let Some(fi) = f.u[d].iter().position(|v| !v.is_finite()) {
+                let m = g.face_dims(d);
+                let ijk = [fi % m[0], (fi / m[0]) % m[1], fi / (m[0] * m[1])];
+                return Err(CfdError::Unstable {
+                    step: self.step,
+                    what: format!(
+                        "non-finite gas velocity u_{} = {} on the face {ijk:?} (low side of cell {ijk:?})",
+                        ["x", "y", "z"][d],
+                        f.u[d][fi]
+                    ),
+                });
+            }
         }
 
         // --- report ---

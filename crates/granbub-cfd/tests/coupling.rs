@@ -144,3 +144,42 @@ fn lab_frame_vibration_and_bad_cell_size_are_refused() {
         .to_string();
     assert!(e.contains("cell size") && e.contains("divide"), "{e}");
 }
+
+/// Checkpoint of a coupled run: run 10 intervals, save, run 15 more; a system restored from the
+/// saved bytes (particles from the DEM state alone, no bed) runs the same 15 intervals to the
+/// bitwise same DEM and gas state, on 1 thread instead of the global pool.
+#[test]
+fn coupled_state_restores_bit_for_bit() {
+    let mut dem = settled_bed(0.015, 0.030, 0.015, 21).unwrap();
+    dem.container.vibration = Some(Vibration::paper());
+    dem.container.frame = VibrationFrame::Box;
+    let cfg = CouplingConfig {
+        inlet_velocity: 1.4,
+        ..Default::default()
+    };
+    let mut a = CfdDem::new(dem, cfg).unwrap();
+    a.run(10).unwrap();
+    let (dem_bytes, gas_bytes) = (a.dem.save_state(), a.save_state());
+    a.run(15).unwrap();
+
+    let d = &a.dem;
+    let mut config = d.config.clone();
+    config.threads = Some(1);
+    let dem =
+        DemSystem::restore(d.materials.clone(), d.container.clone(), config, &dem_bytes).unwrap();
+    let mut b = CfdDem::new(dem, cfg).unwrap();
+    b.load_state(&gas_bytes, &dem_bytes).unwrap();
+    b.run(15).unwrap();
+    assert_eq!(b.dem.step, a.dem.step);
+    assert_eq!(b.dem.state_hash(), a.dem.state_hash());
+    assert_eq!(b.gas_state_hash(), a.gas_state_hash());
+    assert_eq!(b.ledger, a.ledger);
+
+    // a gas state of another grid is refused, naming the section
+    let mut other = CfdDem::new(lattice_dem(4, 1.16e-3, false), CouplingConfig::default()).unwrap();
+    let e = other
+        .load_state(&gas_bytes, &other.dem.save_state())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gas") && e.contains("cells"), "{e}");
+}

@@ -1,5 +1,7 @@
 //! The CLI's error type and exit codes: input/usage errors exit 2 (like clap's own parse
-//! errors), other failures exit 1. Errors print as one line `error: ...` on stderr.
+//! errors), a physical blow-up caught by a guard exits 3, a run stopped by SIGINT/SIGTERM (after
+//! writing its checkpoint) exits 130/143 (128 + the signal), other failures exit 1. Errors print
+//! as one line `error: ...` on stderr.
 
 use std::fmt;
 use std::process::ExitCode;
@@ -14,6 +16,10 @@ pub enum CliError {
     Usage(String),
     /// Anything else (I/O on output, drawing): exit code 1.
     Failure(String),
+    /// A physical blow-up stopped a run (NaN, runaway overlap, ...): exit code 3.
+    BlowUp(String),
+    /// A run stopped by a signal after its checkpoint: exit code 128 + signal (130, 143).
+    Interrupted { message: String, signal: i32 },
 }
 
 /// Result of a subcommand.
@@ -35,6 +41,10 @@ impl CliError {
         match self {
             CliError::Usage(_) => ExitCode::from(2),
             CliError::Failure(_) => ExitCode::from(1),
+            CliError::BlowUp(_) => ExitCode::from(3),
+            CliError::Interrupted { signal, .. } => {
+                ExitCode::from((128 + signal).clamp(0, 255) as u8)
+            }
         }
     }
 }
@@ -42,7 +52,8 @@ impl CliError {
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CliError::Usage(m) | CliError::Failure(m) => f.write_str(m),
+            CliError::Usage(m) | CliError::Failure(m) | CliError::BlowUp(m) => f.write_str(m),
+            CliError::Interrupted { message, .. } => f.write_str(message),
         }
     }
 }

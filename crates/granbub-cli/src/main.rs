@@ -39,6 +39,8 @@ enum Command {
     Check(cmd::check::CheckArgs),
     /// Prepare the bed and run a cluster case (gas on, box vibrating) into --out DIR.
     Run(cmd::run::RunArgs),
+    /// Continue a run folder from its newest valid checkpoint (after Ctrl-C, SIGTERM, a crash).
+    Resume(cmd::resume::ResumeArgs),
     /// Classify the cluster of a run folder into a regime (updates summary.json).
     Analyze(cmd::analyze::AnalyzeArgs),
     /// Draw the figures of a run folder.
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cmd::sweep::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Run(args) => cmd::run::run(args),
+        Command::Resume(args) => cmd::resume::run(args),
         Command::Analyze(args) => cmd::analyze::run(args),
         Command::Render(args) => cmd::render::run(args),
         Command::Demo(args) => cmd::demo::run(args),

@@ -357,11 +357,136 @@ impl DemSystem {
                 step: self.step,
                 time: self.time(),
                 what: format!(
-                    "overlap {:.1} % of a radius exceeds the guard {:.1} % (time step too large, particles inserted overlapping, or a force blow-up)",
+                    "overlap {:.1} % of a radius exceeds the guard {:.1} %{} (time step too large, particles inserted overlapping, or a force blow-up)",
                     100.0 * self.stats.max_overlap_ratio,
-                    100.0 * self.config.max_overlap_ratio
+                    100.0 * self.config.max_overlap_ratio,
+                    self.worst_overlap()
+                        .map_or(String::new(), |w| format!(" at {w}"))
                 ),
             });
+        }
+        Ok(())
+    }
+
+    /// The pair (or particle and wall) with the largest overlap ratio δ/min(r): a text naming the
+    /// particle ids, for the overlap guard's message.
+    fn worst_overlap(&self) -> Option<String> {
+        let p = &self.particles;
+        let nl = &self.neighbours;
+        let mut best: Option<(f64, String)> = None;
+        let mut offer = |ratio: f64, what: &dyn Fn() -> String| {
+            if best.as_ref().is_none_or(|(b, _)| ratio > *b) {
+                best = Some((ratio, what()));
+            }
+        };
+        if nl.row_start.len() == p.len() + 1 {
+            for i in 0..p.len() {
+                for s in &nl.pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
+                    let j = s.j as usize;
+                    let d = crate::vec3::sub(p.position[i], p.position[j]);
+                    let dist = crate::vec3::dot(d, d).sqrt();
+                    let delta = p.radius[i] + p.radius[j] - dist;
+                    if delta > 0.0 {
+                        let ratio = delta / p.radius[i].min(p.radius[j]);
+                        offer(ratio, &|| {
+                            format!("particles id {} and id {}", p.id[i], p.id[j])
+                        });
+                    }
+                }
+            }
+        }
+        let c = &self.container;
+        let off = c.wall_offset(self.time());
+        for i in 0..p.len() {
+            let x = p.position[i];
+            let r = p.radius[i];
+            let lo = [c.lo[0], c.lo[1] + off, c.lo[2]];
+            let hi = [c.hi[0], c.hi[1] + off, c.hi[2]];
+            for k in 0..3 {
+                let walls = [(2 * k, x[k] - lo[k]), (2 * k + 1, hi[k] - x[k])];
+                for (w, gap) in walls {
+                    let name = crate::container::WALL_NAMES[w];
+                    if w == 3 && !c.lid {
+                        continue;
+                    }
+                    let delta = r - gap;
+                    if delta > 0.0 {
+                        offer(delta / r, &|| {
+                            format!("particle id {} and wall {name}", p.id[i])
+                        });
+                    }
+                }
+            }
+        }
+        best.map(|(_, w)| w)
+    }
+
+    /// Guard: every particle's position, velocity, angular velocity and force finite. Names the
+    /// first particle and quantity that is not.
+    pub fn check_finite(&self) -> Result<(), DemError> {
+        let p = &self.particles;
+        for i in 0..p.len() {
+            for (name, v) in [
+                ("position", p.position[i]),
+                ("velocity", p.velocity[i]),
+                ("angular velocity", p.omega[i]),
+                ("force", p.force[i]),
+                ("torque", p.torque[i]),
+            ] {
+                if !v.iter().all(|x| x.is_finite()) {
+                    return Err(DemError::BlowUp {
+                        step: self.step,
+                        time: self.time(),
+                        what: format!(
+                            "non-finite {name} ({:e}, {:e}, {:e}) of particle id {}",
+                            v[0], v[1], v[2], p.id[i]
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Guard: every particle inside the box (its centre not beyond a wall plane, nor above the top
+    /// of an open box, by more than its radius). Names the first particle outside.
+    pub fn check_inside(&self) -> Result<(), DemError> {
+        let p = &self.particles;
+        let c = &self.container;
+        let off = c.wall_offset(self.time());
+        let lo = [c.lo[0], c.lo[1] + off, c.lo[2]];
+        let hi = [c.hi[0], c.hi[1] + off, c.hi[2]];
+        for i in 0..p.len() {
+            let x = p.position[i];
+            let r = p.radius[i];
+            let out = (0..3).find(|&k| !(x[k] >= lo[k] - r && x[k] <= hi[k] + r));
+            if let Some(k) = out {
+                let side = if x[k] > hi[k] + r {
+                    ["x_high", "the top", "z_high"][k]
+                } else {
+                    ["x_low", "the bottom", "z_low"][k]
+                };
+                return Err(DemError::BlowUp {
+                    step: self.step,
+                    time: self.time(),
+                    what: format!(
+                        "particle id {} at ({:.3}, {:.3}, {:.3}) mm is outside the box ({} of [{:.3}, {:.3}] mm along {}, past {side}){}",
+                        p.id[i],
+                        1e3 * x[0],
+                        1e3 * x[1],
+                        1e3 * x[2],
+                        1e3 * x[k],
+                        1e3 * lo[k],
+                        1e3 * hi[k],
+                        ["x", "y", "z"][k],
+                        if k == 1 && x[k] > hi[k] {
+                            ": thrown out of the open top (vibration or gas too strong, or too little freeboard)"
+                        } else {
+                            ": through a wall (time step too large or a force blow-up)"
+                        }
+                    ),
+                });
+            }
         }
         Ok(())
     }
@@ -805,6 +930,60 @@ impl DemSystem {
         e.f64(self.stats.max_overlap_ratio);
         e.u64(self.stats.contacts as u64);
         e.0
+    }
+
+    /// Builds a system from a state written by [`DemSystem::save_state`] alone (no bed needed):
+    /// the particles come from the state, materials, container and configuration from the case.
+    pub fn restore(
+        materials: MaterialTable,
+        container: BoxContainer,
+        config: DemConfig,
+        data: &[u8],
+    ) -> Result<Self, CheckpointError> {
+        let mut head = Decoder::new("dem", data);
+        let n = head.u64()? as usize;
+        let _step = head.u64()?;
+        let dt = head.f64()?;
+        // placeholders of the right count, inside the box; load_state overwrites every array
+        if n.checked_mul(Particles::bytes_per_particle())
+            .is_none_or(|b| b > data.len())
+        {
+            return Err(CheckpointError::Mismatch {
+                section: "dem".into(),
+                what: format!("{n} particles do not fit in {} bytes", data.len()),
+            });
+        }
+        let mut p = Particles::new();
+        let centre = [0, 1, 2].map(|k| 0.5 * (container.lo[k] + container.hi[k]));
+        let r = 0.25
+            * (0..3)
+                .map(|k| container.hi[k] - container.lo[k])
+                .fold(f64::INFINITY, f64::min);
+        for _ in 0..n {
+            p.push(centre, r, 1.0, 0, 0);
+        }
+        let mismatch = |what: String| CheckpointError::Mismatch {
+            section: "dem".into(),
+            what,
+        };
+        let wanted = config.time_step;
+        let fixed = DemConfig {
+            time_step: TimeStep::Fixed(dt),
+            ..config
+        };
+        let mut s =
+            DemSystem::new(p, materials, container, fixed).map_err(|e| mismatch(e.to_string()))?;
+        s.load_state(data)?;
+        // the case's own time step, resolved with the restored particles, must be the saved one
+        let t_r = Self::smallest_rayleigh_time(&s.particles, &s.materials);
+        let own = timestep::resolve(wanted, t_r).map_err(|e| mismatch(e.to_string()))?;
+        if own.to_bits() != dt.to_bits() {
+            return Err(mismatch(format!(
+                "dt = {dt:e} s, the case gives {own:e} s (a checkpoint of another case?)"
+            )));
+        }
+        s.config.time_step = wanted;
+        Ok(s)
     }
 
     /// Restores a state written by [`DemSystem::save_state`] into a system built from the same case.

@@ -54,6 +54,9 @@ pub struct Case {
     pub output: OutputSpec,
     pub stop: StopSpec,
     pub model: ModelSpec,
+    /// Blow-up guards of a run (absent in older case files: the defaults).
+    #[serde(default)]
+    pub guard: GuardSpec,
 }
 
 /// The box (axes: x = width, y = vertical, z = depth).
@@ -179,6 +182,35 @@ pub struct OutputSpec {
     pub metrics_interval: f64,
     /// Interval of the time-strip snapshots \[s\].
     pub strip_interval: f64,
+    /// Interval of the checkpoints \[s\] of simulated time (0: only on SIGINT/SIGTERM); the
+    /// newest two are kept in `checkpoints/`.
+    #[serde(default = "default_checkpoint_interval")]
+    pub checkpoint_interval: f64,
+}
+
+fn default_checkpoint_interval() -> f64 {
+    0.1
+}
+
+/// Guards that stop a run with exit code 3 (a physical blow-up), keeping the last checkpoint.
+/// NaN/inf in any particle or gas quantity and a particle outside the box always stop a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuardSpec {
+    /// Largest overlap δ/r of any contact (the bed's own weight gives a few %).
+    pub max_overlap: f64,
+    /// Largest relative gas mass residual |in − out − d/dt ∫ε dV| / in of a gas step (the solver
+    /// keeps it near 1e-12).
+    pub max_gas_mass_error: f64,
+}
+
+impl Default for GuardSpec {
+    fn default() -> Self {
+        GuardSpec {
+            max_overlap: 0.25,
+            max_gas_mass_error: 1e-6,
+        }
+    }
 }
 
 /// When a run stops before `time.end_time`.
@@ -266,6 +298,7 @@ impl Case {
                 vtk_interval: 0.1,
                 metrics_interval: 0.01,
                 strip_interval: 0.5,
+                checkpoint_interval: 0.25,
             },
             stop: StopSpec {
                 at_surface: true,
@@ -279,6 +312,7 @@ impl Case {
                 ar_b: inputs.ar_b(),
                 eps: inputs.eps(),
             },
+            guard: GuardSpec::default(),
         }
     }
 
@@ -301,6 +335,7 @@ impl Case {
         c.time.end_time = 1.5;
         c.output.vtk_interval = 0.1;
         c.output.strip_interval = 0.1;
+        c.output.checkpoint_interval = 0.1;
         c.stop.min_time = 0.1;
         c
     }
@@ -535,6 +570,28 @@ impl Case {
         }
         pos("output.metrics_interval", o.metrics_interval)?;
         pos("output.strip_interval", o.strip_interval)?;
+        if !(o.checkpoint_interval.is_finite() && o.checkpoint_interval >= 0.0) {
+            return Err(bad(
+                "output.checkpoint_interval",
+                o.checkpoint_interval,
+                "must be >= 0 s (0: checkpoints only on SIGINT/SIGTERM)",
+            ));
+        }
+        let gu = &self.guard;
+        if !(gu.max_overlap > 0.0 && gu.max_overlap <= 1.0) {
+            return Err(bad(
+                "guard.max_overlap",
+                gu.max_overlap,
+                "must be in (0, 1] (a fraction of the radius; default 0.25)",
+            ));
+        }
+        if !(gu.max_gas_mass_error.is_finite() && gu.max_gas_mass_error > 0.0) {
+            return Err(bad(
+                "guard.max_gas_mass_error",
+                gu.max_gas_mass_error,
+                "must be > 0 (default 1e-6)",
+            ));
+        }
         let s = &self.stop;
         pos("stop.surface_distance", s.surface_distance)?;
         pos("stop.bottom_distance", s.bottom_distance)?;

@@ -12,6 +12,7 @@
 //! - [`analysis`]: cluster metrics per frame and `cluster.csv`;
 //! - [`classifier`]: regime from the metric history, with thresholds and a reason;
 //! - [`run`]: the run loop (gas coupling, vibration, stop conditions);
+//! - [`restart`]: checkpoints of a run (complete state, bit-exact resume);
 //! - [`output`]: `case.toml`, VTK series, `cluster.csv`, `summary.json`, snapshots;
 //! - [`render`]: time strip, centroid height, U* profile, regime map.
 //!
@@ -26,6 +27,7 @@ pub mod contacts;
 pub mod output;
 pub mod prepare;
 pub mod render;
+pub mod restart;
 pub mod run;
 
 pub use case::{Case, CaseError};

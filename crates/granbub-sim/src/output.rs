@@ -50,10 +50,17 @@ pub struct Summary {
     pub particles_cluster: usize,
     pub dt: f64,
     pub simulated_time: f64,
+    /// DEM steps from t = 0.
+    pub steps: u64,
     pub wall_seconds: f64,
     pub particle_steps_per_second: f64,
     pub stop_reason: StopReason,
     pub frames: usize,
+    /// FNV-1a hash of the complete final state (particles, contact history, gas), hex: equal for
+    /// equal runs whatever the thread count and however often it was stopped and resumed.
+    pub state_hash: String,
+    /// How many times the run was resumed from a checkpoint.
+    pub resumes: u64,
     pub prepare: crate::prepare::PrepareReport,
 }
 

@@ -36,7 +36,7 @@ pub const MIN_OVERLAP_TARGET: f64 = 0.005;
 const CACHE_VERSION: &str = "granbub-sim bulk bed v1";
 
 /// What the preparation did.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PrepareReport {
     pub cache_key: String,
     pub cache_hit: bool,
@@ -97,6 +97,11 @@ pub fn bulk_cache_key(case: &Case) -> String {
         h = h.wrapping_mul(0x100000001b3);
     }
     format!("{h:016x}")
+}
+
+/// The cache file of the settled bulk bed with key `key` (written atomically once settled).
+pub fn bulk_cache_path(cache_dir: &Path, key: &str) -> PathBuf {
+    cache_dir.join(format!("bulk-{key}.bin"))
 }
 
 /// Default cache folder: `$GRANBUB_CACHE`, else `.granbub-cache` in the working directory.
@@ -176,7 +181,7 @@ pub fn settled_bulk_bed(
     log: &mut dyn FnMut(&str),
 ) -> Result<(Particles, f64, bool, String), DemError> {
     let key = bulk_cache_key(case);
-    let path = cache_dir.join(format!("bulk-{key}.bin"));
+    let path = bulk_cache_path(cache_dir, &key);
     let rho = case.bulk.density;
     if let Some(bed) = load_bed(&path) {
         let mut p = Particles::new();

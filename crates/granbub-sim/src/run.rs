@@ -1,9 +1,16 @@
 //! The run loop: the prepared bed with the box vibrating (box frame, g_eff(t)) and the gas of
 //! `granbub-cfd` coupled every N DEM steps (cfdemCoupling model A); cluster metrics every
 //! `output.metrics_interval`, VTK frames every `output.vtk_interval`, strip snapshots every
-//! `output.strip_interval`; stops at `time.end_time`, or when the cluster centroid comes within
-//! `stop.surface_distance` W_c of the bed surface, or its 5 % height quantile within
-//! `stop.bottom_distance` d_c of the bottom (after `stop.min_time`).
+//! `output.strip_interval`, checkpoints every `output.checkpoint_interval` ([`crate::restart`]);
+//! stops at `time.end_time`, or when the cluster centroid comes within `stop.surface_distance`
+//! W_c of the bed surface, or its 5 % height quantile within `stop.bottom_distance` d_c of the
+//! bottom (after `stop.min_time`).
+//!
+//! Reliability: SIGINT/SIGTERM (the `stop` flag of [`RunOptions`]) write a checkpoint and stop
+//! ([`SimError::Interrupted`]); [`resume_case`] continues from the newest valid checkpoint bit for
+//! bit. Guards after every coupling interval stop the run with [`SimError::BlowUp`] (NaN/inf,
+//! overlap above `guard.max_overlap`, a particle outside the box, a gas mass residual above
+//! `guard.max_gas_mass_error`, a diverging pressure solve), keeping the last good checkpoint.
 //!
 //! With `gas.enabled = false` the DEM runs alone with the drag left at zero; summary.json then
 //! says `"gas": false`.
@@ -12,32 +19,90 @@ use crate::analysis::{cluster_metrics, to_csv, FrameMetrics};
 use crate::case::Case;
 use crate::classifier::{classify, StopReason};
 use crate::output::{self, Snapshot, Summary};
-use crate::prepare::{self, CLUSTER};
+use crate::prepare::{self, PrepareReport, CLUSTER};
+use crate::restart::{self, Engine, LoopState};
 use granbub_cfd::coupling::{CfdDem, CouplingConfig};
-use granbub_cfd::Gas;
+use granbub_cfd::{CfdError, Gas};
 use granbub_dem::bed::packed_height;
+use granbub_dem::checkpoint::CheckpointError;
 use granbub_dem::container::{Vibration, VibrationFrame};
 use granbub_dem::io::vtk::{write_vtu, PvdCollection};
 use granbub_dem::system::DemSystem;
+use granbub_dem::DemError;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// A run failure.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// Bad input (the out folder, the case).
+    /// Bad input (the out folder, the case, a checkpoint that cannot be used).
     #[error("{0}")]
     Input(String),
+    /// A physical blow-up caught by a guard; the last good checkpoint is kept.
+    #[error("blow-up: {what}; {}", match .checkpoint {
+        Some(p) => format!("the last good checkpoint {} is kept (fix the case, then start again, or `granbub resume` to see it again)", p.display()),
+        None => "no checkpoint was written before it".to_string(),
+    })]
+    BlowUp {
+        what: String,
+        checkpoint: Option<PathBuf>,
+    },
+    /// Stopped by a signal after writing a checkpoint.
+    #[error("stopped by {} at t = {time:.4} s (step {step}); checkpoint {}; continue with `granbub resume {}`", signal_name(*.signal), .checkpoint.display(), .dir.display())]
+    Interrupted {
+        signal: i32,
+        time: f64,
+        step: u64,
+        checkpoint: PathBuf,
+        dir: PathBuf,
+    },
     #[error("DEM: {0}")]
-    Dem(#[from] granbub_dem::DemError),
+    Dem(#[from] DemError),
     #[error("gas: {0}")]
-    Cfd(#[from] granbub_cfd::CfdError),
+    Cfd(#[from] CfdError),
     #[error("{0}")]
     Io(String),
 }
 
+/// SIGINT's number.
+pub const SIGINT: i32 = 2;
+/// SIGTERM's number.
+pub const SIGTERM: i32 = 15;
+
+fn signal_name(s: i32) -> String {
+    match s {
+        SIGINT => "SIGINT (Ctrl-C)".into(),
+        SIGTERM => "SIGTERM".into(),
+        s => format!("signal {s}"),
+    }
+}
+
 fn io_err(path: &Path, e: std::io::Error) -> SimError {
+    if e.kind() == std::io::ErrorKind::StorageFull {
+        return SimError::Input(format!(
+            "{}: no space left on the device: free space (or choose another --out), then start again or `granbub resume` the run folder",
+            path.display()
+        ));
+    }
     SimError::Io(format!("{}: {e}", path.display()))
+}
+
+/// An error creating or writing the out folder: the user's input (exit 2).
+fn out_err(path: &Path, e: std::io::Error) -> SimError {
+    match io_err(path, e) {
+        SimError::Io(m) => SimError::Input(format!(
+            "--out: cannot write {m} (choose a writable folder)"
+        )),
+        other => other,
+    }
+}
+
+fn ckpt_err(e: CheckpointError) -> SimError {
+    match e {
+        CheckpointError::Io { path, source } => io_err(Path::new(&path), source),
+        e => SimError::Input(e.to_string()),
+    }
 }
 
 /// Progress of a run, reported after each metrics frame.
@@ -60,45 +125,141 @@ pub struct RunOptions<'a> {
     pub force: bool,
     pub log: &'a mut dyn FnMut(&str),
     pub progress: &'a mut dyn FnMut(&Progress),
+    /// A signal number set asynchronously (SIGINT, SIGTERM): the run writes a checkpoint at the
+    /// end of the current coupling interval and stops with [`SimError::Interrupted`].
+    pub stop: Option<&'a AtomicUsize>,
+    /// Called after every coupling interval with the DEM system (fault injection in tests,
+    /// custom diagnostics); the guards run after it.
+    pub after_interval: Option<&'a mut dyn FnMut(&mut DemSystem)>,
 }
 
 /// Refuses an out folder that holds another run (a case.toml or summary.json) unless `force`.
 pub fn check_out_dir(out: &Path, force: bool) -> Result<(), SimError> {
     let holds_run = [output::CASE_FILE, output::SUMMARY_JSON, output::CLUSTER_CSV]
         .iter()
-        .any(|f| out.join(f).exists());
+        .any(|f| out.join(f).exists())
+        || out.join(restart::CHECKPOINT_DIR).exists();
     if holds_run && !force {
         return Err(SimError::Input(format!(
-            "--out {}: holds another run (case.toml/summary.json); choose another folder or pass --force",
+            "--out {}: holds another run (case.toml/summary.json/checkpoints); choose another folder, `granbub resume {}`, or pass --force to overwrite it",
+            out.display(),
+            out.display()
+        )));
+    }
+    if out.exists() && !out.is_dir() {
+        return Err(SimError::Input(format!(
+            "--out {}: is a file, not a folder",
             out.display()
         )));
     }
     Ok(())
 }
 
-enum Engine {
-    Coupled(Box<CfdDem>),
-    DemOnly(Box<DemSystem>, u64),
-}
-
 impl Engine {
-    fn dem(&self) -> &DemSystem {
+    fn dem_mut(&mut self) -> &mut DemSystem {
         match self {
-            Engine::Coupled(c) => &c.dem,
+            Engine::Coupled(c) => &mut c.dem,
             Engine::DemOnly(d, _) => d,
         }
     }
+
+    /// One coupling interval (N DEM steps and a gas step); returns the DEM steps done.
     fn advance(&mut self) -> Result<u64, SimError> {
         match self {
             Engine::Coupled(c) => {
-                c.step()?;
+                c.step().map_err(blow_up_cfd)?;
                 Ok(c.config.dem_steps_per_gas_step)
             }
             Engine::DemOnly(d, n) => {
-                d.run(*n)?;
+                d.run(*n).map_err(blow_up_dem)?;
                 Ok(*n)
             }
         }
+    }
+
+    /// The guards after an interval: every particle finite and inside the box, the gas finite
+    /// and its mass residual below the limit.
+    fn check(&self, case: &Case) -> Result<(), SimError> {
+        let d = self.dem();
+        d.check_finite().map_err(blow_up_dem)?;
+        d.check_inside().map_err(blow_up_dem)?;
+        if let Engine::Coupled(c) = self {
+            let t = d.time();
+            if let Some(cell) = c.fields.p.iter().position(|p| !p.is_finite()) {
+                let g = &c.grid;
+                let ijk = [
+                    cell % g.n[0],
+                    (cell / g.n[0]) % g.n[1],
+                    cell / (g.n[0] * g.n[1]),
+                ];
+                return Err(blow_up(format!(
+                    "non-finite gas pressure {} in cell {ijk:?} at t = {t:.6e} s (DEM step {}, gas step {})",
+                    c.fields.p[cell], d.step, c.solver.step
+                )));
+            }
+            let m = c.last.gas.mass_error;
+            if m > case.guard.max_gas_mass_error || m.is_nan() && c.last.gas.inflow > 0.0 {
+                return Err(blow_up(format!(
+                    "gas mass residual {m:.3e} exceeds guard.max_gas_mass_error = {:.1e} at t = {t:.6e} s (DEM step {}, gas step {}; {} pressure iterations): the gas solve diverges",
+                    case.guard.max_gas_mass_error, d.step, c.solver.step, c.last.gas.cg_iterations
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn blow_up(what: String) -> SimError {
+    SimError::BlowUp {
+        what,
+        checkpoint: None,
+    }
+}
+
+fn blow_up_dem(e: DemError) -> SimError {
+    match e {
+        DemError::BlowUp { step, time, what } => {
+            blow_up(format!("{what} at t = {time:.6e} s (DEM step {step})"))
+        }
+        e => SimError::Dem(e),
+    }
+}
+
+fn blow_up_cfd(e: CfdError) -> SimError {
+    match e {
+        CfdError::Dem(d) => blow_up_dem(d),
+        CfdError::Unstable { step, what } => blow_up(format!("gas: {what} (gas step {step})")),
+        e @ CfdError::NotConverged { .. } => blow_up(format!("gas: {e} (the gas solve diverges)")),
+        e => SimError::Cfd(e),
+    }
+}
+
+fn coupling_config(case: &Case) -> CouplingConfig {
+    CouplingConfig {
+        gas: Gas {
+            density: case.gas.density,
+            viscosity: case.gas.viscosity,
+        },
+        inlet_velocity: case.gas.inlet_velocity,
+        cell_size: case.gas.cell_size,
+        dem_steps_per_gas_step: case.gas.dem_steps_per_gas_step,
+        ..Default::default()
+    }
+}
+
+fn run_dem_config(case: &Case, threads: Option<usize>) -> granbub_dem::system::DemConfig {
+    let mut c = prepare::dem_config(case, case.dt(), threads);
+    c.max_overlap_ratio = case.guard.max_overlap;
+    c
+}
+
+fn set_vibration(case: &Case, dem: &mut DemSystem) {
+    if case.vibration.amplitude > 0.0 && case.vibration.frequency > 0.0 {
+        dem.container.vibration = Some(Vibration {
+            amplitude: case.vibration.amplitude,
+            frequency: case.vibration.frequency,
+        });
+        dem.container.frame = VibrationFrame::Box;
     }
 }
 
@@ -194,17 +355,19 @@ fn snapshot(d: &DemSystem, width: f64, time: f64) -> Snapshot {
 pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError> {
     let out = opts.out.clone();
     check_out_dir(&out, opts.force)?;
-    std::fs::create_dir_all(out.join(output::VTK_DIR)).map_err(|e| io_err(&out, e))?;
-    std::fs::create_dir_all(out.join(output::STRIP_DIR)).map_err(|e| io_err(&out, e))?;
+    std::fs::create_dir_all(out.join(output::VTK_DIR)).map_err(|e| out_err(&out, e))?;
+    std::fs::create_dir_all(out.join(output::STRIP_DIR)).map_err(|e| out_err(&out, e))?;
     for stale in [
         output::SUMMARY_JSON,
         output::CLUSTER_CSV,
         output::PROFILE_CSV,
+        output::GAS_MAP_CSV,
     ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
+    let _ = std::fs::remove_dir_all(out.join(restart::CHECKPOINT_DIR));
     output::write_text(&out.join(output::CASE_FILE), &case.to_toml())
-        .map_err(|e| io_err(&out, e))?;
+        .map_err(|e| out_err(&out, e))?;
     let wall0 = Instant::now();
     let (prepared, prep) = prepare::prepare(case, &opts.cache_dir, opts.threads, opts.log)?;
     // A fresh system (t = 0) with the vibration in the box frame.
@@ -212,31 +375,144 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
         prepared.particles,
         prepared.materials,
         prepared.container,
-        prepare::dem_config(case, case.dt(), opts.threads),
+        run_dem_config(case, opts.threads),
     )?;
-    if case.vibration.amplitude > 0.0 && case.vibration.frequency > 0.0 {
-        dem.container.vibration = Some(Vibration {
-            amplitude: case.vibration.amplitude,
-            frequency: case.vibration.frequency,
-        });
-        dem.container.frame = VibrationFrame::Box;
-    }
-    let n_steps = case.gas.dem_steps_per_gas_step;
-    let mut engine = if case.gas.enabled {
-        let cfg = CouplingConfig {
-            gas: Gas {
-                density: case.gas.density,
-                viscosity: case.gas.viscosity,
-            },
-            inlet_velocity: case.gas.inlet_velocity,
-            cell_size: case.gas.cell_size,
-            dem_steps_per_gas_step: n_steps,
-            ..Default::default()
-        };
-        Engine::Coupled(Box::new(CfdDem::new(dem, cfg)?))
+    set_vibration(case, &mut dem);
+    let engine = if case.gas.enabled {
+        Engine::Coupled(Box::new(CfdDem::new(dem, coupling_config(case))?))
     } else {
-        Engine::DemOnly(Box::new(dem), n_steps)
+        Engine::DemOnly(Box::new(dem), case.gas.dem_steps_per_gas_step)
     };
+    let pvd = PvdCollection::create(out.join(output::VTK_DIR).join(output::PVD_FILE))
+        .map_err(|e| out_err(&out, e))?;
+    drive(case, engine, LoopState::new(), prep, pvd, opts, wall0, None)
+}
+
+/// Continues the run in `opts.out` from its newest valid checkpoint (falling back to the older
+/// one if the newest is damaged, and saying so). `end_time` extends (or shortens) the run: it
+/// must lie after the checkpoint. The continued run is bitwise the run that was not stopped.
+pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summary, SimError> {
+    let dir = opts.out.clone();
+    let case_path = dir.join(output::CASE_FILE);
+    let text = std::fs::read_to_string(&case_path).map_err(|e| {
+        SimError::Input(format!(
+            "{}: {e} (is {} a run folder?)",
+            case_path.display(),
+            dir.display()
+        ))
+    })?;
+    let mut case = Case::from_toml_str(&text, &[])
+        .map_err(|e| SimError::Input(format!("{}: {e}", case_path.display())))?;
+    let r = restart::load(&dir).map_err(|e| match e {
+        CheckpointError::NoneValid { .. } => SimError::Input(format!(
+            "{e}; nothing to resume (start again with `granbub run --force`)"
+        )),
+        e => ckpt_err(e),
+    })?;
+    for s in &r.skipped {
+        (opts.log)(&format!("warning: skipped a damaged checkpoint: {s}"));
+    }
+    let ckpt_case = Case::from_toml_str(&r.case_text, &[]).map_err(|e| {
+        SimError::Input(format!(
+            "{}: its case does not validate: {e}",
+            r.path.display()
+        ))
+    })?;
+    if ckpt_case != case {
+        return Err(SimError::Input(format!(
+            "{}: was changed after the checkpoint {} was written (a resume continues the same case; use `--end-time` to extend it, or start again with `granbub run --force`)",
+            case_path.display(),
+            r.path.display()
+        )));
+    }
+    let mut dem = DemSystem::restore(
+        prepare::materials(&case)?,
+        prepare::container(&case),
+        run_dem_config(&case, opts.threads),
+        &r.dem,
+    )
+    .map_err(ckpt_err)?;
+    set_vibration(&case, &mut dem);
+    let t = dem.time();
+    let engine = match (&r.gas, case.gas.enabled) {
+        (Some(gas), true) => {
+            let mut c = CfdDem::new(dem, coupling_config(&case))?;
+            c.load_state(gas, &r.dem).map_err(ckpt_err)?;
+            Engine::Coupled(Box::new(c))
+        }
+        (None, false) => Engine::DemOnly(Box::new(dem), case.gas.dem_steps_per_gas_step),
+        _ => {
+            return Err(SimError::Input(format!(
+                "{}: gas section does not match gas.enabled = {}",
+                r.path.display(),
+                case.gas.enabled
+            )))
+        }
+    };
+    if r.state.stopped_early != 0 {
+        return Err(SimError::Input(format!(
+            "{}: the run already stopped at t = {t:.4} s because the cluster reached the {}; nothing to resume",
+            dir.display(),
+            if r.state.stopped_early == 1 { "bed surface" } else { "bottom" }
+        )));
+    }
+    let finished = t + 1e-9 >= case.time.end_time;
+    if let Some(te) = end_time {
+        if !(te.is_finite() && te > t + 1e-9) {
+            return Err(SimError::Input(format!(
+                "--end-time {te}: must be after the checkpoint's t = {t:.6} s"
+            )));
+        }
+        case.time.end_time = te;
+        case.validate()
+            .map_err(|e| SimError::Input(format!("--end-time: {e}")))?;
+        output::write_text(&case_path, &case.to_toml()).map_err(|e| out_err(&dir, e))?;
+    } else if finished {
+        return Err(SimError::Input(format!(
+            "{}: the run already reached time.end_time = {} s; pass --end-time to extend it",
+            dir.display(),
+            case.time.end_time
+        )));
+    }
+    let mut pvd = PvdCollection::open_or_create(dir.join(output::VTK_DIR).join(output::PVD_FILE))
+        .map_err(|e| out_err(&dir, e))?;
+    pvd.truncate_after(t + 1e-12)
+        .map_err(|e| out_err(&dir, e))?;
+    std::fs::create_dir_all(dir.join(output::STRIP_DIR)).map_err(|e| out_err(&dir, e))?;
+    (opts.log)(&format!(
+        "resuming {} from {} (t = {t:.6} s, step {})",
+        case.name,
+        r.path.display(),
+        engine.dem().step
+    ));
+    let mut state = r.state;
+    state.resumes += 1;
+    let wall0 = Instant::now();
+    drive(
+        &case,
+        engine,
+        state,
+        r.prepare,
+        pvd,
+        opts,
+        wall0,
+        Some(r.path),
+    )
+}
+
+/// The time loop from the engine's current time to the end; writes the outputs and summary.
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    case: &Case,
+    mut engine: Engine,
+    mut st: LoopState,
+    prep: PrepareReport,
+    mut pvd: PvdCollection,
+    opts: &mut RunOptions,
+    wall0: Instant,
+    resumed_from: Option<PathBuf>,
+) -> Result<Summary, SimError> {
+    let out = opts.out.clone();
     let n = engine.dem().particles.len();
     let n_c = prep.cluster_particles;
     (opts.log)(&format!(
@@ -250,23 +526,17 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
         },
         case.time.end_time
     ));
-    let mut pvd = PvdCollection::create(out.join(output::VTK_DIR).join(output::PVD_FILE))
-        .map_err(|e| io_err(&out, e))?;
-    let mut frames: Vec<FrameMetrics> = Vec::new();
-    let mut profile_sum: Vec<f64> = Vec::new();
-    let mut share_sum: Vec<f64> = Vec::new();
-    let mut profile_frames = 0usize;
-    let mut map_sum: Vec<[f64; 2]> = Vec::new();
-    let (mut vtk_index, mut strip_index) = (0usize, 0usize);
-    let (mut next_metrics, mut next_vtk, mut next_strip) = (0.0f64, 0.0f64, 0.0f64);
     let (t_first0, t_first) = output::first_part(case.time.end_time);
     let mut stop = StopReason::EndTime;
     let run0 = Instant::now();
-    let mut steps_done = 0u64;
+    let steps_before = st.steps_done;
+    let mut last_checkpoint = resumed_from;
     let eps = 1e-9;
+    let ck = case.output.checkpoint_interval;
+    let mut result: Result<(), SimError> = Ok(());
     loop {
         let t = engine.dem().time();
-        if t + eps >= next_metrics {
+        if t + eps >= st.next_metrics {
             let d = engine.dem();
             let p = &d.particles;
             let mut m = cluster_metrics(t, &p.position, &p.radius, &p.phase, Some(&p.velocity));
@@ -275,29 +545,29 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
                 let (u, prof, share) = gas_in_cluster(c, m.centroid_y);
                 m.u_c_star = u;
                 if t >= t_first0 - eps && t <= t_first + eps {
-                    if profile_sum.is_empty() {
-                        profile_sum = vec![0.0; prof.len()];
-                        share_sum = vec![0.0; prof.len()];
+                    if st.profile_sum.is_empty() {
+                        st.profile_sum = vec![0.0; prof.len()];
+                        st.share_sum = vec![0.0; prof.len()];
                     }
                     for i in 0..prof.len() {
-                        profile_sum[i] += prof[i];
-                        share_sum[i] += share[i];
+                        st.profile_sum[i] += prof[i];
+                        st.share_sum[i] += share[i];
                     }
-                    profile_frames += 1;
+                    st.profile_frames += 1;
                     let gm = gas_map(c);
-                    if map_sum.is_empty() {
-                        map_sum = vec![[0.0; 2]; gm.len()];
+                    if st.map_sum.is_empty() {
+                        st.map_sum = vec![[0.0; 2]; gm.len()];
                     }
-                    for (a, b) in map_sum.iter_mut().zip(&gm) {
+                    for (a, b) in st.map_sum.iter_mut().zip(&gm) {
                         a[0] += b[0];
                         a[1] += b[1];
                     }
                 }
             }
-            frames.push(m);
-            next_metrics += case.output.metrics_interval;
+            st.frames.push(m);
+            st.next_metrics += case.output.metrics_interval;
             let wall = run0.elapsed().as_secs_f64().max(1e-9);
-            let rate = (steps_done as f64 * n as f64) / wall;
+            let rate = ((st.steps_done - steps_before) as f64 * n as f64) / wall;
             let remaining = (case.time.end_time - t).max(0.0) / d.dt * n as f64;
             (opts.progress)(&output_progress(t, case, rate, remaining, &m));
             if t >= case.stop.min_time {
@@ -315,60 +585,114 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
             }
         }
         let done = stop != StopReason::EndTime || t + eps >= case.time.end_time;
-        if case.output.vtk_interval > 0.0 && (t + eps >= next_vtk || done) {
-            write_vtk(&engine, &out, &mut pvd, vtk_index)?;
-            vtk_index += 1;
-            next_vtk += case.output.vtk_interval;
+        if case.output.vtk_interval > 0.0 && (t + eps >= st.next_vtk || done) {
+            write_vtk(&engine, &out, &mut pvd, st.vtk_index as usize)?;
+            st.vtk_index += 1;
+            st.next_vtk += case.output.vtk_interval;
         }
-        if t + eps >= next_strip || done {
+        if t + eps >= st.next_strip || done {
             let s = snapshot(engine.dem(), case.geometry.width, t);
             let path = out
                 .join(output::STRIP_DIR)
-                .join(format!("strip_{strip_index:03}.bin"));
+                .join(format!("strip_{:03}.bin", st.strip_index));
             output::write_snapshot(&path, &s).map_err(|e| io_err(&path, e))?;
-            strip_index += 1;
-            next_strip += case.output.strip_interval;
+            st.strip_index += 1;
+            st.next_strip += case.output.strip_interval;
+        }
+        st.stopped_early = match stop {
+            StopReason::EndTime => 0,
+            StopReason::ReachedSurface => 1,
+            StopReason::ReachedBottom => 2,
+        };
+        let signal = opts.stop.map_or(0, |s| s.load(Ordering::SeqCst)) as i32;
+        let due = ck > 0.0 && (t + eps >= st.next_checkpoint || done);
+        if due || signal != 0 {
+            if due {
+                while st.next_checkpoint <= t + eps {
+                    st.next_checkpoint += ck;
+                }
+            }
+            st.wall_before += wall0.elapsed().as_secs_f64();
+            st.run_wall_before += run0.elapsed().as_secs_f64();
+            let saved = restart::save(&out, case, &engine, &st, &prep);
+            st.wall_before -= wall0.elapsed().as_secs_f64();
+            st.run_wall_before -= run0.elapsed().as_secs_f64();
+            last_checkpoint = Some(saved.map_err(ckpt_err)?);
+            if signal != 0 && !done {
+                let d = engine.dem();
+                result = Err(SimError::Interrupted {
+                    signal,
+                    time: t,
+                    step: d.step,
+                    checkpoint: last_checkpoint.clone().unwrap(),
+                    dir: out.clone(),
+                });
+                break;
+            }
         }
         if done {
             break;
         }
-        steps_done += engine.advance()?;
+        let step = engine.advance().and_then(|s| {
+            if let Some(f) = opts.after_interval.as_mut() {
+                f(engine.dem_mut());
+            }
+            engine.check(case)?;
+            Ok(s)
+        });
+        match step {
+            Ok(s) => st.steps_done += s,
+            Err(SimError::BlowUp { what, .. }) => {
+                result = Err(SimError::BlowUp {
+                    what,
+                    checkpoint: last_checkpoint.clone(),
+                });
+                break;
+            }
+            Err(e) => {
+                result = Err(e);
+                break;
+            }
+        }
     }
     let sim_time = engine.dem().time();
-    let wall_run = run0.elapsed().as_secs_f64();
+    let wall_run = st.run_wall_before + run0.elapsed().as_secs_f64();
+    let steps_done = st.steps_done;
+    output::write_text(&out.join(output::CLUSTER_CSV), &to_csv(&st.frames))
+        .map_err(|e| io_err(&out, e))?;
+    result?;
     (opts.log)(&format!(
         "run ended at t = {sim_time:.4} s ({stop:?}): {steps_done} steps in {wall_run:.1} s, {:.3e} particle-steps/s",
         steps_done as f64 * n as f64 / wall_run.max(1e-9)
     ));
-    output::write_text(&out.join(output::CLUSTER_CSV), &to_csv(&frames))
-        .map_err(|e| io_err(&out, e))?;
-    if profile_frames > 0 {
+    if st.profile_frames > 0 {
         let h = case.gas.cell_size;
+        let pf = st.profile_frames as f64;
         let mut s = String::from("x,u_star,cluster_share\n");
-        for i in 0..profile_sum.len() {
+        for i in 0..st.profile_sum.len() {
             s.push_str(&format!(
                 "{:.6e},{:.6e},{:.6e}\n",
                 (i as f64 + 0.5) * h,
-                profile_sum[i] / profile_frames as f64,
-                share_sum[i] / profile_frames as f64
+                st.profile_sum[i] / pf,
+                st.share_sum[i] / pf
             ));
         }
         output::write_text(&out.join(output::PROFILE_CSV), &s).map_err(|e| io_err(&out, e))?;
-        let nx = profile_sum.len();
+        let nx = st.profile_sum.len();
         let mut s = String::from("x,y,ux_star,uy_star\n");
-        for (c, v) in map_sum.iter().enumerate() {
+        for (c, v) in st.map_sum.iter().enumerate() {
             let (i, j) = (c % nx, c / nx);
             s.push_str(&format!(
                 "{:.6e},{:.6e},{:.6e},{:.6e}\n",
                 (i as f64 + 0.5) * h,
                 (j as f64 + 0.5) * h,
-                v[0] / profile_frames as f64,
-                v[1] / profile_frames as f64
+                v[0] / pf,
+                v[1] / pf
             ));
         }
         output::write_text(&out.join(output::GAS_MAP_CSV), &s).map_err(|e| io_err(&out, e))?;
     }
-    let verdict = classify(&frames, case.cluster.width, stop);
+    let verdict = classify(&st.frames, case.cluster.width, stop);
     let d = case.derived();
     let summary = Summary {
         case: case.name.clone(),
@@ -379,7 +703,7 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
         d_star: d.d_star,
         drho_star: d.drho_star,
         w_star: d.w_star,
-        u_c_star_sim: output::u_c_star_first_part(&frames, case.time.end_time),
+        u_c_star_sim: output::u_c_star_first_part(&st.frames, case.time.end_time),
         u_c_star_model: d.u_c_star_model,
         analytic_regime: d.analytic_regime,
         particles: n,
@@ -387,10 +711,13 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
         particles_cluster: n_c,
         dt: engine.dem().dt,
         simulated_time: sim_time,
-        wall_seconds: wall0.elapsed().as_secs_f64(),
+        steps: engine.dem().step,
+        wall_seconds: st.wall_before + wall0.elapsed().as_secs_f64(),
         particle_steps_per_second: steps_done as f64 * n as f64 / wall_run.max(1e-9),
         stop_reason: stop,
-        frames: frames.len(),
+        frames: st.frames.len(),
+        state_hash: format!("{:016x}", engine.state_hash()),
+        resumes: st.resumes,
         prepare: prep,
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");

@@ -47,6 +47,8 @@ fn short_coupled_run_writes_every_output() {
         force: false,
         log: &mut log,
         progress: &mut prog,
+        stop: None,
+        after_interval: None,
     };
     let s = run_case(&case, &mut opts).unwrap();
     assert!(!s.prepare.cache_hit);
@@ -120,6 +122,8 @@ fn short_coupled_run_writes_every_output() {
         force: false,
         log: &mut log,
         progress: &mut prog,
+        stop: None,
+        after_interval: None,
     };
     let e = run_case(&case, &mut opts).unwrap_err().to_string();
     assert!(e.contains("holds another run"), "{e}");

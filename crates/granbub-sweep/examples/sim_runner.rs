@@ -49,6 +49,8 @@ fn main() -> ExitCode {
         force: false,
         log: &mut log,
         progress: &mut progress,
+        stop: None,
+        after_interval: None,
     };
     match run_case(&case, &mut opts) {
         Ok(s) => {

@@ -173,6 +173,34 @@ fn regime_of(summary: &Path) -> Option<String> {
 }
 
 /// Holds `DIR/locks/bulk-KEY.lock` while the first run of a bulk bed prepares it.
+/// Whether the settled bulk bed with `key` is in the sweep's bed cache.
+fn bed_cached(dir: &Path, key: &str) -> bool {
+    let cache_dir = std::env::var_os("GRANBUB_CACHE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| dir.join(CACHE_DIR));
+    granbub_sim::prepare::bulk_cache_path(&cache_dir, key).exists()
+}
+
+/// Sends SIGTERM to a run and waits up to `grace` for it to write its checkpoint and exit;
+/// kills it after that.
+fn stop_child(child: &mut std::process::Child, grace: Duration) {
+    if let Ok(pid) = i32::try_from(child.id()) {
+        // SAFETY: kill(2) on our own child's pid; no memory is touched.
+        unsafe {
+            libc::kill(pid, libc::SIGTERM);
+        }
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < grace {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
 struct BedGuard {
     _file: Option<File>,
     ready: Option<PathBuf>,
@@ -237,7 +265,10 @@ pub fn run_point(
     if stop.load(Ordering::SeqCst) {
         return Ok(Outcome::Interrupted);
     }
-    if run.exists() {
+    // a run stopped by a signal (or killed) continues from its checkpoint, bit for bit
+    let resume = granbub_sim::restart::newest(&run).is_some()
+        && run.join(granbub_sim::output::CASE_FILE).exists();
+    if run.exists() && !resume {
         std::fs::remove_dir_all(&run).map_err(|e| io(&run, e))?;
     }
     let prev = Status::load(&pdir).unwrap_or_default();
@@ -257,10 +288,19 @@ pub fn run_point(
     };
     status.save(&pdir)?;
     let log_path = pdir.join(RUN_LOG);
-    let log = File::create(&log_path).map_err(|e| io(&log_path, e))?;
+    let log = if resume {
+        File::options().append(true).create(true).open(&log_path)
+    } else {
+        File::create(&log_path)
+    }
+    .map_err(|e| io(&log_path, e))?;
     let log2 = log.try_clone().map_err(|e| io(&log_path, e))?;
     let mut cmd = Command::new(&runner.exe);
-    cmd.arg("run").arg(&case).arg("--out").arg(&run);
+    if resume {
+        cmd.arg("resume").arg(&run);
+    } else {
+        cmd.arg("run").arg(&case).arg("--out").arg(&run);
+    }
     if let Some(t) = runner.threads {
         cmd.arg("--threads").arg(t.to_string());
         cmd.env("RAYON_NUM_THREADS", t.to_string());
@@ -288,10 +328,22 @@ pub fn run_point(
             return Ok(Outcome::Failed(msg));
         }
     };
+    let mut guard = guard;
     let exit = loop {
+        // the bulk bed is cached as soon as it settled: let the other points read it
+        if let (Some(ready), Some(key)) = (&guard.ready, &p.bulk_key) {
+            if bed_cached(dir, key) {
+                let _ = std::fs::write(ready, b"");
+                guard = BedGuard {
+                    _file: None,
+                    ready: None,
+                };
+            }
+        }
         if stop.load(Ordering::SeqCst) {
-            let _ = child.kill();
-            let _ = child.wait();
+            // SIGTERM: the run writes a checkpoint at the end of its coupling interval and
+            // exits 143; the next call resumes it. SIGKILL only if it does not stop in time.
+            stop_child(&mut child, Duration::from_secs(120));
             finish(&mut status, "interrupted", None, None)?;
             return Ok(Outcome::Interrupted);
         }
@@ -448,9 +500,12 @@ pub fn run_pool(
                         if stop.load(Ordering::SeqCst) || g.pending.is_empty() {
                             break None;
                         }
+                        // a point waits while the first point of its bulk bed prepares it
                         let pos = g.pending.iter().position(|&i| {
                             m.points[i].bulk_key.as_ref().is_none_or(|k| {
-                                g.ready.contains(k) || !g.first_in_flight.contains(k)
+                                g.ready.contains(k)
+                                    || !g.first_in_flight.contains(k)
+                                    || bed_cached(dir, k)
                             })
                         });
                         if let Some(pos) = pos {

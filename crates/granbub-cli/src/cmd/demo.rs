@@ -2,7 +2,7 @@
 //! H = 60 mm, T = 10 mm, W_c = 20 mm (W* = 0.33), the Fig. 5a rising bubble d* = 1.75, Δρ* = 0.5) and ends
 //! with the regime, the pictures and where they are.
 
-use crate::cmd::run::{execute, report};
+use crate::cmd::run::{execute, report, Start};
 use crate::error::{CliError, CliResult};
 use clap::Args;
 use granbub_sim::case::Case;
@@ -36,7 +36,15 @@ pub fn run(a: DemoArgs) -> CliResult {
         case.time.end_time,
         d.estimated_wall_seconds
     );
-    let s = execute(&case, a.out.clone(), a.force, a.threads, None)?;
+    let s = execute(
+        Start::Fresh {
+            case: &case,
+            force: a.force,
+        },
+        a.out.clone(),
+        a.threads,
+        None,
+    )?;
     report(&s, &a.out);
     for f in [
         "time_strip.png",

@@ -1,6 +1,8 @@
 //! `granbub run CASE|--case NAME [--out DIR] [--set k=v ...]`: prepares the bed and runs the
 //! cluster (gas on, box vibrating) into DIR, with a progress bar on a terminal (simulated time,
 //! particle-steps/s, ETA) and plain log lines otherwise; then analyses and draws the figures.
+//! Checkpoints go to DIR/checkpoints every `output.checkpoint_interval` s; SIGINT/SIGTERM write
+//! one and exit 130/143; `granbub resume DIR` continues bit for bit; a blow-up exits 3.
 
 use crate::cmd::check::CaseArgs;
 use crate::error::{CliError, CliResult};
@@ -8,10 +10,12 @@ use clap::Args;
 use granbub_sim::case::Case;
 use granbub_sim::output::Summary;
 use granbub_sim::prepare::default_cache_dir;
-use granbub_sim::run::{run_case, Progress, RunOptions, SimError};
+use granbub_sim::run::{resume_case, run_case, Progress, RunOptions, SimError};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 #[derive(Debug, Args)]
@@ -38,21 +42,55 @@ pub fn run(a: RunArgs) -> CliResult {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&case.name));
-    let s = execute(&case, out.clone(), a.force, a.threads, a.cache.clone())?;
+    let s = execute(
+        Start::Fresh {
+            case: &case,
+            force: a.force,
+        },
+        out.clone(),
+        a.threads,
+        a.cache.clone(),
+    )?;
     report(&s, &out);
     Ok(())
 }
 
-/// Runs a case with progress output; draws the figures.
+/// How a run starts: a fresh case into an empty folder, or a resume of a run folder.
+pub enum Start<'a> {
+    Fresh { case: &'a Case, force: bool },
+    Resume { end_time: Option<f64> },
+}
+
+/// The stop flag of runs: SIGINT or SIGTERM stores its number; the run then writes a
+/// checkpoint and stops. A second signal ends the process at once.
+pub fn stop_flag() -> Arc<AtomicUsize> {
+    static FLAG: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let f = Arc::new(AtomicUsize::new(0));
+        for (sig, code) in [
+            (signal_hook::consts::SIGINT, 130),
+            (signal_hook::consts::SIGTERM, 143),
+        ] {
+            let seen = Arc::new(AtomicBool::new(false));
+            // the second signal exits at once; the first sets the flag
+            let _ = signal_hook::flag::register_conditional_shutdown(sig, code, seen.clone());
+            let _ = signal_hook::flag::register(sig, seen);
+            let _ = signal_hook::flag::register_usize(sig, f.clone(), sig as usize);
+        }
+        f
+    })
+    .clone()
+}
+
+/// Runs (or resumes) a case with progress output; draws the figures.
 pub fn execute(
-    case: &Case,
+    start: Start,
     out: PathBuf,
-    force: bool,
     threads: Option<usize>,
     cache: Option<PathBuf>,
 ) -> CliResult<Summary> {
     let tty = std::io::stderr().is_terminal();
-    let start = Instant::now();
+    let t0 = Instant::now();
     let bar = if tty {
         let b = ProgressBar::new(1000);
         b.set_style(
@@ -66,7 +104,7 @@ pub fn execute(
     let mut last_line = -1.0f64;
     let mut log = |m: &str| match &bar {
         Some(b) => b.println(m),
-        None => eprintln!("[{:8.1} s] {m}", start.elapsed().as_secs_f64()),
+        None => eprintln!("[{:8.1} s] {m}", t0.elapsed().as_secs_f64()),
     };
     let bar2 = bar.clone();
     let mut progress = |p: &Progress| {
@@ -85,7 +123,7 @@ pub fn execute(
                 b.set_message(msg);
             }
             None => {
-                let wall = start.elapsed().as_secs_f64();
+                let wall = t0.elapsed().as_secs_f64();
                 if wall - last_line >= 10.0 || p.time == 0.0 {
                     last_line = wall;
                     eprintln!("[{wall:8.1} s] {msg}");
@@ -93,20 +131,34 @@ pub fn execute(
             }
         }
     };
+    let flag = stop_flag();
     let mut opts = RunOptions {
         out: out.clone(),
         cache_dir: cache.unwrap_or_else(default_cache_dir),
         threads,
-        force,
+        force: false,
         log: &mut log,
         progress: &mut progress,
+        stop: Some(&flag),
+        after_interval: None,
     };
-    let r = run_case(case, &mut opts);
+    let r = match start {
+        Start::Fresh { case, force } => {
+            opts.force = force;
+            run_case(case, &mut opts)
+        }
+        Start::Resume { end_time } => resume_case(end_time, &mut opts),
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
     let s = r.map_err(|e| match e {
         SimError::Input(m) => CliError::usage(m),
+        e @ SimError::BlowUp { .. } => CliError::BlowUp(e.to_string()),
+        SimError::Interrupted { signal, .. } => CliError::Interrupted {
+            message: e.to_string(),
+            signal,
+        },
         e => CliError::failure(e.to_string()),
     })?;
     let figs = granbub_sim::render::render_dir(&out)

@@ -1,0 +1,359 @@
+//! Checkpoints of a run (`DIR/checkpoints/checkpoint-STEP.ckpt`, the newest two kept): the
+//! container of `granbub_dem::checkpoint` with the sections
+//! - `case`: the resolved case as TOML (a resume refuses a checkpoint of another case);
+//! - `run`: the run loop (metric frames, gas-profile sums, output counters and next output times,
+//!   next checkpoint time, steps done, wall time so far, resumes);
+//! - `prepare`: the preparation report (JSON);
+//! - `dem`: particles, contact history, neighbour lists ([`DemSystem::save_state`]);
+//! - `gas` (coupled runs): ε, ε of the previous coupling, u, p, K_sl, sources, pending drag
+//!   correction, momentum ledger ([`CfdDem::save_state`]).
+//!
+//! The time is `step × dt` and the vibration phase follows from it; the run uses no random numbers
+//! after the preparation (whose seed is in the case), so this is the complete state: a resumed run
+//! continues bit for bit.
+
+use crate::analysis::FrameMetrics;
+use crate::case::Case;
+use crate::prepare::PrepareReport;
+use granbub_cfd::coupling::CfdDem;
+use granbub_dem::checkpoint::{self, CheckpointError, Decoder, Encoder};
+use granbub_dem::system::DemSystem;
+use std::path::{Path, PathBuf};
+
+/// Folder of the checkpoints inside a run folder.
+pub const CHECKPOINT_DIR: &str = "checkpoints";
+/// Checkpoints kept.
+pub const KEEP: usize = 2;
+
+/// The run loop's own state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopState {
+    pub frames: Vec<FrameMetrics>,
+    pub profile_sum: Vec<f64>,
+    pub share_sum: Vec<f64>,
+    pub profile_frames: u64,
+    pub map_sum: Vec<[f64; 2]>,
+    pub vtk_index: u64,
+    pub strip_index: u64,
+    pub next_metrics: f64,
+    pub next_vtk: f64,
+    pub next_strip: f64,
+    pub next_checkpoint: f64,
+    /// Steps advanced by this run (all segments).
+    pub steps_done: u64,
+    /// Wall seconds of the earlier segments: all (preparation included) and the time loop alone.
+    pub wall_before: f64,
+    pub run_wall_before: f64,
+    /// How many times the run was resumed.
+    pub resumes: u64,
+    /// 0: running (or ended at time.end_time), 1: stopped at the bed surface, 2: at the bottom.
+    pub stopped_early: u64,
+}
+
+impl LoopState {
+    /// The state at t = 0.
+    pub fn new() -> Self {
+        LoopState {
+            frames: Vec::new(),
+            profile_sum: Vec::new(),
+            share_sum: Vec::new(),
+            profile_frames: 0,
+            map_sum: Vec::new(),
+            vtk_index: 0,
+            strip_index: 0,
+            next_metrics: 0.0,
+            next_vtk: 0.0,
+            next_strip: 0.0,
+            next_checkpoint: 0.0,
+            steps_done: 0,
+            wall_before: 0.0,
+            run_wall_before: 0.0,
+            resumes: 0,
+            stopped_early: 0,
+        }
+    }
+
+    fn frame_values(f: &FrameMetrics) -> [f64; 16] {
+        [
+            f.time,
+            f.centroid_x,
+            f.centroid_y,
+            f.velocity_y,
+            f.extent_x,
+            f.extent_y,
+            f.aspect_ratio,
+            f.y_top,
+            f.y_bottom,
+            f.coherence,
+            f.fragments as f64,
+            f.top_width,
+            f.bottom_width,
+            f.trail_share,
+            f.bed_surface,
+            f.u_c_star,
+        ]
+    }
+
+    fn frame_from(v: &[f64]) -> FrameMetrics {
+        FrameMetrics {
+            time: v[0],
+            centroid_x: v[1],
+            centroid_y: v[2],
+            velocity_y: v[3],
+            extent_x: v[4],
+            extent_y: v[5],
+            aspect_ratio: v[6],
+            y_top: v[7],
+            y_bottom: v[8],
+            coherence: v[9],
+            fragments: v[10] as usize,
+            top_width: v[11],
+            bottom_width: v[12],
+            trail_share: v[13],
+            bed_surface: v[14],
+            u_c_star: v[15],
+        }
+    }
+
+    /// The `run` section.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut e = Encoder::default();
+        let fr: Vec<f64> = self.frames.iter().flat_map(Self::frame_values).collect();
+        e.f64s(&fr);
+        e.f64s(&self.profile_sum);
+        e.f64s(&self.share_sum);
+        e.u64(self.profile_frames);
+        let m: Vec<f64> = self.map_sum.iter().flatten().copied().collect();
+        e.f64s(&m);
+        for v in [
+            self.vtk_index,
+            self.strip_index,
+            self.steps_done,
+            self.resumes,
+            self.stopped_early,
+        ] {
+            e.u64(v);
+        }
+        for v in [
+            self.next_metrics,
+            self.next_vtk,
+            self.next_strip,
+            self.next_checkpoint,
+            self.wall_before,
+            self.run_wall_before,
+        ] {
+            e.f64(v);
+        }
+        e.0
+    }
+
+    /// Reads the `run` section.
+    pub fn decode(data: &[u8]) -> Result<Self, CheckpointError> {
+        let mut d = Decoder::new("run", data);
+        let fr = d.f64s()?;
+        if fr.len() % 16 != 0 {
+            return Err(CheckpointError::Mismatch {
+                section: "run".into(),
+                what: "frame table of the wrong length".into(),
+            });
+        }
+        let frames = fr.chunks_exact(16).map(Self::frame_from).collect();
+        let profile_sum = d.f64s()?;
+        let share_sum = d.f64s()?;
+        let profile_frames = d.u64()?;
+        let m = d.f64s()?;
+        if m.len() % 2 != 0 || share_sum.len() != profile_sum.len() {
+            return Err(CheckpointError::Mismatch {
+                section: "run".into(),
+                what: "gas profile sums of the wrong length".into(),
+            });
+        }
+        let map_sum = m.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+        let (vtk_index, strip_index, steps_done, resumes, stopped_early) =
+            (d.u64()?, d.u64()?, d.u64()?, d.u64()?, d.u64()?);
+        let s = LoopState {
+            frames,
+            profile_sum,
+            share_sum,
+            profile_frames,
+            map_sum,
+            vtk_index,
+            strip_index,
+            steps_done,
+            resumes,
+            stopped_early,
+            next_metrics: d.f64()?,
+            next_vtk: d.f64()?,
+            next_strip: d.f64()?,
+            next_checkpoint: d.f64()?,
+            wall_before: d.f64()?,
+            run_wall_before: d.f64()?,
+        };
+        d.finish()?;
+        Ok(s)
+    }
+}
+
+impl Default for LoopState {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The physical state of a run: the DEM alone or coupled to the gas.
+pub enum Engine {
+    Coupled(Box<CfdDem>),
+    /// The DEM alone (gas off) and its steps per interval.
+    DemOnly(Box<DemSystem>, u64),
+}
+
+impl Engine {
+    pub fn dem(&self) -> &DemSystem {
+        match self {
+            Engine::Coupled(c) => &c.dem,
+            Engine::DemOnly(d, _) => d,
+        }
+    }
+
+    /// Hash of the complete physical state (DEM state hash, then the gas state's bytes).
+    pub fn state_hash(&self) -> u64 {
+        let h = self.dem().state_hash();
+        match self {
+            Engine::Coupled(c) => {
+                let mut b = h.to_le_bytes().to_vec();
+                b.extend_from_slice(&c.gas_state_hash().to_le_bytes());
+                checkpoint::fnv1a(&b)
+            }
+            Engine::DemOnly(..) => h,
+        }
+    }
+}
+
+/// Writes a checkpoint of the run into `dir/checkpoints` (atomic, fsynced; the newest two kept).
+pub fn save(
+    dir: &Path,
+    case: &Case,
+    engine: &Engine,
+    state: &LoopState,
+    prep: &PrepareReport,
+) -> Result<PathBuf, CheckpointError> {
+    let case_text = case.to_toml();
+    let run = state.encode();
+    let prep = serde_json::to_vec(prep).expect("the preparation report serialises");
+    let dem = engine.dem().save_state();
+    let gas = match engine {
+        Engine::Coupled(c) => Some(c.save_state()),
+        Engine::DemOnly(..) => None,
+    };
+    let mut sections: Vec<(&str, &[u8])> = vec![
+        ("case", case_text.as_bytes()),
+        ("run", &run),
+        ("prepare", &prep),
+        ("dem", &dem),
+    ];
+    if let Some(g) = &gas {
+        sections.push(("gas", g));
+    }
+    let bytes = checkpoint::seal(&sections);
+    let cdir = dir.join(CHECKPOINT_DIR);
+    std::fs::create_dir_all(&cdir).map_err(|e| CheckpointError::Io {
+        path: cdir.display().to_string(),
+        source: e,
+    })?;
+    checkpoint::save_rotating(&cdir, engine.dem().step, &bytes, KEEP)
+}
+
+/// A checkpoint read back for a resume.
+pub struct Restored {
+    pub path: PathBuf,
+    /// Newer checkpoints that were damaged and skipped, with the reason.
+    pub skipped: Vec<String>,
+    pub case_text: String,
+    pub state: LoopState,
+    pub prepare: PrepareReport,
+    pub dem: Vec<u8>,
+    pub gas: Option<Vec<u8>>,
+}
+
+/// Reads the newest valid checkpoint of the run folder `dir` (falls back to the older one).
+pub fn load(dir: &Path) -> Result<Restored, CheckpointError> {
+    let cdir = dir.join(CHECKPOINT_DIR);
+    let l = checkpoint::load_newest_valid(&cdir)?;
+    let get = |n: &str| checkpoint::section(&l.sections, n).map(|s| s.to_vec());
+    let case_text = String::from_utf8(get("case")?).map_err(|_| CheckpointError::Mismatch {
+        section: "case".into(),
+        what: "not UTF-8".into(),
+    })?;
+    let state = LoopState::decode(&get("run")?)?;
+    let prepare =
+        serde_json::from_slice(&get("prepare")?).map_err(|e| CheckpointError::Mismatch {
+            section: "prepare".into(),
+            what: e.to_string(),
+        })?;
+    let dem = get("dem")?;
+    let gas = get("gas").ok();
+    Ok(Restored {
+        path: l.path,
+        skipped: l.skipped,
+        case_text,
+        state,
+        prepare,
+        dem,
+        gas,
+    })
+}
+
+/// The newest checkpoint file of a run folder, if any (valid or not).
+pub fn newest(dir: &Path) -> Option<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join(CHECKPOINT_DIR))
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ckpt"))
+        .collect();
+    v.sort();
+    v.pop()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_state_round_trips_bit_for_bit() {
+        let mut s = LoopState::new();
+        let mut f = FrameMetrics {
+            time: 0.1,
+            centroid_y: 1.0 / 3.0,
+            u_c_star: f64::NAN,
+            fragments: 3,
+            ..Default::default()
+        };
+        s.frames.push(f);
+        f.time = 0.2;
+        f.bed_surface = -0.0;
+        s.frames.push(f);
+        s.profile_sum = vec![0.1, 0.2];
+        s.share_sum = vec![0.3, 0.4];
+        s.profile_frames = 7;
+        s.map_sum = vec![[1.0, 2.0], [3.0, f64::MIN_POSITIVE]];
+        s.vtk_index = 4;
+        s.strip_index = 5;
+        s.next_metrics = 0.21;
+        s.next_vtk = 0.3;
+        s.next_strip = 0.4;
+        s.next_checkpoint = 0.5;
+        s.steps_done = 12345;
+        s.wall_before = 9.5;
+        s.run_wall_before = 8.5;
+        s.resumes = 2;
+        let back = LoopState::decode(&s.encode()).unwrap();
+        assert_eq!(back.encode(), s.encode());
+        assert_eq!(back.frames.len(), 2);
+        assert!(back.frames[0].u_c_star.is_nan());
+        assert_eq!(back.frames[1].bed_surface.to_bits(), (-0.0f64).to_bits());
+        assert_eq!(back.resumes, 2);
+        // a truncated section is refused, not misread
+        let b = s.encode();
+        assert!(LoopState::decode(&b[..b.len() - 3]).is_err());
+    }
+}
