@@ -133,3 +133,54 @@ fn short_coupled_run_writes_every_output() {
     assert!(rep.cache_hit);
     assert_eq!(rep.cache_key, s.prepare.cache_key);
 }
+
+/// The NaN guard: a NaN injected into one particle's velocity after the third coupling interval
+/// stops the run with a blow-up naming the quantity, the particle id, the time and step, and
+/// the last good checkpoint (t = 0) is kept; cluster.csv holds the frames up to the stop.
+#[test]
+fn a_nan_stops_the_run_with_a_blow_up_and_keeps_the_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let case =
+        Case::from_toml_str(&small_case().to_toml(), &["time.end_time=0.01".into()]).unwrap();
+    let mut log = |_: &str| {};
+    let mut prog = |_: &granbub_sim::run::Progress| {};
+    let mut calls = 0;
+    let mut inject = |d: &mut granbub_dem::system::DemSystem| {
+        calls += 1;
+        if calls == 3 {
+            let i = d.particles.len() / 2;
+            d.particles.velocity[i][1] = f64::NAN;
+        }
+    };
+    let mut opts = RunOptions {
+        out: out.clone(),
+        cache_dir: tmp.path().join("cache"),
+        threads: Some(2),
+        force: false,
+        log: &mut log,
+        progress: &mut prog,
+        stop: None,
+        after_interval: Some(&mut inject),
+    };
+    let e = run_case(&case, &mut opts).unwrap_err();
+    let msg = e.to_string();
+    match &e {
+        granbub_sim::run::SimError::BlowUp { checkpoint, .. } => {
+            let p = checkpoint.as_ref().expect("the t = 0 checkpoint");
+            assert!(p.exists(), "{}", p.display());
+        }
+        other => panic!("not a blow-up: {other}"),
+    }
+    for want in [
+        "non-finite velocity",
+        "particle id",
+        "t = ",
+        "DEM step 90",
+        "last good checkpoint",
+    ] {
+        assert!(msg.contains(want), "`{want}` missing: {msg}");
+    }
+    assert!(!out.join("summary.json").exists());
+    assert!(out.join("cluster.csv").exists());
+}

@@ -5,13 +5,15 @@
 //! A point is **finished** when `POINT/run/summary.json` exists; finished points are skipped.
 //! `POINT/status.json` records the state of the last attempt: `running`, `done`, `failed` (with
 //! the error: the run's last `error:` line, or its last log lines), `interrupted` (stopped by
-//! Ctrl-C/SIGTERM; rerun by the next call) or `invalid` (the case did not validate at plan time;
+//! Ctrl-C/SIGTERM; the run was sent SIGTERM, wrote a checkpoint, and the next call continues it
+//! with `EXE resume POINT/run`, bit for bit) or `invalid` (the case did not validate at plan time;
 //! never run). Failed points are rerun only with `--rerun-failed` (the pool) or by `run-one`.
 //!
 //! **Bulk beds:** the children get `GRANBUB_CACHE=DIR/bed-cache` (unless it is set already), and
-//! the first run of each distinct bulk bed runs alone (holding `DIR/locks/bulk-KEY.lock`; later
-//! points of that bed wait, locally by scheduling other beds first, under Slurm on the lock), so
-//! each bulk bed is prepared once and then read from the cache.
+//! the first run of each distinct bulk bed prepares it alone (holding `DIR/locks/bulk-KEY.lock`
+//! until the settled bed is in the cache; later points of that bed wait, locally by scheduling
+//! other beds first, under Slurm on the lock), so each bulk bed is prepared once and then read
+//! from the cache while the first run goes on.
 
 use crate::plan::{Manifest, PointEntry};
 use crate::{write_if_changed, SweepError};
@@ -181,21 +183,39 @@ fn bed_cached(dir: &Path, key: &str) -> bool {
     granbub_sim::prepare::bulk_cache_path(&cache_dir, key).exists()
 }
 
-/// Sends SIGTERM to a run and waits up to `grace` for it to write its checkpoint and exit;
-/// kills it after that.
+/// Stops a run so that it can be resumed: waits `grace` for it to stop by itself (a terminal's
+/// Ctrl-C or Slurm's SIGTERM reach it directly; it then writes a checkpoint and exits), then
+/// sends SIGTERM (same), after 10 s a second SIGTERM (which ends a run still preparing its bed at
+/// once; the cached bed and the last checkpoint are kept), and after 5 s more SIGKILL.
 fn stop_child(child: &mut std::process::Child, grace: Duration) {
-    if let Ok(pid) = i32::try_from(child.id()) {
-        // SAFETY: kill(2) on our own child's pid; no memory is touched.
-        unsafe {
-            libc::kill(pid, libc::SIGTERM);
+    let wait = |child: &mut std::process::Child, d: Duration| {
+        let t0 = Instant::now();
+        while t0.elapsed() < d {
+            if let Ok(Some(_)) = child.try_wait() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
         }
+        false
+    };
+    let term = |child: &std::process::Child| {
+        if let Ok(pid) = i32::try_from(child.id()) {
+            // SAFETY: kill(2) on our own child's pid; no memory is touched.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+        }
+    };
+    if wait(child, grace) {
+        return;
     }
-    let t0 = Instant::now();
-    while t0.elapsed() < grace {
-        if let Ok(Some(_)) = child.try_wait() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(50));
+    term(child);
+    if wait(child, Duration::from_secs(10)) {
+        return;
+    }
+    term(child);
+    if wait(child, Duration::from_secs(5)) {
+        return;
     }
     let _ = child.kill();
     let _ = child.wait();
@@ -341,9 +361,9 @@ pub fn run_point(
             }
         }
         if stop.load(Ordering::SeqCst) {
-            // SIGTERM: the run writes a checkpoint at the end of its coupling interval and
-            // exits 143; the next call resumes it. SIGKILL only if it does not stop in time.
-            stop_child(&mut child, Duration::from_secs(120));
+            // the run writes a checkpoint at the end of its coupling interval and exits 143;
+            // the next call resumes it (see stop_child)
+            stop_child(&mut child, Duration::from_secs(2));
             finish(&mut status, "interrupted", None, None)?;
             return Ok(Outcome::Interrupted);
         }
