@@ -143,6 +143,52 @@ pub fn cluster_metrics(
     m
 }
 
+impl FrameMetrics {
+    /// The metrics in the order of [`CSV_COLUMNS`] (fragments as a number).
+    pub fn values(&self) -> [f64; 16] {
+        [
+            self.time,
+            self.centroid_x,
+            self.centroid_y,
+            self.velocity_y,
+            self.extent_x,
+            self.extent_y,
+            self.aspect_ratio,
+            self.y_top,
+            self.y_bottom,
+            self.coherence,
+            self.fragments as f64,
+            self.top_width,
+            self.bottom_width,
+            self.trail_share,
+            self.bed_surface,
+            self.u_c_star,
+        ]
+    }
+
+    /// The inverse of [`FrameMetrics::values`]; `v` has at least 16 values.
+    pub fn from_values(v: &[f64]) -> Self {
+        FrameMetrics {
+            time: v[0],
+            centroid_x: v[1],
+            centroid_y: v[2],
+            velocity_y: v[3],
+            extent_x: v[4],
+            extent_y: v[5],
+            aspect_ratio: v[6],
+            y_top: v[7],
+            y_bottom: v[8],
+            coherence: v[9],
+            fragments: v[10] as usize,
+            top_width: v[11],
+            bottom_width: v[12],
+            trail_share: v[13],
+            bed_surface: v[14],
+            u_c_star: v[15],
+        }
+    }
+}
+
 /// Column names of `cluster.csv` (in order).
 pub const CSV_COLUMNS: [&str; 16] = [
     "time",
@@ -168,24 +214,7 @@ pub fn to_csv(frames: &[FrameMetrics]) -> String {
     let mut s = CSV_COLUMNS.join(",");
     s.push('\n');
     for f in frames {
-        let row = [
-            f.time,
-            f.centroid_x,
-            f.centroid_y,
-            f.velocity_y,
-            f.extent_x,
-            f.extent_y,
-            f.aspect_ratio,
-            f.y_top,
-            f.y_bottom,
-            f.coherence,
-            f.fragments as f64,
-            f.top_width,
-            f.bottom_width,
-            f.trail_share,
-            f.bed_surface,
-            f.u_c_star,
-        ];
+        let row = f.values();
         let cells: Vec<String> = row.iter().map(|v| format!("{v:.6e}")).collect();
         s.push_str(&cells.join(","));
         s.push('\n');
@@ -215,24 +244,7 @@ pub fn from_csv(text: &str) -> Result<Vec<FrameMetrics>, String> {
                 CSV_COLUMNS.len()
             ));
         }
-        out.push(FrameMetrics {
-            time: v[0],
-            centroid_x: v[1],
-            centroid_y: v[2],
-            velocity_y: v[3],
-            extent_x: v[4],
-            extent_y: v[5],
-            aspect_ratio: v[6],
-            y_top: v[7],
-            y_bottom: v[8],
-            coherence: v[9],
-            fragments: v[10] as usize,
-            top_width: v[11],
-            bottom_width: v[12],
-            trail_share: v[13],
-            bed_surface: v[14],
-            u_c_star: v[15],
-        });
+        out.push(FrameMetrics::from_values(&v));
     }
     Ok(out)
 }

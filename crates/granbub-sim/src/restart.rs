@@ -73,52 +73,10 @@ impl LoopState {
         }
     }
 
-    fn frame_values(f: &FrameMetrics) -> [f64; 16] {
-        [
-            f.time,
-            f.centroid_x,
-            f.centroid_y,
-            f.velocity_y,
-            f.extent_x,
-            f.extent_y,
-            f.aspect_ratio,
-            f.y_top,
-            f.y_bottom,
-            f.coherence,
-            f.fragments as f64,
-            f.top_width,
-            f.bottom_width,
-            f.trail_share,
-            f.bed_surface,
-            f.u_c_star,
-        ]
-    }
-
-    fn frame_from(v: &[f64]) -> FrameMetrics {
-        FrameMetrics {
-            time: v[0],
-            centroid_x: v[1],
-            centroid_y: v[2],
-            velocity_y: v[3],
-            extent_x: v[4],
-            extent_y: v[5],
-            aspect_ratio: v[6],
-            y_top: v[7],
-            y_bottom: v[8],
-            coherence: v[9],
-            fragments: v[10] as usize,
-            top_width: v[11],
-            bottom_width: v[12],
-            trail_share: v[13],
-            bed_surface: v[14],
-            u_c_star: v[15],
-        }
-    }
-
     /// The `run` section.
     pub fn encode(&self) -> Vec<u8> {
         let mut e = Encoder::default();
-        let fr: Vec<f64> = self.frames.iter().flat_map(Self::frame_values).collect();
+        let fr: Vec<f64> = self.frames.iter().flat_map(FrameMetrics::values).collect();
         e.f64s(&fr);
         e.f64s(&self.profile_sum);
         e.f64s(&self.share_sum);
@@ -157,7 +115,7 @@ impl LoopState {
                 what: "frame table of the wrong length".into(),
             });
         }
-        let frames = fr.chunks_exact(16).map(Self::frame_from).collect();
+        let frames = fr.chunks_exact(16).map(FrameMetrics::from_values).collect();
         let profile_sum = d.f64s()?;
         let share_sum = d.f64s()?;
         let profile_frames = d.u64()?;
