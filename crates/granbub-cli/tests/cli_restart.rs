@@ -344,6 +344,16 @@ fn resume_refuses_truncated_foreign_or_missing_checkpoints_and_finished_runs() {
     let interval = 30.0 * s["dt"].as_f64().unwrap();
     assert!((0.05 - 1e-9..0.05 + interval).contains(&t_end), "{s}");
     assert_ne!(hash(&ext), r.hash);
+    // a case edited after its checkpoint (other than time.end_time) is refused
+    let case = std::fs::read_to_string(ext.join("case.toml")).unwrap();
+    let edited = case.replace("friction = 0.15", "friction = 0.3");
+    assert_ne!(edited, case);
+    std::fs::write(ext.join("case.toml"), edited).unwrap();
+    let mut c = resume_cmd(&ext, 2);
+    c.args(["--end-time", "0.06"]);
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("was changed"), "{}", text(&o));
 }
 
 /// Runs a constructed case that must blow up: exit 3, one line naming the quantity, the time

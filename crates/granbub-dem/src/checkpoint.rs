@@ -244,7 +244,8 @@ pub fn file_name(step: u64) -> String {
     format!("checkpoint-{step:012}.ckpt")
 }
 
-fn list(dir: &Path) -> Result<Vec<PathBuf>, CheckpointError> {
+/// The checkpoint files of `dir`, oldest first (by step, from the file name).
+pub fn list(dir: &Path) -> Result<Vec<PathBuf>, CheckpointError> {
     let rd = std::fs::read_dir(dir).map_err(|e| CheckpointError::Io {
         path: dir.display().to_string(),
         source: e,

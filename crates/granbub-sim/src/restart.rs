@@ -263,13 +263,7 @@ pub fn load(dir: &Path) -> Result<Restored, CheckpointError> {
 
 /// The newest checkpoint file of a run folder, if any (valid or not).
 pub fn newest(dir: &Path) -> Option<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join(CHECKPOINT_DIR))
-        .ok()?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "ckpt"))
-        .collect();
-    v.sort();
-    v.pop()
+    checkpoint::list(&dir.join(CHECKPOINT_DIR)).ok()?.pop()
 }
 
 #[cfg(test)]

@@ -418,11 +418,22 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
             r.path.display()
         ))
     })?;
-    if ckpt_case != case {
+    // the end time may differ (a run extended with --end-time, or case.toml edited for it)
+    let mut same = ckpt_case;
+    same.time.end_time = case.time.end_time;
+    if same != case {
         return Err(SimError::Input(format!(
-            "{}: was changed after the checkpoint {} was written (a resume continues the same case; use `--end-time` to extend it, or start again with `granbub run --force`)",
+            "{}: was changed after the checkpoint {} was written (a resume continues the same case, only time.end_time may change; use `--end-time` to extend it, or start again with `granbub run --force`)",
             case_path.display(),
             r.path.display()
+        )));
+    }
+    if r.state.stopped_early != 0 {
+        return Err(SimError::Input(format!(
+            "{}: the run already stopped at t = {:.4} s because the cluster reached the {}; nothing to resume",
+            dir.display(),
+            r.state.frames.last().map_or(0.0, |f| f.time),
+            if r.state.stopped_early == 1 { "bed surface" } else { "bottom" }
         )));
     }
     let mut dem = DemSystem::restore(
@@ -449,13 +460,6 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
             )))
         }
     };
-    if r.state.stopped_early != 0 {
-        return Err(SimError::Input(format!(
-            "{}: the run already stopped at t = {t:.4} s because the cluster reached the {}; nothing to resume",
-            dir.display(),
-            if r.state.stopped_early == 1 { "bed surface" } else { "bottom" }
-        )));
-    }
     let finished = t + 1e-9 >= case.time.end_time;
     if let Some(te) = end_time {
         if !(te.is_finite() && te > t + 1e-9) {
@@ -612,12 +616,12 @@ fn drive(
                     st.next_checkpoint += ck;
                 }
             }
-            st.wall_before += wall0.elapsed().as_secs_f64();
-            st.run_wall_before += run0.elapsed().as_secs_f64();
-            let saved = restart::save(&out, case, &engine, &st, &prep);
-            st.wall_before -= wall0.elapsed().as_secs_f64();
-            st.run_wall_before -= run0.elapsed().as_secs_f64();
-            last_checkpoint = Some(saved.map_err(ckpt_err)?);
+            // the checkpoint counts the wall time of this segment into the earlier ones
+            let mut saved = st.clone();
+            saved.wall_before += wall0.elapsed().as_secs_f64();
+            saved.run_wall_before += run0.elapsed().as_secs_f64();
+            let path = restart::save(&out, case, &engine, &saved, &prep).map_err(ckpt_err)?;
+            last_checkpoint = Some(path);
             if signal != 0 && !done {
                 let d = engine.dem();
                 result = Err(SimError::Interrupted {
