@@ -353,7 +353,11 @@ fn resume_refuses_truncated_foreign_or_missing_checkpoints_and_finished_runs() {
     c.args(["--end-time", "0.06"]);
     let o = c.output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("was changed"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("was changed"),
+        "{}",
+        text(&o)
+    );
 }
 
 /// Runs a constructed case that must blow up: exit 3, one line naming the quantity, the time

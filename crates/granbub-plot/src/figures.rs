@@ -109,6 +109,9 @@ pub struct RegimeMapFigure<'a> {
     pub map: &'a RegimeMap,
     /// Observed points to overlay (may be empty).
     pub points: &'a [MapPoint],
+    /// Simulated points whose regime the classifier could not decide: (d*, Δρ*), drawn as
+    /// hollow grey circles.
+    pub unclassified: &'a [(f64, f64)],
 }
 
 fn cone_polygon(band: &ConeBand) -> Option<Vec<(f64, f64)>> {
@@ -257,9 +260,23 @@ impl Figure for RegimeMapFigure<'_> {
             };
             draw_marker(root, at, p.regime, 13.0, fill)?;
         }
+        for &(d, r) in self.unclassified {
+            if !(d >= x0 && d <= x1 && r >= y0 && r <= y1) {
+                continue;
+            }
+            draw_unclassified(root, chart.backend_coord(&(d, r)), 11)?;
+        }
 
         // Legend panel on the right.
-        draw_map_legend(&right, root, w, inputs, cone.is_some(), self.points)
+        draw_map_legend(
+            &right,
+            root,
+            w,
+            inputs,
+            cone.is_some(),
+            self.points,
+            !self.unclassified.is_empty(),
+        )
     }
 }
 
@@ -270,6 +287,7 @@ fn draw_map_legend<DB: DrawingBackend>(
     inputs: &ModelInputs,
     with_cone: bool,
     points: &[MapPoint],
+    with_unclassified: bool,
 ) -> Result<(), String> {
     let (ox, oy) = panel.get_base_pixel();
     let text = |s: &str, x: i32, y: i32, size: u32| {
@@ -338,7 +356,7 @@ fn draw_map_legend<DB: DrawingBackend>(
     text("W* → 0 (Δρ* = 1)", 76, y + 2, 26)?;
     y += 46;
     let has = |src: Source| points.iter().find(|p| p.source == src);
-    if !points.is_empty() {
+    if !points.is_empty() || with_unclassified {
         y += 20;
         text("Symbols", 10, y, 30)?;
         y += 50;
@@ -358,16 +376,50 @@ fn draw_map_legend<DB: DrawingBackend>(
             text("experiment", 76, y + 2, 26)?;
             y += 46;
         }
+        if with_unclassified {
+            draw_unclassified(root, (ox + 36, oy + y + 14), 10)?;
+            text("simulation, ambiguous", 76, y + 2, 26)?;
+            y += 46;
+        }
     }
     let _ = y;
     text(&params_line(inputs), 10, 860, 18)?;
     Ok(())
 }
 
+/// A hollow grey circle: a simulated point the classifier called ambiguous.
+fn draw_unclassified<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    r: i32,
+) -> Result<(), String> {
+    root.draw(&Circle::new(at, r, WHITE.filled()))
+        .map_err(msg)?;
+    root.draw(&Circle::new(at, r, RGBColor(110, 110, 110).stroke_width(3)))
+        .map_err(msg)
+}
+
 /// Draws the regime map (Fig. 4) for `map` (inputs, W*, optional cone band) with the observed
 /// `points` overlaid, to `out` (.png or .svg), atomically.
 pub fn regime_map(out: &Path, map: &RegimeMap, points: &[MapPoint]) -> Result<(), PlotError> {
-    render(out, &RegimeMapFigure { map, points })
+    regime_map_with_unclassified(out, map, points, &[])
+}
+
+/// [`regime_map`] plus simulated points of no decided regime (hollow grey circles).
+pub fn regime_map_with_unclassified(
+    out: &Path,
+    map: &RegimeMap,
+    points: &[MapPoint],
+    unclassified: &[(f64, f64)],
+) -> Result<(), PlotError> {
+    render(
+        out,
+        &RegimeMapFigure {
+            map,
+            points,
+            unclassified,
+        },
+    )
 }
 
 /// Which curve family of Fig. 3.

@@ -19,5 +19,8 @@ pub mod render;
 pub mod style;
 
 pub use data::{parse_cone_csv, parse_points_csv, CsvError, MapPoint, Source};
-pub use figures::{gas_shift_figure, neutral_buoyancy_figure, regime_map, FIG3_W_STARS};
+pub use figures::{
+    gas_shift_figure, neutral_buoyancy_figure, regime_map, regime_map_with_unclassified,
+    FIG3_W_STARS,
+};
 pub use render::{ImageFormat, PlotError};

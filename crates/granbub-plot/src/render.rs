@@ -197,4 +197,24 @@ mod tests {
         assert!(!dir.join("gs.svg").exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn ambiguous_points_are_drawn_with_a_legend_entry() {
+        let dir = std::env::temp_dir().join(format!("granbub-plot-amb-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let map = granbub_model::RegimeMap::paper();
+        let (a, b) = (dir.join("a.svg"), dir.join("b.svg"));
+        crate::regime_map(&a, &map, &[]).unwrap();
+        crate::regime_map_with_unclassified(&b, &map, &[], &[(1.5, 1.1), (9.0, 1.0)]).unwrap();
+        let (a, b) = (
+            std::fs::read_to_string(&a).unwrap(),
+            std::fs::read_to_string(&b).unwrap(),
+        );
+        assert!(!a.contains("simulation, ambiguous"));
+        assert!(b.contains("simulation, ambiguous"), "legend entry");
+        // one circle (fill + outline) on the map, the off-range point skipped, one in the legend
+        let circles = |s: &str| s.matches("<circle").count();
+        assert_eq!(circles(&b) - circles(&a), 4);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -127,8 +127,13 @@ pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
         })
         .into_iter()
         .collect();
+    // a finished run the classifier called ambiguous is drawn as such
+    let ambiguous: Vec<(f64, f64)> = match (&summary, regime) {
+        (Some(_), None) => vec![(case.d_star(), case.drho_star())],
+        _ => Vec::new(),
+    };
     let path = dir.join("regime_map.png");
-    granbub_plot::regime_map(&path, &map, &points).map_err(msg)?;
+    granbub_plot::regime_map_with_unclassified(&path, &map, &points, &ambiguous).map_err(msg)?;
     written.push(path);
     Ok(written)
 }

@@ -7,8 +7,8 @@
 //!
 //! **Map:** one `regime_map.png` per distinct W* (`regime_map_wstar=W.png` when there are
 //! several; W* to 4 decimals): the analytic regions and NB lines for that W* with each finished
-//! run drawn as the symbol of its simulated regime (runs the classifier called ambiguous are
-//! listed, not drawn).
+//! run drawn as the symbol of its simulated regime (runs the classifier called ambiguous as
+//! hollow grey circles).
 //!
 //! **Cone band:** where runs were classified `stagnant_cone`, the band's upper bound at each d*
 //! is estimated as the largest Δρ* classified stagnant cone at that d* (runs at d* ≤ 1 or
@@ -280,7 +280,7 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
     let band = cone_band(&rows);
     // Maps, one per W*.
     let inputs = model_inputs(dir, &m);
-    let mut groups: BTreeMap<i64, (f64, Vec<MapPoint>)> = BTreeMap::new();
+    let mut groups: BTreeMap<i64, (f64, Vec<MapPoint>, Vec<(f64, f64)>)> = BTreeMap::new();
     for r in &rows {
         // W* to 4 decimals: 1/3 is drawn (and labelled) as 0.3333.
         let Some(w) = r.w_star.map(|w| (w * 1e4).round() / 1e4) else {
@@ -288,20 +288,21 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         };
         let g = groups
             .entry((w * 1e9).round() as i64)
-            .or_insert((w, Vec::new()));
+            .or_insert((w, Vec::new(), Vec::new()));
         if r.status != "done" {
             continue;
         }
         let (Some(d), Some(rho), Some(reg)) = (r.d_star, r.drho_star, r.regime.as_deref()) else {
             continue;
         };
-        if let Ok(regime) = reg.parse::<Regime>() {
-            g.1.push(MapPoint {
+        match reg.parse::<Regime>() {
+            Ok(regime) => g.1.push(MapPoint {
                 d_star: d,
                 delta_rho: rho,
                 regime,
                 source: Source::Sim,
-            });
+            }),
+            Err(_) => g.2.push((d, rho)),
         }
     }
     let cone = (band.len() >= 2)
@@ -309,7 +310,7 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         .flatten();
     let mut maps = Vec::new();
     let several = groups.len() > 1;
-    for (w, pts) in groups.values() {
+    for (w, pts, unclassified) in groups.values() {
         let path = if several {
             dir.join(format!("regime_map_wstar={w}.png"))
         } else {
@@ -317,7 +318,7 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         };
         let map = RegimeMap::new(inputs, *w, cone.clone())
             .map_err(|e| SweepError(format!("regime map at W* = {w}: {e}")))?;
-        granbub_plot::regime_map(&path, &map, pts)
+        granbub_plot::regime_map_with_unclassified(&path, &map, pts, unclassified)
             .map_err(|e| SweepError(format!("{}: {e}", path.display())))?;
         maps.push(path);
     }
