@@ -26,6 +26,9 @@ use std::path::{Path, PathBuf};
 
 pub const RESULTS_CSV: &str = "results.csv";
 
+/// The runs of one W*: its value, the classified points, the ambiguous (d*, Δρ*).
+struct MapGroup(f64, Vec<MapPoint>, Vec<(f64, f64)>);
+
 /// One row of results.csv.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Row {
@@ -280,7 +283,7 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
     let band = cone_band(&rows);
     // Maps, one per W*.
     let inputs = model_inputs(dir, &m);
-    let mut groups: BTreeMap<i64, (f64, Vec<MapPoint>, Vec<(f64, f64)>)> = BTreeMap::new();
+    let mut groups: BTreeMap<i64, MapGroup> = BTreeMap::new();
     for r in &rows {
         // W* to 4 decimals: 1/3 is drawn (and labelled) as 0.3333.
         let Some(w) = r.w_star.map(|w| (w * 1e4).round() / 1e4) else {
@@ -288,7 +291,7 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         };
         let g = groups
             .entry((w * 1e9).round() as i64)
-            .or_insert((w, Vec::new(), Vec::new()));
+            .or_insert_with(|| MapGroup(w, Vec::new(), Vec::new()));
         if r.status != "done" {
             continue;
         }
@@ -310,7 +313,7 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         .flatten();
     let mut maps = Vec::new();
     let several = groups.len() > 1;
-    for (w, pts, unclassified) in groups.values() {
+    for MapGroup(w, pts, unclassified) in groups.values() {
         let path = if several {
             dir.join(format!("regime_map_wstar={w}.png"))
         } else {
