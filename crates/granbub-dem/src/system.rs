@@ -491,24 +491,16 @@ impl DemSystem {
         Ok(())
     }
 
+    /// The blow-up error of a step whose displacement came out non-finite: the first particle
+    /// and quantity that is not finite ([`DemSystem::check_finite`]).
     fn nonfinite_error(&self) -> DemError {
-        let p = &self.particles;
-        let i = (0..p.len())
-            .find(|&i| {
-                !p.position[i]
-                    .iter()
-                    .chain(p.velocity[i].iter())
-                    .all(|x| x.is_finite())
+        self.check_finite()
+            .err()
+            .unwrap_or_else(|| DemError::BlowUp {
+                step: self.step,
+                time: self.time(),
+                what: "non-finite particle displacement".into(),
             })
-            .unwrap_or(0);
-        DemError::BlowUp {
-            step: self.step,
-            time: self.time(),
-            what: format!(
-                "non-finite position or velocity of particle id {}",
-                p.id.get(i).copied().unwrap_or(0)
-            ),
-        }
     }
 
     /// (1) Half kick and drift; returns the largest squared displacement since the last build.
