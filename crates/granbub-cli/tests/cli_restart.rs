@@ -273,7 +273,12 @@ fn a_damaged_newest_checkpoint_falls_back_to_the_older_one() {
         std::fs::remove_file(dir.join("summary.json")).unwrap();
     }
     let ck = checkpoints(&dir);
-    assert_eq!(ck.len(), 2, "the newest two are kept: {ck:?}");
+    // The newest two are kept; a SIGKILL that lands between writing a checkpoint and removing the
+    // oldest leaves three (the write is atomic, the pruning comes after it).
+    assert!(
+        (2..=3).contains(&ck.len()),
+        "the newest two are kept (three if killed mid-prune): {ck:?}"
+    );
     let newest = ck.last().unwrap();
     let mut b = std::fs::read(newest).unwrap();
     let mid = b.len() / 2;
@@ -286,7 +291,7 @@ fn a_damaged_newest_checkpoint_falls_back_to_the_older_one() {
         "{err}"
     );
     assert!(
-        err.contains(ck[0].file_name().unwrap().to_str().unwrap()),
+        err.contains(ck[ck.len() - 2].file_name().unwrap().to_str().unwrap()),
         "{err}"
     );
     assert_same_outputs(&dir, r);
