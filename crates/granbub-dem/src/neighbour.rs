@@ -249,7 +249,32 @@ impl NeighbourList {
             self.pairs.extend_from_slice(out);
         }
 
-        // reverse CSR: pairs (i, j) listed under j, in pair order
+        self.build_reverse(n);
+        self.x_build.clear();
+        self.x_build.extend_from_slice(pos);
+        self.builds += 1;
+    }
+
+    /// Whether the rows are a valid half list for `n` particles: `row_start` ascending from 0 to
+    /// the number of pairs, and every partner j of row i with i < j < n (the force pass relies on
+    /// it). Checked on lists read back from a checkpoint.
+    pub fn rows_are_valid(&self, n: usize) -> bool {
+        if self.row_start.is_empty() {
+            return self.pairs.is_empty();
+        }
+        self.row_start.len() == n + 1
+            && self.row_start[0] == 0
+            && self.row_start[n] as usize == self.pairs.len()
+            && self.row_start.windows(2).all(|w| w[0] <= w[1])
+            && (0..n).all(|i| {
+                self.pairs[self.row(i)]
+                    .iter()
+                    .all(|s| (s.j as usize) > i && (s.j as usize) < n)
+            })
+    }
+
+    /// Builds the reverse CSR from the rows: pairs (i, j) listed under j, in pair order.
+    pub fn build_reverse(&mut self, n: usize) {
         self.rev_start.clear();
         self.rev_start.resize(n + 1, 0);
         for s in &self.pairs {
@@ -269,10 +294,6 @@ impl NeighbourList {
             self.rev_slot[p] = fill[j];
             fill[j] += 1;
         }
-
-        self.x_build.clear();
-        self.x_build.extend_from_slice(pos);
-        self.builds += 1;
     }
 
     /// Bytes held per particle by the list (capacity, including history and scratch).

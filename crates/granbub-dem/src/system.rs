@@ -1076,8 +1076,22 @@ impl DemSystem {
                 history: h,
             })
             .collect();
-        nl.rev_start = rev_start;
-        nl.rev_slot = rev_slot;
+        if !nl.rows_are_valid(n) {
+            return Err(mismatch(
+                "a neighbour row is not a half list (i < j < N)".into(),
+            ));
+        }
+        // the reverse list follows from the rows; the stored one must be that one (the force
+        // kernel writes every partner's share through it, each position exactly once)
+        nl.build_reverse(n);
+        if nl.row_start.is_empty() {
+            nl.rev_start.clear();
+            nl.rev_slot.clear();
+        } else if nl.rev_start != rev_start || nl.rev_slot != rev_slot {
+            return Err(mismatch(
+                "the reverse neighbour list does not match the rows".into(),
+            ));
+        }
         nl.x_build = x_build;
         nl.builds = builds;
         // the partners' stored shares are rewritten (or cleared, for pairs marked touching) at the

@@ -104,3 +104,35 @@ fn damaged_newest_checkpoint_falls_back_to_the_older_one() {
         .unwrap_err();
     assert!(e.to_string().contains("particles"), "{e}");
 }
+
+/// A checkpoint whose checksum is right but whose neighbour lists break the invariants the force
+/// pass relies on (rows i < j < N; each reverse position written by exactly one pair) is refused.
+#[test]
+fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
+    let mut sys = fresh(1);
+    sys.run(50).unwrap();
+    let first_row = (0..sys.particles.len())
+        .find(|&i| !sys.neighbours.row(i).is_empty())
+        .unwrap();
+    let q = sys.neighbours.row(first_row).start;
+
+    // a row that points back at (or before) its own particle
+    let mut bad = fresh(1);
+    bad.run(50).unwrap();
+    bad.neighbours.pairs[q].j = first_row as u32;
+    let e = fresh(1).load_state(&bad.save_state()).unwrap_err();
+    assert!(e.to_string().contains("half list"), "{e}");
+
+    // two pairs sharing a reverse position
+    let mut bad = fresh(1);
+    bad.run(50).unwrap();
+    let r = bad.neighbours.rev_slot[q + 1];
+    bad.neighbours.rev_slot[q] = r;
+    let e = fresh(1).load_state(&bad.save_state()).unwrap_err();
+    assert!(e.to_string().contains("reverse"), "{e}");
+
+    // the untouched state loads and continues
+    let mut good = fresh(1);
+    good.load_state(&sys.save_state()).unwrap();
+    good.run(10).unwrap();
+}
