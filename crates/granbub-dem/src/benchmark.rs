@@ -151,19 +151,68 @@ pub fn time_steps(
     steps: u64,
     vibrate: bool,
 ) -> Result<BenchReport, DemError> {
+    set_vibration(sys, vibrate);
+    sys.run(warm)?;
+    let b0 = sys.neighbours.builds;
+    let t = Instant::now();
+    sys.run(steps)?;
+    Ok(report(sys, steps, t.elapsed().as_secs_f64(), b0, vibrate))
+}
+
+/// Times several systems in turns: `turns` rounds, in each of which system k runs `blocks[k]`
+/// steps, after `warm` warm-up steps each. On a shared machine whose speed drifts by ±10 % within
+/// minutes, separate runs cannot resolve a cost difference of that size; systems timed in turns
+/// see the same machine, so the ratio of their throughputs is meaningful (best with blocks that
+/// take about the same wall time, i.e. inversely proportional to N).
+pub fn time_interleaved(
+    systems: &mut [DemSystem],
+    warm: u64,
+    turns: u64,
+    blocks: &[u64],
+    vibrate: bool,
+) -> Result<Vec<BenchReport>, DemError> {
+    assert_eq!(blocks.len(), systems.len(), "one block size per system");
+    let mut builds = Vec::with_capacity(systems.len());
+    for sys in systems.iter_mut() {
+        set_vibration(sys, vibrate);
+        sys.run(warm)?;
+        builds.push(sys.neighbours.builds);
+    }
+    let mut wall = vec![0.0f64; systems.len()];
+    for _ in 0..turns {
+        for ((sys, w), &k) in systems.iter_mut().zip(&mut wall).zip(blocks) {
+            let t = Instant::now();
+            sys.run(k)?;
+            *w += t.elapsed().as_secs_f64();
+        }
+    }
+    Ok(systems
+        .iter()
+        .zip(wall)
+        .zip(builds)
+        .zip(blocks)
+        .map(|(((sys, w), b0), &k)| report(sys, turns * k, w, b0, vibrate))
+        .collect())
+}
+
+fn set_vibration(sys: &mut DemSystem, vibrate: bool) {
     if vibrate {
         sys.container.vibration = Some(Vibration::paper());
         sys.container.frame = VibrationFrame::Lab;
     } else {
         sys.container.vibration = None;
     }
-    sys.run(warm)?;
-    let b0 = sys.neighbours.builds;
-    let t = Instant::now();
-    sys.run(steps)?;
-    let wall = t.elapsed().as_secs_f64();
+}
+
+fn report(
+    sys: &DemSystem,
+    steps: u64,
+    wall: f64,
+    builds_before: u64,
+    vibrate: bool,
+) -> BenchReport {
     let n = sys.particles.len();
-    Ok(BenchReport {
+    BenchReport {
         particles: n,
         steps,
         threads: sys
@@ -175,7 +224,7 @@ pub fn time_steps(
         neighbours_per_particle: sys.neighbours_per_particle(),
         contacts_per_particle: 2.0 * sys.stats.contacts as f64 / n.max(1) as f64,
         bytes_per_particle: sys.bytes_per_particle(),
-        neighbour_builds: sys.neighbours.builds - b0,
+        neighbour_builds: sys.neighbours.builds - builds_before,
         vibrated: vibrate,
-    })
+    }
 }

@@ -1,8 +1,11 @@
-//! `granbub bench dem`: DEM throughput on the shared benchmark bed (particle-steps per second).
+//! `granbub bench dem`: DEM throughput on the shared benchmark bed (particle-steps per second);
+//! `granbub bench scaling`: how the cost per particle-step grows with N (two beds timed in turns).
 
 use crate::error::{CliError, CliResult};
 use clap::{Args, Subcommand};
-use granbub_dem::benchmark::{bed_from_data, build_bed, time_steps, width_for, BenchReport};
+use granbub_dem::benchmark::{
+    bed_from_data, build_bed, time_interleaved, time_steps, width_for, BenchReport,
+};
 use granbub_dem::io::lammps_data::LammpsData;
 use std::path::PathBuf;
 
@@ -21,6 +24,15 @@ enum BenchWhat {
     ///
     /// Compare with LIGGGHTS/LAMMPS on the identical bed with `bench/compare.sh`.
     Dem(DemBenchArgs),
+    /// How the cost per particle-step grows with N: a small and a large bed timed in turns in one
+    /// process, so that both see the same machine speed (separate runs on a shared machine differ
+    /// by ±10 % from minute to minute). Each turn runs --block steps of the large bed and
+    /// --block × N_large/N_small steps of the small one (about the same wall time).
+    ///
+    /// Example (the 20 000 → 400 000 target):
+    /// `granbub bench scaling --small bed_20k.data --large bed_100k.data --large-tile 4 --json`.
+    /// Prints both reports and `cost_growth_percent` = 100·(throughput small / throughput large − 1).
+    Scaling(ScalingArgs),
     /// Time the coupled CFD-DEM step on the same bed with gas at U (box-frame vibration), and the
     /// DEM alone on that bed: same keys as `dem`, plus `dem_alone_*` and `coupling_overhead`.
     CfdDem(crate::cmd::bench_cfd::CfdDemBenchArgs),
@@ -63,15 +75,48 @@ struct DemBenchArgs {
     json: bool,
 }
 
+#[derive(Debug, Args)]
+struct ScalingArgs {
+    /// The small bed: a LAMMPS/LIGGGHTS data file (as `bench dem --bed`).
+    #[arg(long)]
+    small: PathBuf,
+    /// The large bed: a LAMMPS/LIGGGHTS data file.
+    #[arg(long)]
+    large: PathBuf,
+    /// Copies of the small bed side by side.
+    #[arg(long, default_value_t = 1)]
+    small_tile: usize,
+    /// Copies of the large bed side by side (4 × bed_100k = 400 000 particles).
+    #[arg(long, default_value_t = 1)]
+    large_tile: usize,
+    /// Turns (rounds of small bed, large bed).
+    #[arg(long, default_value_t = 12)]
+    turns: u64,
+    /// Steps of the large bed per turn.
+    #[arg(long, default_value_t = 50)]
+    block: u64,
+    /// Warm-up steps per bed before timing.
+    #[arg(long, default_value_t = 200)]
+    warm: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
 pub fn run(args: BenchArgs) -> CliResult {
     match args.what {
         BenchWhat::Dem(a) => dem(a),
+        BenchWhat::Scaling(a) => scaling(a),
         BenchWhat::CfdDem(a) => crate::cmd::bench_cfd::run(a),
     }
 }
 
-fn dem(a: DemBenchArgs) -> CliResult {
-    let threads = a.threads.unwrap_or_else(|| {
+/// --threads, default all cores; 0 refused.
+fn resolve_threads(threads: Option<usize>) -> Result<usize, CliError> {
+    let threads = threads.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1)
@@ -79,23 +124,81 @@ fn dem(a: DemBenchArgs) -> CliResult {
     if threads == 0 {
         return Err(CliError::usage("--threads 0: must be >= 1"));
     }
+    Ok(threads)
+}
+
+/// A benchmark system from a LAMMPS/LIGGGHTS data file given by option `flag`.
+fn load_bed(
+    flag: &str,
+    path: &std::path::Path,
+    threads: usize,
+    tile: usize,
+) -> Result<granbub_dem::system::DemSystem, CliError> {
+    if path.extension().is_some_and(|e| e == "gz") {
+        return Err(CliError::usage(format!(
+            "{flag} {}: compressed data files are not read; run `gzip -dk {}` and pass the .data file",
+            path.display(),
+            path.display()
+        )));
+    }
+    if tile == 0 {
+        return Err(CliError::usage(format!(
+            "{flag}: a tile count of 0: must be >= 1"
+        )));
+    }
+    let data = LammpsData::read(path)
+        .map_err(|e| CliError::usage(format!("{flag} {}: {e}", path.display())))?;
+    bed_from_data(&data, threads, tile)
+        .map_err(|e| CliError::usage(format!("{flag} {}: {e}", path.display())))
+}
+
+fn scaling(a: ScalingArgs) -> CliResult {
+    let threads = resolve_threads(a.threads)?;
+    if a.turns == 0 {
+        return Err(CliError::usage("--turns 0: must be >= 1"));
+    }
+    if a.block == 0 {
+        return Err(CliError::usage("--block 0: must be >= 1"));
+    }
+    let small = load_bed("--small", &a.small, threads, a.small_tile)?;
+    let large = load_bed("--large", &a.large, threads, a.large_tile)?;
+    let (ns, nl) = (small.particles.len(), large.particles.len());
+    let small_block = ((a.block as f64 * nl as f64 / ns.max(1) as f64).round() as u64).max(1);
+    eprintln!(
+        "timing {ns} and {nl} particles in {} turns of {small_block} and {} steps...",
+        a.turns, a.block
+    );
+    let mut systems = vec![small, large];
+    let r = time_interleaved(&mut systems, a.warm, a.turns, &[small_block, a.block], true)
+        .map_err(|e| CliError::failure(e.to_string()))?;
+    let growth = 100.0 * (r[0].particle_steps_per_second / r[1].particle_steps_per_second - 1.0);
+    if a.json {
+        let v = serde_json::json!({
+            "small": report_json(&r[0]),
+            "large": report_json(&r[1]),
+            "turns": a.turns,
+            "cost_growth_percent": growth,
+        });
+        println!("{v}");
+    } else {
+        for (name, rep) in [("small", &r[0]), ("large", &r[1])] {
+            println!(
+                "{name:5} {:>8} particles  {:.3e} particle-steps/s  {:.0} bytes/particle",
+                rep.particles, rep.particle_steps_per_second, rep.bytes_per_particle
+            );
+        }
+        println!("cost per particle-step grows by {growth:.1} % from small to large");
+    }
+    Ok(())
+}
+
+fn dem(a: DemBenchArgs) -> CliResult {
+    let threads = resolve_threads(a.threads)?;
     if a.steps == 0 {
         return Err(CliError::usage("--steps 0: must be >= 1"));
     }
     let mut sys = match &a.bed {
-        Some(path) => {
-            if path.extension().is_some_and(|e| e == "gz") {
-                return Err(CliError::usage(format!(
-                    "--bed {}: compressed data files are not read; run `gzip -dk {}` and pass the .data file",
-                    path.display(),
-                    path.display()
-                )));
-            }
-            let data = LammpsData::read(path)
-                .map_err(|e| CliError::usage(format!("--bed {}: {e}", path.display())))?;
-            bed_from_data(&data, threads, a.tile)
-                .map_err(|e| CliError::usage(format!("--bed {}: {e}", path.display())))?
-        }
+        Some(path) => load_bed("--bed", path, threads, a.tile)?,
         None => {
             if a.particles < 10 {
                 return Err(CliError::usage(format!(
@@ -126,9 +229,8 @@ fn dem(a: DemBenchArgs) -> CliResult {
     Ok(())
 }
 
-fn print_report(r: &BenchReport, json: bool) {
-    if json {
-        let v = serde_json::json!({
+fn report_json(r: &BenchReport) -> serde_json::Value {
+    serde_json::json!({
             "particles": r.particles,
             "steps": r.steps,
             "threads": r.threads,
@@ -139,8 +241,12 @@ fn print_report(r: &BenchReport, json: bool) {
             "bytes_per_particle": r.bytes_per_particle,
             "neighbour_builds": r.neighbour_builds,
             "vibrated": r.vibrated,
-        });
-        println!("{v}");
+    })
+}
+
+fn print_report(r: &BenchReport, json: bool) {
+    if json {
+        println!("{}", report_json(r));
     } else {
         println!("particles                 {}", r.particles);
         println!("steps                     {}", r.steps);
