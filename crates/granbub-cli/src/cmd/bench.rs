@@ -231,16 +231,16 @@ fn dem(a: DemBenchArgs) -> CliResult {
 
 fn report_json(r: &BenchReport) -> serde_json::Value {
     serde_json::json!({
-            "particles": r.particles,
-            "steps": r.steps,
-            "threads": r.threads,
-            "wall_seconds": r.wall_seconds,
-            "particle_steps_per_second": r.particle_steps_per_second,
-            "neighbours_per_particle": r.neighbours_per_particle,
-            "contacts_per_particle": r.contacts_per_particle,
-            "bytes_per_particle": r.bytes_per_particle,
-            "neighbour_builds": r.neighbour_builds,
-            "vibrated": r.vibrated,
+        "particles": r.particles,
+        "steps": r.steps,
+        "threads": r.threads,
+        "wall_seconds": r.wall_seconds,
+        "particle_steps_per_second": r.particle_steps_per_second,
+        "neighbours_per_particle": r.neighbours_per_particle,
+        "contacts_per_particle": r.contacts_per_particle,
+        "bytes_per_particle": r.bytes_per_particle,
+        "neighbour_builds": r.neighbour_builds,
+        "vibrated": r.vibrated,
     })
 }
 
