@@ -1044,6 +1044,34 @@ impl DemSystem {
         if !per_particle_ok || !lists_ok {
             return Err(mismatch("inconsistent array lengths or indices".into()));
         }
+        // The lists are checked before anything of the system is replaced.
+        let mut lists = NeighbourList::new(self.neighbours.skin);
+        lists.row_start = row_start;
+        lists.pairs = js
+            .iter()
+            .zip(&touching)
+            .zip(&hist)
+            .map(|((&j, &t), &h)| PairSlot {
+                j,
+                touching: t,
+                history: h,
+            })
+            .collect();
+        if !lists.rows_are_valid(n) {
+            return Err(mismatch(
+                "a neighbour row is not a half list (i < j < N)".into(),
+            ));
+        }
+        // the reverse list follows from the rows; the stored one must be that one (the force
+        // kernel writes every partner's share through it, each position exactly once)
+        if !lists.row_start.is_empty() {
+            lists.build_reverse(n);
+            if lists.rev_start != rev_start || lists.rev_slot != rev_slot {
+                return Err(mismatch(
+                    "the reverse neighbour list does not match the rows".into(),
+                ));
+            }
+        }
         let p = &mut self.particles;
         let mut it = v3.into_iter();
         p.position = it.next().unwrap();
@@ -1065,33 +1093,10 @@ impl DemSystem {
         p.id = id;
         self.wall_history = wh.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let nl = &mut self.neighbours;
-        nl.row_start = row_start;
-        nl.pairs = js
-            .iter()
-            .zip(&touching)
-            .zip(&hist)
-            .map(|((&j, &t), &h)| PairSlot {
-                j,
-                touching: t,
-                history: h,
-            })
-            .collect();
-        if !nl.rows_are_valid(n) {
-            return Err(mismatch(
-                "a neighbour row is not a half list (i < j < N)".into(),
-            ));
-        }
-        // the reverse list follows from the rows; the stored one must be that one (the force
-        // kernel writes every partner's share through it, each position exactly once)
-        nl.build_reverse(n);
-        if nl.row_start.is_empty() {
-            nl.rev_start.clear();
-            nl.rev_slot.clear();
-        } else if nl.rev_start != rev_start || nl.rev_slot != rev_slot {
-            return Err(mismatch(
-                "the reverse neighbour list does not match the rows".into(),
-            ));
-        }
+        nl.row_start = lists.row_start;
+        nl.pairs = lists.pairs;
+        nl.rev_start = lists.rev_start;
+        nl.rev_slot = lists.rev_slot;
         nl.x_build = x_build;
         nl.builds = builds;
         // the partners' stored shares are rewritten (or cleared, for pairs marked touching) at the

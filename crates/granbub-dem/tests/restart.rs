@@ -120,16 +120,28 @@ fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
     let mut bad = fresh(1);
     bad.run(50).unwrap();
     bad.neighbours.pairs[q].j = first_row as u32;
-    let e = fresh(1).load_state(&bad.save_state()).unwrap_err();
+    let mut target = fresh(1);
+    let before = target.state_hash();
+    let e = target.load_state(&bad.save_state()).unwrap_err();
     assert!(e.to_string().contains("half list"), "{e}");
+    assert_eq!(
+        target.state_hash(),
+        before,
+        "a refused checkpoint changes nothing"
+    );
 
     // two pairs sharing a reverse position
     let mut bad = fresh(1);
     bad.run(50).unwrap();
     let r = bad.neighbours.rev_slot[q + 1];
     bad.neighbours.rev_slot[q] = r;
-    let e = fresh(1).load_state(&bad.save_state()).unwrap_err();
+    let e = target.load_state(&bad.save_state()).unwrap_err();
     assert!(e.to_string().contains("reverse"), "{e}");
+    assert_eq!(
+        target.state_hash(),
+        before,
+        "a refused checkpoint changes nothing"
+    );
 
     // the untouched state loads and continues
     let mut good = fresh(1);
