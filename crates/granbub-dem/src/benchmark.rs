@@ -136,6 +136,10 @@ pub struct BenchReport {
     pub steps: u64,
     pub threads: usize,
     pub wall_seconds: f64,
+    /// CPU time of the process (all threads, user + system) over the timed steps, where
+    /// `/proc/self/stat` exists: on a virtual machine whose host takes CPU time away ("steal"),
+    /// `cpu_seconds / threads` below `wall_seconds` shows how much.
+    pub cpu_seconds: Option<f64>,
     pub particle_steps_per_second: f64,
     pub neighbours_per_particle: f64,
     pub contacts_per_particle: f64,
@@ -154,9 +158,24 @@ pub fn time_steps(
     set_vibration(sys, vibrate);
     sys.run(warm)?;
     let b0 = sys.neighbours.builds;
+    let cpu0 = process_cpu_seconds();
     let t = Instant::now();
     sys.run(steps)?;
-    Ok(report(sys, steps, t.elapsed().as_secs_f64(), b0, vibrate))
+    let wall = t.elapsed().as_secs_f64();
+    let cpu = cpu0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
+    Ok(report(sys, steps, wall, cpu, b0, vibrate))
+}
+
+/// CPU time of this process so far (user + system, all threads) from `/proc/self/stat`, in
+/// seconds (Linux reports it in ticks of 1/100 s); `None` elsewhere.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // fields after the command name (which may contain spaces) in parentheses
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the line, i.e. 12th and 13th after the name
+    let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+    Some(ticks as f64 / 100.0)
 }
 
 /// Times several systems in turns: `turns` rounds, in each of which system k runs `blocks[k]`
@@ -179,19 +198,25 @@ pub fn time_interleaved(
         builds.push(sys.neighbours.builds);
     }
     let mut wall = vec![0.0f64; systems.len()];
+    let mut cpu = vec![Some(0.0f64); systems.len()];
     for _ in 0..turns {
-        for ((sys, w), &k) in systems.iter_mut().zip(&mut wall).zip(blocks) {
+        for (((sys, w), c), &k) in systems.iter_mut().zip(&mut wall).zip(&mut cpu).zip(blocks) {
+            let c0 = process_cpu_seconds();
             let t = Instant::now();
             sys.run(k)?;
             *w += t.elapsed().as_secs_f64();
+            *c = c
+                .zip(c0.zip(process_cpu_seconds()))
+                .map(|(c, (a, b))| c + b - a);
         }
     }
     Ok(systems
         .iter()
         .zip(wall)
+        .zip(cpu)
         .zip(builds)
         .zip(blocks)
-        .map(|(((sys, w), b0), &k)| report(sys, turns * k, w, b0, vibrate))
+        .map(|((((sys, w), c), b0), &k)| report(sys, turns * k, w, c, b0, vibrate))
         .collect())
 }
 
@@ -208,6 +233,7 @@ fn report(
     sys: &DemSystem,
     steps: u64,
     wall: f64,
+    cpu: Option<f64>,
     builds_before: u64,
     vibrate: bool,
 ) -> BenchReport {
@@ -220,6 +246,7 @@ fn report(
             .threads
             .unwrap_or_else(rayon::current_num_threads),
         wall_seconds: wall,
+        cpu_seconds: cpu,
         particle_steps_per_second: n as f64 * steps as f64 / wall,
         neighbours_per_particle: sys.neighbours_per_particle(),
         contacts_per_particle: 2.0 * sys.stats.contacts as f64 / n.max(1) as f64,

@@ -13,7 +13,7 @@ use thiserror::Error;
 
 const MAGIC: &[u8; 12] = b"GRANBUB-CKPT";
 /// Version of the container format.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Debug, Error)]
 pub enum CheckpointError {

@@ -154,6 +154,17 @@ impl MaterialTable {
         &self.pairs[a as usize * self.n + b as usize]
     }
 
+    /// Index of the pair (a, b) for [`MaterialTable::pair_by_index`] (at most 255² pairs).
+    #[inline(always)]
+    pub fn pair_index(&self, a: u8, b: u8) -> u16 {
+        (a as usize * self.n + b as usize) as u16
+    }
+
+    #[inline(always)]
+    pub fn pair_by_index(&self, k: u16) -> &PairParams {
+        &self.pairs[k as usize]
+    }
+
     pub fn len(&self) -> usize {
         self.n
     }

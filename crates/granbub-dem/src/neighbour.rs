@@ -2,21 +2,17 @@
 //! more than half the skin since the last build; periodic spatial re-sort of the particles for cache
 //! locality; tangential contact history carried across rebuilds and re-sorts.
 //!
-//! The list holds each pair once (i < j) as CSR rows; a reverse CSR lets every particle gather the
-//! forces of the pairs where it is `j`, so that summation order is fixed (deterministic).
+//! The list holds each pair once (i < j) as CSR rows, partners ascending. The force pass adds each
+//! contact to both particles at once, in blocks of rows that are [`NeighbourList::block`] long:
+//! the partners of a block's rows lie in that block or the next, so even blocks can run in
+//! parallel, then odd ones, and every particle's sum has a fixed order (deterministic).
 
-use crate::parallel::{chunk_range, map_chunks};
+use crate::parallel::{chunk_range, map_chunks, CHUNK};
 use crate::vec3::Vec3;
 
-/// One candidate pair of the half list: the partner `j` and the tangential history ξ of the contact
-/// as seen from the row particle i (ξ_ji = −ξ_ij).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct PairSlot {
-    pub j: u32,
-    /// 1 if the pair touched at the last force evaluation (its stored forces are then nonzero).
-    pub touching: u32,
-    pub history: Vec3,
-}
+/// Bit of a [`NeighbourList::partner`] entry set when the pair touched at the last force
+/// evaluation (its history may then be nonzero); the other bits are the partner index j.
+pub const TOUCHING: u32 = 1 << 31;
 
 /// Verlet half list with history.
 #[derive(Debug, Clone, Default)]
@@ -25,19 +21,23 @@ pub struct NeighbourList {
     pub skin: f64,
     /// CSR row starts (len N+1).
     pub row_start: Vec<u32>,
-    /// Pairs of all rows.
-    pub pairs: Vec<PairSlot>,
-    /// Reverse CSR: the pairs (i, j) with i < j listed under j; `rev_slot[p]` is the position of pair
-    /// p in that listing, so that the force kernel writes j's share where j reads it contiguously.
-    pub rev_start: Vec<u32>,
-    pub rev_slot: Vec<u32>,
+    /// Partner j of every pair (rows one after the other, j ascending in a row), with the
+    /// [`TOUCHING`] bit. Kept apart from the history so that the force pass streams 4 bytes per
+    /// candidate and reads history only for pairs in contact.
+    pub partner: Vec<u32>,
+    /// Tangential history ξ of every pair as seen from the row particle i (ξ_ji = −ξ_ij).
+    pub history: Vec<Vec3>,
+    /// Rows per block of the force pass: at least [`CHUNK`] and at least the largest j − i of any
+    /// pair, so that the pairs of rows in block b reach no further than block b + 1.
+    pub block: usize,
     /// Positions at the last build.
     pub x_build: Vec<Vec3>,
     /// Number of builds so far.
     pub builds: u64,
     // scratch buffers reused across builds
     old_row_start: Vec<u32>,
-    old_pairs: Vec<PairSlot>,
+    old_partner: Vec<u32>,
+    old_history: Vec<Vec3>,
     cell_start: Vec<u32>,
     cell_particles: Vec<u32>,
     cell_of: Vec<u32>,
@@ -114,7 +114,19 @@ impl NeighbourList {
 
     /// Pairs in the half list (candidates within R_i + R_j + skin at the last build).
     pub fn n_pairs(&self) -> usize {
-        self.pairs.len()
+        self.partner.len()
+    }
+
+    /// Partner j of pair q.
+    #[inline(always)]
+    pub fn j(&self, q: usize) -> usize {
+        (self.partner[q] & !TOUCHING) as usize
+    }
+
+    /// Whether pair q touched at the last force evaluation.
+    #[inline(always)]
+    pub fn touching(&self, q: usize) -> bool {
+        self.partner[q] & TOUCHING != 0
     }
 
     /// Row of particle i.
@@ -174,19 +186,28 @@ impl NeighbourList {
         let grid = Grid::new(pos, 2.0 * max_radius + skin);
         self.bin(pos, &grid);
 
+        assert!(
+            n < TOUCHING as usize,
+            "at most 2^31 - 1 particles ({n} given)"
+        );
         std::mem::swap(&mut self.row_start, &mut self.old_row_start);
-        std::mem::swap(&mut self.pairs, &mut self.old_pairs);
+        std::mem::swap(&mut self.partner, &mut self.old_partner);
+        std::mem::swap(&mut self.history, &mut self.old_history);
         let have_old = self.old_row_start.len() == n + 1;
 
         // rows by chunk of particles: each chunk collects its candidates j > i (sorted by j)
         let cell_start = &self.cell_start;
         let cell_particles = &self.cell_particles;
-        let old_row_start = &self.old_row_start;
-        let old_pairs = &self.old_pairs;
-        let chunks: Vec<(Vec<u32>, Vec<PairSlot>)> = map_chunks(n, |c| {
+        let old = OldLists {
+            row_start: &self.old_row_start,
+            partner: &self.old_partner,
+            history: &self.old_history,
+        };
+        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<Vec3>)> = map_chunks(n, |c| {
             let r = chunk_range(c, n);
             let mut counts = Vec::with_capacity(r.len());
-            let mut out: Vec<PairSlot> = Vec::with_capacity(r.len() * 8);
+            let mut out: Vec<u32> = Vec::with_capacity(r.len() * 8);
+            let mut hist: Vec<Vec3> = Vec::with_capacity(r.len() * 8);
             for i in r {
                 let start = out.len();
                 let pi = pos[i];
@@ -208,101 +229,100 @@ impl NeighbourList {
                             let d = [pos[j][0] - pi[0], pos[j][1] - pi[1], pos[j][2] - pi[2]];
                             let cut = ri + radius[j] + skin;
                             if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
-                                out.push(PairSlot {
-                                    j: j as u32,
-                                    touching: 0,
-                                    history: [0.0; 3],
-                                });
+                                out.push(j as u32);
                             }
                         }
                     }
                 }
-                out[start..].sort_unstable_by_key(|s| s.j);
-                if have_old {
-                    for s in &mut out[start..] {
-                        // a carried pair keeps its history; it counts as touching so that a
-                        // separation at the next force evaluation clears the history
-                        s.history =
-                            carried_history(i, s.j as usize, old_of_new, old_row_start, old_pairs);
-                        s.touching = u32::from(s.history != [0.0; 3]);
+                out[start..].sort_unstable();
+                for s in &mut out[start..] {
+                    // a carried pair keeps its history; it counts as touching so that a
+                    // separation at the next force evaluation clears the history
+                    let h = if have_old {
+                        old.carried_history(i, *s as usize, old_of_new)
+                    } else {
+                        [0.0; 3]
+                    };
+                    if h != [0.0; 3] {
+                        *s |= TOUCHING;
                     }
+                    hist.push(h);
                 }
                 counts.push((out.len() - start) as u32);
             }
-            (counts, out)
+            (counts, out, hist)
         });
 
         // the previous lists were only needed for the history carry-over: free them
-        self.old_pairs = Vec::new();
+        self.old_partner = Vec::new();
+        self.old_history = Vec::new();
         self.old_row_start = Vec::new();
-        let total: usize = chunks.iter().map(|(_, o)| o.len()).sum();
+        let total: usize = chunks.iter().map(|(_, o, _)| o.len()).sum();
         self.row_start.clear();
         self.row_start.reserve_exact(n + 1);
         self.row_start.push(0);
-        self.pairs = Vec::with_capacity(total);
+        self.partner = Vec::with_capacity(total);
+        self.history = Vec::with_capacity(total);
         let mut acc = 0u32;
-        for (counts, out) in &chunks {
+        for (counts, out, hist) in &chunks {
             for &c in counts {
                 acc += c;
                 self.row_start.push(acc);
             }
-            self.pairs.extend_from_slice(out);
+            self.partner.extend_from_slice(out);
+            self.history.extend_from_slice(hist);
         }
 
-        self.build_reverse(n);
+        self.block = self.block_for_rows(n);
         self.x_build.clear();
         self.x_build.extend_from_slice(pos);
         self.builds += 1;
     }
 
     /// Whether the rows are a valid half list for `n` particles: `row_start` ascending from 0 to
-    /// the number of pairs, and every partner j of row i with i < j < n (the force pass relies on
-    /// it). Checked on lists read back from a checkpoint.
+    /// the number of pairs, and the partners j of row i strictly ascending with i < j < n (the force
+    /// pass relies on it: no pair twice, no pair outside its block and the next). Checked on lists
+    /// read back from a checkpoint.
     pub fn rows_are_valid(&self, n: usize) -> bool {
         if self.row_start.is_empty() {
-            return self.pairs.is_empty();
+            return self.partner.is_empty() && self.history.is_empty();
         }
+        let j = |p: &u32| (p & !TOUCHING) as usize;
         self.row_start.len() == n + 1
             && self.row_start[0] == 0
-            && self.row_start[n] as usize == self.pairs.len()
+            && self.row_start[n] as usize == self.partner.len()
+            && self.history.len() == self.partner.len()
             && self.row_start.windows(2).all(|w| w[0] <= w[1])
             && (0..n).all(|i| {
-                self.pairs[self.row(i)]
-                    .iter()
-                    .all(|s| (s.j as usize) > i && (s.j as usize) < n)
+                let row = &self.partner[self.row(i)];
+                row.windows(2).all(|w| j(&w[0]) < j(&w[1]))
+                    && row.iter().all(|p| j(p) > i && j(p) < n)
             })
     }
 
-    /// Builds the reverse CSR from the rows: pairs (i, j) listed under j, in pair order.
-    pub fn build_reverse(&mut self, n: usize) {
-        self.rev_start.clear();
-        self.rev_start.resize(n + 1, 0);
-        for s in &self.pairs {
-            self.rev_start[s.j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            self.rev_start[k + 1] += self.rev_start[k];
-        }
-        self.rev_slot.clear();
-        self.rev_slot.reserve_exact(self.pairs.len());
-        self.rev_slot.resize(self.pairs.len(), 0);
-        self.rev_slot
-            .shrink_to(self.pairs.len() + self.pairs.len() / 8);
-        let mut fill: Vec<u32> = self.rev_start[..n].to_vec();
-        for (p, s) in self.pairs.iter().enumerate() {
-            let j = s.j as usize;
-            self.rev_slot[p] = fill[j];
-            fill[j] += 1;
-        }
+    /// Rows per block for the current rows of `n` particles: max([`CHUNK`], max over pairs of
+    /// j − i). Rows i in block b = [bS, (b+1)S) have partners j ≤ i + S < (b+2)S.
+    pub fn block_for_rows(&self, n: usize) -> usize {
+        let span = (0..n.min(self.row_start.len().saturating_sub(1)))
+            .map(|i| {
+                self.partner[self.row(i)]
+                    .iter()
+                    .map(|&p| (p & !TOUCHING) as usize - i)
+                    .max()
+                    .unwrap_or(0)
+            })
+            .max()
+            .unwrap_or(0);
+        span.max(CHUNK)
     }
 
     /// Bytes held per particle by the list (capacity, including history and scratch).
     pub fn bytes(&self) -> usize {
         let u = std::mem::size_of::<u32>();
-        let s = std::mem::size_of::<PairSlot>();
-        (self.row_start.capacity() + self.old_row_start.capacity() + self.rev_start.capacity()) * u
-            + (self.pairs.capacity() + self.old_pairs.capacity()) * s
-            + self.rev_slot.capacity() * u
+        let h = std::mem::size_of::<Vec3>();
+        (self.row_start.capacity() + self.old_row_start.capacity()) * u
+            + (self.partner.capacity() + self.old_partner.capacity()) * u
+            + (self.history.capacity() + self.old_history.capacity()) * h
             + self.x_build.capacity() * std::mem::size_of::<Vec3>()
             + (self.cell_start.capacity()
                 + self.cell_particles.capacity()
@@ -311,30 +331,33 @@ impl NeighbourList {
     }
 }
 
-/// History of the pair (i, j) (new indices) at the previous build, oriented as (i, j).
-#[inline]
-fn carried_history(
-    i: usize,
-    j: usize,
-    old_of_new: Option<&[u32]>,
-    old_row_start: &[u32],
-    old_pairs: &[PairSlot],
-) -> Vec3 {
-    let (oi, oj) = match old_of_new {
-        Some(m) => (m[i] as usize, m[j] as usize),
-        None => (i, j),
-    };
-    let (a, b, sign) = if oi < oj {
-        (oi, oj, 1.0)
-    } else {
-        (oj, oi, -1.0)
-    };
-    let row = &old_pairs[old_row_start[a] as usize..old_row_start[a + 1] as usize];
-    match row.binary_search_by_key(&(b as u32), |s| s.j) {
-        Ok(k) => {
-            let h = row[k].history;
-            [sign * h[0], sign * h[1], sign * h[2]]
+/// The lists of the previous build, for the history carry-over.
+struct OldLists<'a> {
+    row_start: &'a [u32],
+    partner: &'a [u32],
+    history: &'a [Vec3],
+}
+
+impl OldLists<'_> {
+    /// History of the pair (i, j) (new indices) at the previous build, oriented as (i, j).
+    #[inline]
+    fn carried_history(&self, i: usize, j: usize, old_of_new: Option<&[u32]>) -> Vec3 {
+        let (oi, oj) = match old_of_new {
+            Some(m) => (m[i] as usize, m[j] as usize),
+            None => (i, j),
+        };
+        let (a, b, sign) = if oi < oj {
+            (oi, oj, 1.0)
+        } else {
+            (oj, oi, -1.0)
+        };
+        let row = self.row_start[a] as usize..self.row_start[a + 1] as usize;
+        match self.partner[row.clone()].binary_search_by_key(&(b as u32), |p| p & !TOUCHING) {
+            Ok(k) => {
+                let h = self.history[row.start + k];
+                [sign * h[0], sign * h[1], sign * h[2]]
+            }
+            Err(_) => [0.0; 3],
         }
-        Err(_) => [0.0; 3],
     }
 }

@@ -78,3 +78,64 @@ where
         (0..nc).into_par_iter().map(f).collect()
     }
 }
+
+/// Maps blocks `0..n_blocks` through `f` in two rounds, even blocks (in parallel), then odd ones,
+/// and returns the results in block order. Blocks of one round may then write to their own and
+/// the next block's items: no two blocks running at once write the same items, and each item
+/// receives the writes of its block's predecessor and its own in an order fixed by the blocks
+/// alone (not by the thread count).
+pub fn map_blocks_alternating<T, F>(n_blocks: usize, f: F) -> Vec<T>
+where
+    T: Send,
+    F: Fn(usize) -> T + Sync + Send,
+{
+    use rayon::prelude::*;
+    let round = |first: usize| -> Vec<T> {
+        let count = n_blocks.saturating_sub(first).div_ceil(2);
+        if count <= 1 {
+            (0..count).map(|k| f(first + 2 * k)).collect()
+        } else {
+            (0..count)
+                .into_par_iter()
+                .map(|k| f(first + 2 * k))
+                .collect()
+        }
+    };
+    let even = round(0);
+    let odd = round(1);
+    let mut out = Vec::with_capacity(n_blocks);
+    let (mut e, mut o) = (even.into_iter(), odd.into_iter());
+    for b in 0..n_blocks {
+        out.extend(if b % 2 == 0 { e.next() } else { o.next() });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    #[test]
+    fn alternating_blocks_run_even_then_odd_and_return_in_block_order() {
+        for n_blocks in [0, 1, 2, 5, 8] {
+            let order = Mutex::new(Vec::new());
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(3)
+                .build()
+                .unwrap();
+            let out = pool.install(|| {
+                map_blocks_alternating(n_blocks, |b| {
+                    order.lock().unwrap().push(b);
+                    10 * b
+                })
+            });
+            assert_eq!(out, (0..n_blocks).map(|b| 10 * b).collect::<Vec<_>>());
+            let order = order.into_inner().unwrap();
+            let evens = n_blocks.div_ceil(2);
+            assert_eq!(order.len(), n_blocks);
+            assert!(order[..evens].iter().all(|b| b % 2 == 0), "{order:?}");
+            assert!(order[evens..].iter().all(|b| b % 2 == 1), "{order:?}");
+        }
+    }
+}

@@ -8,14 +8,14 @@
 //! per particle in list order (deterministic for any thread count); (4) v += dt/2 F/m, ω += dt/2 T/I.
 
 use crate::checkpoint::{CheckpointError, Decoder, Encoder};
-use crate::contact::hertz_mindlin::{hertz_mindlin_batch, ContactBatch, LANES};
+use crate::contact::hertz_mindlin::{hertz_mindlin_batch, ContactBatch, ParamLanes, LANES};
 use crate::contact::{hertz_mindlin, ContactGeometry, NormalForceMode};
 use crate::container::BoxContainer;
 use crate::error::DemError;
 use crate::material::MaterialTable;
 use crate::neighbour::NeighbourList;
-use crate::neighbour::PairSlot;
-use crate::parallel::{chunk_range, map_chunks, n_chunks, SharedMut};
+use crate::neighbour::TOUCHING;
+use crate::parallel::{chunk_range, map_blocks_alternating, map_chunks, n_chunks, SharedMut};
 use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
@@ -54,51 +54,72 @@ impl Default for DemConfig {
     }
 }
 
-/// Stored result of one pair contact for its partner j: the force on i (j receives −f) and the
-/// torque on j, T_j = −(R_j − δ/2)(n × F_t). The row particle i sums its own share directly.
+/// Contact force and torque summed on one particle by the pair pass (zero outside
+/// [`DemSystem::compute_forces`]: the per-particle pass reads and clears it).
 #[derive(Debug, Clone, Copy, Default)]
-struct PairOut {
+struct ContactSum {
     f: Vec3,
-    t_j: Vec3,
+    t: Vec3,
 }
 
-/// Where the kernel stores the partner's share of pair q (local to a row chunk): at the pair's
-/// position in the reverse list, so that the gather reads it contiguously.
-struct OutByRev<'a> {
-    outs: SharedMut<PairOut>,
-    rev_slot: &'a [u32],
+/// A partly filled [`ContactBatch`], where each lane's result goes, and the running sums of the
+/// row particle whose lanes are being flushed.
+struct Lanes {
+    batch: ContactBatch,
+    /// Pair index (local to the block) of each lane.
+    pair: [usize; LANES],
+    /// Row particle i and partner j of each lane (local to the block's sums).
+    row: [usize; LANES],
+    partner: [usize; LANES],
+    /// Material pair (index into the material table's pairs) of each lane.
+    material_pair: [u16; LANES],
+    n: usize,
+    /// The row whose force and torque are summed in `sum_f`, `sum_t` (usize::MAX: none).
+    cur: usize,
+    sum_f: Vec3,
+    sum_t: Vec3,
 }
 
-impl OutByRev<'_> {
-    #[inline(always)]
-    fn set(&self, q: usize, v: PairOut) {
-        // SAFETY: rev_slot is a permutation of the pair indices (NeighbourList::build): every
-        // position is written by exactly one pair, and read only after the kernel has finished.
-        unsafe { self.outs.write(self.rev_slot[q] as usize, v) }
+impl Default for Lanes {
+    fn default() -> Self {
+        Lanes {
+            batch: ContactBatch::default(),
+            pair: [0; LANES],
+            row: [0; LANES],
+            partner: [0; LANES],
+            material_pair: [0; LANES],
+            n: 0,
+            cur: usize::MAX,
+            sum_f: [0.0; 3],
+            sum_t: [0.0; 3],
+        }
     }
 }
 
-/// A partly filled [`ContactBatch`] and where each lane's result goes.
-#[derive(Default)]
-struct Lanes {
-    batch: ContactBatch,
-    /// Pair index (local to the chunk) of each lane.
-    pair: [usize; LANES],
-    /// Row (local to the chunk) of each lane.
-    row: [usize; LANES],
-    n: usize,
-}
-
 impl Lanes {
+    /// Adds the running sums to their row particle (rows come in ascending order and every
+    /// partner j > i, so nothing else writes that particle while its sums run).
+    #[inline(always)]
+    fn commit(&mut self, sums: &mut [ContactSum]) {
+        if self.cur != usize::MAX {
+            let s = &mut sums[self.cur];
+            for k in 0..3 {
+                s.f[k] += self.sum_f[k];
+                s.t[k] += self.sum_t[k];
+            }
+            self.sum_f = [0.0; 3];
+            self.sum_t = [0.0; 3];
+        }
+    }
+
     /// Computes the filled lanes and stores their results in list order: history, the partner's
-    /// share, and the row particle's force and torque sums. Returns the largest overlap ratio.
+    /// share (F_j = −F, T_j) and the row particle's running sums. Returns the largest overlap ratio.
     #[inline(always)]
     fn flush<const KICK: bool>(
         &mut self,
-        slot: &mut [PairSlot],
-        out: &OutByRev,
-        fr: &mut [Vec3],
-        tr: &mut [Vec3],
+        history: &mut [Vec3],
+        sums: &mut [ContactSum],
+        mats: &MaterialTable,
         dt: f64,
         mode: NormalForceMode,
     ) -> f64 {
@@ -119,34 +140,52 @@ impl Lanes {
             b.r_j[l] = b.r_j[0];
             b.m_i[l] = b.m_i[0];
             b.m_j[l] = b.m_j[0];
-            b.e_star[l] = b.e_star[0];
-            b.g_star[l] = b.g_star[0];
-            b.damping_factor[l] = b.damping_factor[0];
-            b.tangential_damping_ratio[l] = b.tangential_damping_ratio[0];
-            b.friction[l] = b.friction[0];
+            self.material_pair[l] = self.material_pair[0];
         }
-        hertz_mindlin_batch(b, dt, mode);
+        let mp = &self.material_pair;
+        if mp.iter().all(|&m| m == mp[0]) {
+            hertz_mindlin_batch(b, mats.pair_by_index(mp[0]), dt, mode);
+        } else {
+            let mut p = ParamLanes::default();
+            for (l, &m) in mp.iter().enumerate() {
+                p.set(l, mats.pair_by_index(m));
+            }
+            hertz_mindlin_batch(b, &p, dt, mode);
+        }
+        // the running sums stay in registers while their row lasts
+        let (mut cur, mut sum_f, mut sum_t) = (self.cur, self.sum_f, self.sum_t);
+        let b = &self.batch;
         let mut max_ov = 0.0f64;
         for l in 0..self.n {
             let q = self.pair[l];
             let i = self.row[l];
+            let j = self.partner[l];
             if KICK {
-                slot[q].history = [b.history[0][l], b.history[1][l], b.history[2][l]];
+                history[q] = [b.history[0][l], b.history[1][l], b.history[2][l]];
             }
-            let f = [b.force[0][l], b.force[1][l], b.force[2][l]];
-            out.set(
-                q,
-                PairOut {
-                    f,
-                    t_j: [b.torque_j[0][l], b.torque_j[1][l], b.torque_j[2][l]],
-                },
-            );
+            if i != cur {
+                if cur != usize::MAX {
+                    let s = &mut sums[cur];
+                    for k in 0..3 {
+                        s.f[k] += sum_f[k];
+                        s.t[k] += sum_t[k];
+                    }
+                }
+                cur = i;
+                sum_f = [0.0; 3];
+                sum_t = [0.0; 3];
+            }
+            let sj = &mut sums[j];
             for k in 0..3 {
-                fr[i][k] += f[k];
-                tr[i][k] += b.torque_i[k][l];
+                let f = b.force[k][l];
+                sum_f[k] += f;
+                sum_t[k] += b.torque_i[k][l];
+                sj.f[k] -= f;
+                sj.t[k] += b.torque_j[k][l];
             }
             max_ov = max_ov.max(b.overlap_ratio[l]);
         }
+        (self.cur, self.sum_f, self.sum_t) = (cur, sum_f, sum_t);
         self.n = 0;
         max_ov
     }
@@ -179,7 +218,8 @@ pub struct DemSystem {
     /// [`crate::container::WALL_NAMES`]); the bottom's y component is −(weight carried).
     pub wall_load: [Vec3; 6],
     pub stats: StepStats,
-    pair_out: Vec<PairOut>,
+    /// Contact sums of the pair pass, per particle (zero between force evaluations).
+    contact_sum: Vec<ContactSum>,
     pool: Option<Arc<rayon::ThreadPool>>,
     initialized: bool,
 }
@@ -253,7 +293,7 @@ impl DemSystem {
             step: 0,
             wall_load: [[0.0; 3]; 6],
             stats: StepStats::default(),
-            pair_out: Vec::new(),
+            contact_sum: vec![ContactSum::default(); n],
             pool,
             initialized: false,
         })
@@ -381,8 +421,8 @@ impl DemSystem {
         };
         if nl.row_start.len() == p.len() + 1 {
             for i in 0..p.len() {
-                for s in &nl.pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
-                    let j = s.j as usize;
+                for q in nl.row(i) {
+                    let j = nl.j(q);
                     let d = crate::vec3::sub(p.position[i], p.position[j]);
                     let dist = crate::vec3::dot(d, d).sqrt();
                     let delta = p.radius[i] + p.radius[j] - dist;
@@ -574,11 +614,9 @@ impl DemSystem {
             self.neighbours
                 .build(&self.particles.position, &self.particles.radius, rmax, None);
         }
-        let np = self.neighbours.n_pairs();
-        // new list: no pair is marked touching yet, so every stored force starts at zero
-        self.pair_out.clear();
-        self.pair_out.resize(np, PairOut::default());
-        self.pair_out.shrink_to(np + np / 8);
+        // the sums are all zero between force evaluations: nothing to re-sort
+        self.contact_sum
+            .resize(self.particles.len(), ContactSum::default());
     }
 
     /// (3)+(4) Forces at time `t`: pairs, then per particle: gather, walls, gravity, external force;
@@ -603,55 +641,52 @@ impl DemSystem {
             &p.material,
         );
         let row_start = &nl.row_start;
-        let rev_slot = &nl.rev_slot;
-        let slots = SharedMut::new(&mut nl.pairs);
-        let outs = SharedMut::new(&mut self.pair_out);
-        let row_force = SharedMut::new(&mut p.force);
-        let row_torque = SharedMut::new(&mut p.torque);
-        let pair_stats: Vec<(f64, usize)> = map_chunks(n, |c| {
-            let r = chunk_range(c, n);
+        let block = nl.block;
+        let n_blocks = n.div_ceil(block);
+        let partners = SharedMut::new(&mut nl.partner);
+        let histories = SharedMut::new(&mut nl.history);
+        let contact_sums = SharedMut::new(&mut self.contact_sum);
+        let pair_stats: Vec<(f64, usize)> = map_blocks_alternating(n_blocks, |blk| {
+            let b0 = blk * block;
+            let r = b0..(b0 + block).min(n);
             let pr = row_start[r.start] as usize..row_start[r.end] as usize;
             let base = pr.start;
-            // SAFETY: the pair ranges of disjoint row chunks are disjoint, and so are the rows.
-            let (slot, fr, tr) = unsafe {
+            // SAFETY: the pair ranges of disjoint row blocks are disjoint; the sums of block b are
+            // those of blocks b and b + 1 (NeighbourList::block), and blocks running at once are
+            // two apart (map_blocks_alternating). Indexing into `sums` stays bounds-checked.
+            let (partner, history, sums) = unsafe {
                 (
-                    slots.slice(pr.clone()),
-                    row_force.slice(r.clone()),
-                    row_torque.slice(r.clone()),
+                    partners.slice(pr.clone()),
+                    histories.slice(pr),
+                    contact_sums.slice(b0..(b0 + 2 * block).min(n)),
                 )
             };
-            // j's shares go to their reverse-list positions (each written by exactly one pair)
-            let out = OutByRev {
-                outs,
-                rev_slot: &rev_slot[pr],
-            };
-            let r0 = r.start;
             let mut max_ov = 0.0f64;
             let mut contacts = 0usize;
             let mut lanes = Lanes::default();
             for i in r {
                 let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
-                fr[i - r0] = [0.0; 3];
-                tr[i - r0] = [0.0; 3];
                 for q in row_start[i] as usize - base..row_start[i + 1] as usize - base {
-                    let j = slot[q].j as usize;
+                    let pj = partner[q];
+                    let j = (pj & !TOUCHING) as usize;
                     debug_assert!(j < n);
                     // SAFETY: list entries are particle indices < n (built by NeighbourList::build
-                    // for the current particle count).
+                    // for the current particle count, or checked on restore).
                     let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
                     let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
                     let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                     let rsum = ri + rj;
                     if r2 >= rsum * rsum {
-                        // separated: history dropped, stored forces cleared (once)
-                        if slot[q].touching != 0 {
-                            slot[q].touching = 0;
-                            slot[q].history = [0.0; 3];
-                            out.set(q, PairOut::default());
+                        // separated: history dropped (once)
+                        if pj & TOUCHING != 0 {
+                            partner[q] = pj & !TOUCHING;
+                            history[q] = [0.0; 3];
                         }
                         continue;
                     }
-                    slot[q].touching = 1;
+                    if pj & TOUCHING == 0 {
+                        partner[q] = pj | TOUCHING;
+                    }
                     contacts += 1;
                     // SAFETY: as above, j < n.
                     let (mj, vj, wj, mtj) = unsafe {
@@ -669,22 +704,24 @@ impl DemSystem {
                         b.v_rel[k][l] = vi[k] - vj[k];
                         b.w_i[k][l] = wi[k];
                         b.w_j[k][l] = wj[k];
-                        b.history[k][l] = slot[q].history[k];
+                        b.history[k][l] = history[q][k];
                     }
                     b.r_i[l] = ri;
                     b.r_j[l] = rj;
                     b.m_i[l] = mi;
                     b.m_j[l] = mj;
-                    b.set_params(l, mats.pair(mti, mtj));
+                    lanes.material_pair[l] = mats.pair_index(mti, mtj);
                     lanes.pair[l] = q;
-                    lanes.row[l] = i - r0;
+                    lanes.row[l] = i - b0;
+                    lanes.partner[l] = j - b0;
                     lanes.n += 1;
                     if lanes.n == LANES {
-                        max_ov = max_ov.max(lanes.flush::<KICK>(slot, &out, fr, tr, dt, mode));
+                        max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
                     }
                 }
             }
-            max_ov = max_ov.max(lanes.flush::<KICK>(slot, &out, fr, tr, dt, mode));
+            max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
+            lanes.commit(sums);
             (max_ov, contacts)
         });
 
@@ -706,8 +743,7 @@ impl DemSystem {
             wall_pos[3] = f64::INFINITY;
         }
         let wall_mat = cont.wall_material;
-        let pair_out = &self.pair_out;
-        let rev_start = &nl.rev_start;
+        let contact_sums = SharedMut::new(&mut self.contact_sum);
         let force = SharedMut::new(&mut p.force);
         let torque = SharedMut::new(&mut p.torque);
         let vel = SharedMut::new(&mut p.velocity);
@@ -729,8 +765,9 @@ impl DemSystem {
         let chunk_stats: Vec<([Vec3; 6], f64, f64)> = map_chunks(n, |c| {
             let r = chunk_range(c, n);
             // SAFETY: disjoint particle ranges per chunk.
-            let (x, f_out, t_out, v, w, wh, imp) = unsafe {
+            let (sums, x, f_out, t_out, v, w, wh, imp) = unsafe {
                 (
+                    contact_sums.slice(r.clone()),
                     xs.slice(r.clone()),
                     force.slice(r.clone()),
                     torque.slice(r.clone()),
@@ -746,14 +783,8 @@ impl DemSystem {
             for (k, i) in r.enumerate() {
                 let ri = rad[i];
                 let mi = mass[i];
-                let mut f = f_out[k];
-                let mut tq = t_out[k];
-                for o in &pair_out[rev_start[i] as usize..rev_start[i + 1] as usize] {
-                    for d in 0..3 {
-                        f[d] -= o.f[d];
-                        tq[d] += o.t_j[d];
-                    }
-                }
+                // the contact sums of the pair pass, cleared for the next one
+                let ContactSum { mut f, t: mut tq } = std::mem::take(&mut sums[k]);
                 for d in 0..3 {
                     f[d] += ext[i][d] + mi * g_eff[d];
                 }
@@ -912,11 +943,14 @@ impl DemSystem {
             .collect();
         e.vec3s(&wh);
         e.u32s(&nl.row_start);
-        e.u32s(&nl.pairs.iter().map(|s| s.j).collect::<Vec<_>>());
-        e.u32s(&nl.pairs.iter().map(|s| s.touching).collect::<Vec<_>>());
-        e.vec3s(&nl.pairs.iter().map(|s| s.history).collect::<Vec<_>>());
-        e.u32s(&nl.rev_start);
-        e.u32s(&nl.rev_slot);
+        e.u32s(&nl.partner.iter().map(|p| p & !TOUCHING).collect::<Vec<_>>());
+        e.u32s(
+            &nl.partner
+                .iter()
+                .map(|p| u32::from(p & TOUCHING != 0))
+                .collect::<Vec<_>>(),
+        );
+        e.vec3s(&nl.history);
         e.vec3s(&nl.x_build);
         e.vec3s(&self.wall_load);
         e.f64(self.stats.max_overlap_ratio);
@@ -1018,8 +1052,6 @@ impl DemSystem {
         let js = d.u32s()?;
         let touching = d.u32s()?;
         let hist = d.vec3s()?;
-        let rev_start = d.u32s()?;
-        let rev_slot = d.u32s()?;
         let x_build = d.vec3s()?;
         let wall_load = d.vec3s()?;
         let max_ov = d.f64()?;
@@ -1034,12 +1066,9 @@ impl DemSystem {
         let np = js.len();
         let lists_ok = touching.len() == np
             && hist.len() == np
-            && rev_slot.len() == np
             && (row_start.is_empty() || row_start.len() == n + 1)
-            && (rev_start.is_empty() || rev_start.len() == n + 1)
             && row_start.last().is_none_or(|&l| l as usize == np)
             && js.iter().all(|&j| (j as usize) < n)
-            && rev_slot.iter().all(|&r| (r as usize) < np)
             && wall_load.len() == 6;
         if !per_particle_ok || !lists_ok {
             return Err(mismatch("inconsistent array lengths or indices".into()));
@@ -1047,31 +1076,21 @@ impl DemSystem {
         // The lists are checked before anything of the system is replaced.
         let mut lists = NeighbourList::new(self.neighbours.skin);
         lists.row_start = row_start;
-        lists.pairs = js
+        if js.iter().any(|&j| j & TOUCHING != 0) || touching.iter().any(|&t| t > 1) {
+            return Err(mismatch("a neighbour-list entry out of range".into()));
+        }
+        lists.partner = js
             .iter()
             .zip(&touching)
-            .zip(&hist)
-            .map(|((&j, &t), &h)| PairSlot {
-                j,
-                touching: t,
-                history: h,
-            })
+            .map(|(&j, &t)| if t != 0 { j | TOUCHING } else { j })
             .collect();
+        lists.history = hist;
         if !lists.rows_are_valid(n) {
             return Err(mismatch(
                 "a neighbour row is not a half list (i < j < N)".into(),
             ));
         }
-        // the reverse list follows from the rows; the stored one must be that one (the force
-        // kernel writes every partner's share through it, each position exactly once)
-        if !lists.row_start.is_empty() {
-            lists.build_reverse(n);
-            if lists.rev_start != rev_start || lists.rev_slot != rev_slot {
-                return Err(mismatch(
-                    "the reverse neighbour list does not match the rows".into(),
-                ));
-            }
-        }
+        lists.block = lists.block_for_rows(n);
         let p = &mut self.particles;
         let mut it = v3.into_iter();
         p.position = it.next().unwrap();
@@ -1094,14 +1113,12 @@ impl DemSystem {
         self.wall_history = wh.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let nl = &mut self.neighbours;
         nl.row_start = lists.row_start;
-        nl.pairs = lists.pairs;
-        nl.rev_start = lists.rev_start;
-        nl.rev_slot = lists.rev_slot;
+        nl.partner = lists.partner;
+        nl.history = lists.history;
+        nl.block = lists.block;
         nl.x_build = x_build;
         nl.builds = builds;
-        // the partners' stored shares are rewritten (or cleared, for pairs marked touching) at the
-        // next force evaluation before they are read
-        self.pair_out = vec![PairOut::default(); np];
+        self.contact_sum = vec![ContactSum::default(); n];
         self.wall_load.copy_from_slice(&wall_load);
         self.stats = StepStats {
             max_overlap_ratio: max_ov,
@@ -1130,12 +1147,12 @@ impl DemSystem {
         2.0 * self.neighbours.n_pairs() as f64 / self.particles.len().max(1) as f64
     }
 
-    /// Bytes per particle: particle arrays, lists with history, stored pair forces, wall history.
+    /// Bytes per particle: particle arrays, lists with history, contact sums, wall history.
     pub fn bytes_per_particle(&self) -> f64 {
         let n = self.particles.len().max(1);
         let total = Particles::bytes_per_particle() * n
             + self.neighbours.bytes()
-            + self.pair_out.capacity() * std::mem::size_of::<PairOut>()
+            + self.contact_sum.capacity() * std::mem::size_of::<ContactSum>()
             + self.wall_history.capacity() * std::mem::size_of::<[Vec3; 3]>();
         total as f64 / n as f64
     }
@@ -1175,9 +1192,10 @@ impl DemSystem {
                 }
             }
         }
-        for s in &self.neighbours.pairs {
-            eat(s.j as u64);
-            for x in s.history {
+        let nl = &self.neighbours;
+        for (q, h) in nl.history.iter().enumerate() {
+            eat(nl.j(q) as u64);
+            for &x in h {
                 eat(x.to_bits());
             }
         }

@@ -15,7 +15,7 @@ fn elastic_energy(sys: &DemSystem) -> f64 {
     let mut u = 0.0;
     for i in 0..p.len() {
         for q in sys.neighbours.row(i) {
-            let j = sys.neighbours.pairs[q].j as usize;
+            let j = sys.neighbours.j(q);
             let d = [0, 1, 2].map(|k| p.position[i][k] - p.position[j][k]);
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let delta = p.radius[i] + p.radius[j] - r;

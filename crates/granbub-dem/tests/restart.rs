@@ -106,7 +106,7 @@ fn damaged_newest_checkpoint_falls_back_to_the_older_one() {
 }
 
 /// A checkpoint whose checksum is right but whose neighbour lists break the invariants the force
-/// pass relies on (rows i < j < N; each reverse position written by exactly one pair) is refused.
+/// pass relies on (rows i < j < N with partners ascending: no pair twice) is refused.
 #[test]
 fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
     let mut sys = fresh(1);
@@ -119,7 +119,7 @@ fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
     // a row that points back at (or before) its own particle
     let mut bad = fresh(1);
     bad.run(50).unwrap();
-    bad.neighbours.pairs[q].j = first_row as u32;
+    bad.neighbours.partner[q] = first_row as u32;
     let mut target = fresh(1);
     let before = target.state_hash();
     let e = target.load_state(&bad.save_state()).unwrap_err();
@@ -130,13 +130,16 @@ fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
         "a refused checkpoint changes nothing"
     );
 
-    // two pairs sharing a reverse position
+    // a pair listed twice (its contact would be added twice)
     let mut bad = fresh(1);
     bad.run(50).unwrap();
-    let r = bad.neighbours.rev_slot[q + 1];
-    bad.neighbours.rev_slot[q] = r;
+    assert!(
+        sys.neighbours.row(first_row).len() >= 2,
+        "fixture: a row of two pairs"
+    );
+    bad.neighbours.partner[q + 1] = bad.neighbours.partner[q];
     let e = target.load_state(&bad.save_state()).unwrap_err();
-    assert!(e.to_string().contains("reverse"), "{e}");
+    assert!(e.to_string().contains("half list"), "{e}");
     assert_eq!(
         target.state_hash(),
         before,

@@ -235,6 +235,8 @@ fn report_json(r: &BenchReport) -> serde_json::Value {
         "steps": r.steps,
         "threads": r.threads,
         "wall_seconds": r.wall_seconds,
+        "cpu_seconds": r.cpu_seconds,
+        "particle_steps_per_cpu_second": r.cpu_seconds.map(|c| r.particles as f64 * r.steps as f64 / c),
         "particle_steps_per_second": r.particle_steps_per_second,
         "neighbours_per_particle": r.neighbours_per_particle,
         "contacts_per_particle": r.contacts_per_particle,
@@ -253,6 +255,12 @@ fn print_report(r: &BenchReport, json: bool) {
         println!("threads                   {}", r.threads);
         println!("vibrated                  {}", r.vibrated);
         println!("wall seconds              {:.3}", r.wall_seconds);
+        if let Some(c) = r.cpu_seconds {
+            println!(
+                "cpu seconds               {c:.3} ({:.0} % of threads x wall: the rest waited or was taken by the host)",
+                100.0 * c / (r.threads as f64 * r.wall_seconds)
+            );
+        }
         println!(
             "particle-steps/s          {:.3e}",
             r.particle_steps_per_second

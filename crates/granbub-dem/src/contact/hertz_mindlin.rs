@@ -99,11 +99,6 @@ pub struct ContactBatch {
     pub w_j: [[f64; LANES]; 3],
     /// Tangential history ξ (in: before, out: after the step).
     pub history: [[f64; LANES]; 3],
-    pub e_star: [f64; LANES],
-    pub g_star: [f64; LANES],
-    pub damping_factor: [f64; LANES],
-    pub tangential_damping_ratio: [f64; LANES],
-    pub friction: [f64; LANES],
     // outputs
     /// Force on i.
     pub force: [[f64; LANES]; 3],
@@ -115,10 +110,53 @@ pub struct ContactBatch {
     pub overlap_ratio: [f64; LANES],
 }
 
-impl ContactBatch {
+/// The pair constants of each lane of a batch: one [`PairParams`] for all lanes (one material
+/// pair, the common case: nothing to fill per contact) or [`ParamLanes`], one per lane.
+pub trait LaneParams {
+    fn e_star(&self, l: usize) -> f64;
+    fn g_star(&self, l: usize) -> f64;
+    fn damping_factor(&self, l: usize) -> f64;
+    fn tangential_damping_ratio(&self, l: usize) -> f64;
+    fn friction(&self, l: usize) -> f64;
+}
+
+impl LaneParams for PairParams {
+    #[inline(always)]
+    fn e_star(&self, _: usize) -> f64 {
+        self.e_star
+    }
+    #[inline(always)]
+    fn g_star(&self, _: usize) -> f64 {
+        self.g_star
+    }
+    #[inline(always)]
+    fn damping_factor(&self, _: usize) -> f64 {
+        self.damping_factor
+    }
+    #[inline(always)]
+    fn tangential_damping_ratio(&self, _: usize) -> f64 {
+        self.tangential_damping_ratio
+    }
+    #[inline(always)]
+    fn friction(&self, _: usize) -> f64 {
+        self.friction
+    }
+}
+
+/// Pair constants lane by lane (a batch mixing material pairs).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ParamLanes {
+    pub e_star: [f64; LANES],
+    pub g_star: [f64; LANES],
+    pub damping_factor: [f64; LANES],
+    pub tangential_damping_ratio: [f64; LANES],
+    pub friction: [f64; LANES],
+}
+
+impl ParamLanes {
     /// Fills lane `l` with the pair constants `p`.
     #[inline(always)]
-    pub fn set_params(&mut self, l: usize, p: &PairParams) {
+    pub fn set(&mut self, l: usize, p: &PairParams) {
         self.e_star[l] = p.e_star;
         self.g_star[l] = p.g_star;
         self.damping_factor[l] = p.damping_factor;
@@ -127,11 +165,41 @@ impl ContactBatch {
     }
 }
 
+impl LaneParams for ParamLanes {
+    #[inline(always)]
+    fn e_star(&self, l: usize) -> f64 {
+        self.e_star[l]
+    }
+    #[inline(always)]
+    fn g_star(&self, l: usize) -> f64 {
+        self.g_star[l]
+    }
+    #[inline(always)]
+    fn damping_factor(&self, l: usize) -> f64 {
+        self.damping_factor[l]
+    }
+    #[inline(always)]
+    fn tangential_damping_ratio(&self, l: usize) -> f64 {
+        self.tangential_damping_ratio[l]
+    }
+    #[inline(always)]
+    fn friction(&self, l: usize) -> f64 {
+        self.friction[l]
+    }
+}
+
 /// [`hertz_mindlin`] for a batch of touching particle pairs (every lane must have overlap > 0),
 /// written branch-free over the lanes so that it vectorises. Same equations, same order of the
 /// sub-models; a unit test checks it against the scalar composition.
+/// The same IEEE operations on the same values whichever [`LaneParams`] supplies the constants, so
+/// the two forms give identical bits.
 #[inline(never)]
-pub fn hertz_mindlin_batch(b: &mut ContactBatch, dt: f64, mode: NormalForceMode) {
+pub fn hertz_mindlin_batch<P: LaneParams>(
+    b: &mut ContactBatch,
+    p: &P,
+    dt: f64,
+    mode: NormalForceMode,
+) {
     let clip = mode == NormalForceMode::ClipAttractive;
     for l in 0..LANES {
         let (dx, dy, dz) = (b.d[0][l], b.d[1][l], b.d[2][l]);
@@ -167,14 +235,14 @@ pub fn hertz_mindlin_batch(b: &mut ContactBatch, dt: f64, mode: NormalForceMode)
         ];
         // normal: Hertz + viscoelastic damping
         let sqrt_rd = (r_star * delta).sqrt();
-        let s_n = 2.0 * b.e_star[l] * sqrt_rd;
-        let k_n = (4.0 / 3.0) * b.e_star[l] * sqrt_rd;
-        let gamma_n = b.damping_factor[l] * (s_n * m_star).sqrt();
+        let s_n = 2.0 * p.e_star(l) * sqrt_rd;
+        let k_n = (4.0 / 3.0) * p.e_star(l) * sqrt_rd;
+        let gamma_n = p.damping_factor(l) * (s_n * m_star).sqrt();
         let f_n_raw = k_n * delta - gamma_n * vn;
         let f_n = if clip { f_n_raw.max(0.0) } else { f_n_raw };
         // tangential: history spring with Coulomb cap
-        let k_t = 8.0 * b.g_star[l] * sqrt_rd;
-        let gamma_t = gamma_n * b.tangential_damping_ratio[l];
+        let k_t = 8.0 * p.g_star(l) * sqrt_rd;
+        let gamma_t = gamma_n * p.tangential_damping_ratio(l);
         let mut s = [
             b.history[0][l] + vt[0] * dt,
             b.history[1][l] + vt[1] * dt,
@@ -185,7 +253,7 @@ pub fn hertz_mindlin_batch(b: &mut ContactBatch, dt: f64, mode: NormalForceMode)
             s[k] -= sn * en[k];
         }
         let s2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
-        let ft_friction = b.friction[l] * f_n.abs();
+        let ft_friction = p.friction(l) * f_n.abs();
         let slide = k_t * k_t * s2 > ft_friction * ft_friction;
         // sliding implies s2 > 0 (k_t > 0, μ|F_n| ≥ 0); the max() only keeps idle lanes finite
         let ratio = ft_friction / (k_t * s2.max(f64::MIN_POSITIVE).sqrt());
@@ -230,6 +298,7 @@ mod tests {
             let (mut slides, mut sticks) = (0, 0);
             for _ in 0..50 {
                 let mut b = ContactBatch::default();
+                let mut lanes = ParamLanes::default();
                 let mut want = Vec::new();
                 for l in 0..LANES {
                     let ri = rng.gen_range(0.5e-3..0.65e-3);
@@ -259,7 +328,7 @@ mod tests {
                     b.r_j[l] = rj;
                     b.m_i[l] = mi;
                     b.m_j[l] = mj;
-                    b.set_params(l, &p);
+                    lanes.set(l, &p);
                     // scalar reference
                     let delta = ri + rj - dist;
                     let en = d.map(|c| c / dist);
@@ -285,7 +354,22 @@ mod tests {
                     let tj = cf.n_cross_ft.map(|c| -crj * c);
                     want.push((cf.force, ti, tj, hs));
                 }
-                hertz_mindlin_batch(&mut b, 1.5e-5, mode);
+                let mut uniform = b;
+                hertz_mindlin_batch(&mut b, &lanes, 1.5e-5, mode);
+                // one PairParams for all lanes gives the same bits as the lanes filled with it
+                hertz_mindlin_batch(&mut uniform, &p, 1.5e-5, mode);
+                for k in 0..3 {
+                    for l in 0..LANES {
+                        for (a, u) in [
+                            (b.force[k][l], uniform.force[k][l]),
+                            (b.history[k][l], uniform.history[k][l]),
+                            (b.torque_i[k][l], uniform.torque_i[k][l]),
+                            (b.torque_j[k][l], uniform.torque_j[k][l]),
+                        ] {
+                            assert_eq!(a.to_bits(), u.to_bits(), "lane {l}, component {k}");
+                        }
+                    }
+                }
                 for (l, (f, ti, tj, h)) in want.iter().enumerate() {
                     let close = |a: f64, b: f64, s: f64| (a - b).abs() <= 1e-11 * s;
                     let fs = crate::vec3::norm(*f).max(1e-12);
