@@ -9,6 +9,10 @@
 #        GRANBUB path of the granbub binary (default target/release/granbub)
 #        GRANBUB_ARGS extra arguments for 'granbub bench dem' (default none)
 #        KEEP    1 = keep the temporary directory with logs (default 0)
+#        ROUNDS  times each code runs on each bed (default 1); the order of the codes rotates from
+#                round to round, and the summary gives each code's median and the median of the
+#                per-round ratios: on a shared virtual machine whose speed drifts by 10-30 % within
+#                minutes, codes timed in turns see the same machine
 #
 # Beds: bench/peers/data/bed_N.data.gz, else ../shared/bench/data/bed_N.data.gz (next to the repo),
 # else $SHARED_BENCH/data/bed_N.data.gz; the LIGGGHTS container mesh box_N.stl is looked up the same way.
@@ -27,6 +31,7 @@ LAMMPS="${LAMMPS:-1}"
 GRANBUB="${GRANBUB:-$ROOT/target/release/granbub}"
 GRANBUB_ARGS="${GRANBUB_ARGS:-}"
 KEEP="${KEEP:-0}"
+ROUNDS="${ROUNDS:-1}"
 SIZES=("$@")
 [ ${#SIZES[@]} -eq 0 ] && SIZES=(20k 100k)
 
@@ -37,7 +42,7 @@ MPIRUN=(mpirun -np "$NP")
 TMP="$(mktemp -d "${TMPDIR:-/tmp}/granbub-compare.XXXXXX")"
 cleanup() { if [ "$KEEP" = 1 ]; then echo "logs kept in $TMP"; else rm -rf "$TMP"; fi; }
 trap cleanup EXIT
-RESULTS="$TMP/results.tsv"        # code tag N steps wall_s pss status
+RESULTS="$TMP/results.tsv"        # code tag N steps wall_s pss status round
 : > "$RESULTS"
 
 find_input() {   # find_input FILE -> path or empty
@@ -54,17 +59,64 @@ loop_time() {
         sed -E 's/^Loop time of ([0-9.eE+-]+) on [0-9]+ procs for ([0-9]+) steps with ([0-9]+) atoms.*/\1 \2 \3/'
 }
 
-record_peer() {  # record_peer CODE TAG LOG
+record_peer() {  # record_peer CODE TAG LOG ROUND
     local lt
     lt="$(loop_time "$3" || true)"
     if [ -z "$lt" ]; then
         echo "  $1: no 'Loop time' line in $3" >&2
-        printf '%s\t%s\t-\t-\t-\t-\tfailed\n' "$1" "$2" >> "$RESULTS"
+        printf '%s\t%s\t-\t-\t-\t-\tfailed\t%s\n' "$1" "$2" "$4" >> "$RESULTS"
         return 0
     fi
     read -r wall steps natoms <<< "$lt"
-    python3 -c 'import sys; w,s,n=float(sys.argv[1]),int(sys.argv[2]),int(sys.argv[3]); print("%s\t%s\t%d\t%d\t%.6g\t%.6g\tok" % (sys.argv[4], sys.argv[5], n, s, w, n*s/w))' \
-        "$wall" "$steps" "$natoms" "$1" "$2" >> "$RESULTS"
+    python3 -c 'import sys; w,s,n=float(sys.argv[1]),int(sys.argv[2]),int(sys.argv[3]); print("%s\t%s\t%d\t%d\t%.6g\t%.6g\tok\t%s" % (sys.argv[4], sys.argv[5], n, s, w, n*s/w, sys.argv[6]))' \
+        "$wall" "$steps" "$natoms" "$1" "$2" "$4" >> "$RESULTS"
+}
+
+run_liggghts() {
+    local log="$TMP/liggghts_${TAG}_$ROUND.log"
+    echo "  LIGGGHTS ($NP ranks) ..."
+    ( cd "$TMP" && "${MPIRUN[@]}" liggghts -in "$PEERS/liggghts/in.liggghts" -var data "$BED" -var stl "$STL" \
+        -var vib 1 -var warm "$WARM" -var steps "$STEPS" -log "$log" \
+        > "$TMP/liggghts_${TAG}_$ROUND.out" 2>&1 ) || echo "  LIGGGHTS exited non-zero (see $TMP/liggghts_${TAG}_$ROUND.out)" >&2
+    record_peer LIGGGHTS "$TAG" "$log" "$ROUND"
+}
+
+run_lammps() {
+    local log="$TMP/lammps_${TAG}_$ROUND.log"
+    echo "  LAMMPS ($NP ranks) ..."
+    ( cd "$PEERS" && "${MPIRUN[@]}" lmp -in in.run_data.lmp -var data "$BED" -var mode vib \
+        -var warm "$WARM" -var steps "$STEPS" -log "$log" \
+        > "$TMP/lammps_${TAG}_$ROUND.out" 2>&1 ) || echo "  LAMMPS exited non-zero (see $TMP/lammps_${TAG}_$ROUND.out)" >&2
+    record_peer LAMMPS "$TAG" "$log" "$ROUND"
+}
+
+run_granbub() {
+    local out="$TMP/granbub_${TAG}_$ROUND.json"
+    echo "  granbub ($NP threads) ..."
+    if [ ! -x "$GRANBUB" ]; then
+        echo "  granbub missing: $GRANBUB (build it with: cargo build --release)" >&2
+        printf 'granbub\t%s\t-\t-\t-\t-\tmissing\t%s\n' "$TAG" "$ROUND" >> "$RESULTS"
+        GB_FAILED=1
+    # shellcheck disable=SC2086
+    elif "$GRANBUB" bench dem --bed "$BED" --steps "$STEPS" --threads "$NP" --json $GRANBUB_ARGS \
+            > "$out" 2> "$out.err" &&
+         python3 - "$out" "$TAG" "$ROUND" >> "$RESULTS" <<'EOF'
+import json, sys
+text = open(sys.argv[1]).read()
+obj = json.loads(text[text.index("{"):text.rindex("}") + 1])      # tolerate log lines around the object
+n, s, w = int(obj["particles"]), int(obj["steps"]), float(obj["wall_seconds"])
+pss = float(obj.get("particle_steps_per_second", n * s / w))
+print("granbub\t%s\t%d\t%d\t%.6g\t%.6g\tok\t%s" % (sys.argv[2], n, s, w, pss, sys.argv[3]))
+extra = {k: obj[k] for k in ("threads", "neighbours_per_particle", "bytes_per_particle") if k in obj}
+open(sys.argv[1] + ".extra", "w").write("granbub %s: %s\n" % (sys.argv[2], json.dumps(extra)))
+EOF
+    then :
+    else
+        echo "  granbub bench failed; stderr tail:" >&2
+        tail -5 "$out.err" >&2 || true
+        printf 'granbub\t%s\t-\t-\t-\t-\tfailed\t%s\n' "$TAG" "$ROUND" >> "$RESULTS"
+        GB_FAILED=1
+    fi
 }
 
 GB_FAILED=0
@@ -82,67 +134,64 @@ for TAG in "${SIZES[@]}"; do
     zcat "$BEDGZ" > "$BED"
     echo "== $TAG: $BEDGZ"
 
-    echo "  LIGGGHTS ($NP ranks) ..."
-    ( cd "$TMP" && "${MPIRUN[@]}" liggghts -in "$PEERS/liggghts/in.liggghts" -var data "$BED" -var stl "$STL" \
-        -var vib 1 -var warm "$WARM" -var steps "$STEPS" -log "$TMP/liggghts_$TAG.log" \
-        > "$TMP/liggghts_$TAG.out" 2>&1 ) || echo "  LIGGGHTS exited non-zero (see $TMP/liggghts_$TAG.out)" >&2
-    record_peer LIGGGHTS "$TAG" "$TMP/liggghts_$TAG.log"
-
-    if [ "$LAMMPS" = 1 ]; then
-        echo "  LAMMPS ($NP ranks) ..."
-        ( cd "$PEERS" && "${MPIRUN[@]}" lmp -in in.run_data.lmp -var data "$BED" -var mode vib \
-            -var warm "$WARM" -var steps "$STEPS" -log "$TMP/lammps_$TAG.log" \
-            > "$TMP/lammps_$TAG.out" 2>&1 ) || echo "  LAMMPS exited non-zero (see $TMP/lammps_$TAG.out)" >&2
-        record_peer LAMMPS "$TAG" "$TMP/lammps_$TAG.log"
-    fi
-
-    echo "  granbub ($NP threads) ..."
-    if [ ! -x "$GRANBUB" ]; then
-        echo "  granbub missing: $GRANBUB (build it with: cargo build --release)" >&2
-        printf 'granbub\t%s\t-\t-\t-\t-\tmissing\n' "$TAG" >> "$RESULTS"
-        GB_FAILED=1
-    # shellcheck disable=SC2086
-    elif "$GRANBUB" bench dem --bed "$BED" --steps "$STEPS" --threads "$NP" --json $GRANBUB_ARGS \
-            > "$TMP/granbub_$TAG.json" 2> "$TMP/granbub_$TAG.err" &&
-         python3 - "$TMP/granbub_$TAG.json" "$TAG" >> "$RESULTS" <<'EOF'
-import json, sys
-text = open(sys.argv[1]).read()
-obj = json.loads(text[text.index("{"):text.rindex("}") + 1])      # tolerate log lines around the object
-n, s, w = int(obj["particles"]), int(obj["steps"]), float(obj["wall_seconds"])
-pss = float(obj.get("particle_steps_per_second", n * s / w))
-print("granbub\t%s\t%d\t%d\t%.6g\t%.6g\tok" % (sys.argv[2], n, s, w, pss))
-extra = {k: obj[k] for k in ("threads", "neighbours_per_particle", "bytes_per_particle") if k in obj}
-open(sys.argv[1] + ".extra", "w").write("granbub %s: %s\n" % (sys.argv[2], json.dumps(extra)))
-EOF
-    then :
-    else
-        echo "  granbub bench failed; stderr tail:" >&2
-        tail -5 "$TMP/granbub_$TAG.err" >&2 || true
-        printf 'granbub\t%s\t-\t-\t-\t-\tfailed\n' "$TAG" >> "$RESULTS"
-        GB_FAILED=1
-    fi
+    for ((ROUND = 1; ROUND <= ROUNDS; ROUND++)); do
+        ORDER=(liggghts lammps granbub)
+        for ((k = 1; k < ROUND; k++)); do ORDER=("${ORDER[@]:1}" "${ORDER[0]}"); done
+        if [ "$ROUNDS" -gt 1 ]; then echo "  round $ROUND of $ROUNDS: ${ORDER[*]}"; fi
+        for CODE in "${ORDER[@]}"; do
+            case "$CODE" in
+                liggghts) run_liggghts ;;
+                lammps) if [ "$LAMMPS" = 1 ]; then run_lammps; fi ;;
+                granbub) run_granbub ;;
+            esac
+        done
+    done
 done
 
 echo
 python3 - "$RESULTS" <<'EOF'
 import sys
+from statistics import median
 rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1]) if l.strip()]
-print("%-9s %5s %8s %6s %9s %14s  %s" % ("code", "bed", "N", "steps", "wall s", "particle-st/s", "granbub / best peer"))
-best, natoms = {}, {}
-for code, tag, n, s, w, pss, status in rows:
+multi = len({r[7] for r in rows}) > 1
+print("%-9s %5s %5s %8s %6s %9s %14s  %s" % ("code", "bed", "round", "N", "steps", "wall s", "particle-st/s", "granbub / best peer"))
+best, natoms = {}, {}     # best peer of each (bed, round)
+for code, tag, n, s, w, pss, status, rnd in rows:
     if code != "granbub" and status == "ok":
-        best[tag] = max(best.get(tag, 0.0), float(pss))
+        best[tag, rnd] = max(best.get((tag, rnd), 0.0), float(pss))
         natoms[tag] = n
-for code, tag, n, s, w, pss, status in rows:
+ratios = {}
+for code, tag, n, s, w, pss, status, rnd in rows:
     if status != "ok":
-        print("%-9s %5s %8s %6s %9s %14s  %s" % (code, tag, "-", "-", "-", "-", status))
+        print("%-9s %5s %5s %8s %6s %9s %14s  %s" % (code, tag, rnd, "-", "-", "-", "-", status))
         continue
     ratio = ""
     if code == "granbub":
-        ratio = "%.2f" % (float(pss) / best[tag]) if tag in best else "(no peer)"
+        if (tag, rnd) in best:
+            r = float(pss) / best[tag, rnd]
+            ratios.setdefault(tag, []).append(r)
+            ratio = "%.2f" % r
+        else:
+            ratio = "(no peer)"
         if tag in natoms and natoms[tag] != n:
             ratio += "  (WARNING: granbub N %s != peer N %s)" % (n, natoms[tag])
-    print("%-9s %5s %8s %6s %9.3f %14.4g  %s" % (code, tag, n, s, float(w), float(pss), ratio))
+    print("%-9s %5s %5s %8s %6s %9.3f %14.4g  %s" % (code, tag, rnd, n, s, float(w), float(pss), ratio))
+if multi:
+    print()
+    print("medians over the rounds:")
+    for tag in dict.fromkeys(r[1] for r in rows):
+        per = {}
+        for code, t, n, s, w, pss, status, rnd in rows:
+            if t == tag and status == "ok":
+                per.setdefault(code, []).append(float(pss))
+        line = ", ".join("%s %.4g" % (c, median(v)) for c, v in per.items())
+        peers = [median(v) for c, v in per.items() if c != "granbub"]
+        extra = ""
+        if "granbub" in per and peers:
+            extra = "; granbub / best peer: %.2f of the medians, %.2f median of the rounds' ratios (%s)" % (
+                median(per["granbub"]) / max(peers), median(ratios.get(tag, [0])),
+                " ".join("%.2f" % r for r in ratios.get(tag, [])))
+        print("  %s: %s%s" % (tag, line, extra))
 EOF
 cat "$TMP"/granbub_*.json.extra 2>/dev/null || true
 echo "load average at end: $(cut -d' ' -f1-3 /proc/loadavg) (shared machine: compare within one run, as ratios)"

@@ -379,6 +379,12 @@ fn inlet_pressure(s: &CfdDem) -> f64 {
 }
 
 /// Dynamic pressure drop from the inlet to the outlet: p_in − p_out − ρ_g g H.
+/// Σ m v_y of the particles \[kg m/s\].
+fn vertical_momentum(s: &CfdDem) -> f64 {
+    let p = &s.dem.particles;
+    p.mass.iter().zip(&p.velocity).map(|(m, v)| m * v[1]).sum()
+}
+
 fn bed_pressure_drop(s: &CfdDem) -> f64 {
     inlet_pressure(s) - s.solver.bc.outlet_pressure - s.config.gas.density * G * s.grid.height()
 }
@@ -419,14 +425,21 @@ fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
         s.solver.bc.inlet_velocity = u;
         let mut acc = 0.0;
         let mut m = 0;
+        let (mut p0, mut t0) = (0.0, 0.0);
         for k in 0..steps {
+            if k == steps / 2 {
+                (p0, t0) = (vertical_momentum(&s), s.dem.time());
+            }
             s.step()?;
             if k >= steps / 2 {
                 acc += bed_pressure_drop(&s);
                 m += 1;
             }
         }
-        ramp.push((u, acc / m as f64));
+        // particles' momentum balance over the window: ⟨Δp⟩ A = W' + ΔP_y/T (+ wall support);
+        // a fluidized bed heaves, and over a window of a few heaves ΔP_y/T is several % of W'
+        let heave = (vertical_momentum(&s) - p0) / ((s.dem.time() - t0) * w * 0.010);
+        ramp.push((u, acc / m as f64 - heave));
     }
     // plateau: mean above 1.2 U_mf,law; the law's slope from the points clearly below
     let above: Vec<f64> = ramp
