@@ -113,33 +113,14 @@ pub struct ContactBatch {
 /// The pair constants of each lane of a batch: one [`PairParams`] for all lanes (one material
 /// pair, the common case: nothing to fill per contact) or [`ParamLanes`], one per lane.
 pub trait LaneParams {
-    fn e_star(&self, l: usize) -> f64;
-    fn g_star(&self, l: usize) -> f64;
-    fn damping_factor(&self, l: usize) -> f64;
-    fn tangential_damping_ratio(&self, l: usize) -> f64;
-    fn friction(&self, l: usize) -> f64;
+    /// The constants of lane `l`.
+    fn lane(&self, l: usize) -> PairParams;
 }
 
 impl LaneParams for PairParams {
     #[inline(always)]
-    fn e_star(&self, _: usize) -> f64 {
-        self.e_star
-    }
-    #[inline(always)]
-    fn g_star(&self, _: usize) -> f64 {
-        self.g_star
-    }
-    #[inline(always)]
-    fn damping_factor(&self, _: usize) -> f64 {
-        self.damping_factor
-    }
-    #[inline(always)]
-    fn tangential_damping_ratio(&self, _: usize) -> f64 {
-        self.tangential_damping_ratio
-    }
-    #[inline(always)]
-    fn friction(&self, _: usize) -> f64 {
-        self.friction
+    fn lane(&self, _: usize) -> PairParams {
+        *self
     }
 }
 
@@ -167,24 +148,14 @@ impl ParamLanes {
 
 impl LaneParams for ParamLanes {
     #[inline(always)]
-    fn e_star(&self, l: usize) -> f64 {
-        self.e_star[l]
-    }
-    #[inline(always)]
-    fn g_star(&self, l: usize) -> f64 {
-        self.g_star[l]
-    }
-    #[inline(always)]
-    fn damping_factor(&self, l: usize) -> f64 {
-        self.damping_factor[l]
-    }
-    #[inline(always)]
-    fn tangential_damping_ratio(&self, l: usize) -> f64 {
-        self.tangential_damping_ratio[l]
-    }
-    #[inline(always)]
-    fn friction(&self, l: usize) -> f64 {
-        self.friction[l]
+    fn lane(&self, l: usize) -> PairParams {
+        PairParams {
+            e_star: self.e_star[l],
+            g_star: self.g_star[l],
+            damping_factor: self.damping_factor[l],
+            tangential_damping_ratio: self.tangential_damping_ratio[l],
+            friction: self.friction[l],
+        }
     }
 }
 
@@ -204,6 +175,7 @@ pub fn hertz_mindlin_batch<P: LaneParams>(
     for l in 0..LANES {
         let (dx, dy, dz) = (b.d[0][l], b.d[1][l], b.d[2][l]);
         let (ri, rj, mi, mj) = (b.r_i[l], b.r_j[l], b.m_i[l], b.m_j[l]);
+        let pl = p.lane(l);
         let dist = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv = 1.0 / dist;
         let rsum = ri + rj;
@@ -235,14 +207,14 @@ pub fn hertz_mindlin_batch<P: LaneParams>(
         ];
         // normal: Hertz + viscoelastic damping
         let sqrt_rd = (r_star * delta).sqrt();
-        let s_n = 2.0 * p.e_star(l) * sqrt_rd;
-        let k_n = (4.0 / 3.0) * p.e_star(l) * sqrt_rd;
-        let gamma_n = p.damping_factor(l) * (s_n * m_star).sqrt();
+        let s_n = 2.0 * pl.e_star * sqrt_rd;
+        let k_n = (4.0 / 3.0) * pl.e_star * sqrt_rd;
+        let gamma_n = pl.damping_factor * (s_n * m_star).sqrt();
         let f_n_raw = k_n * delta - gamma_n * vn;
         let f_n = if clip { f_n_raw.max(0.0) } else { f_n_raw };
         // tangential: history spring with Coulomb cap
-        let k_t = 8.0 * p.g_star(l) * sqrt_rd;
-        let gamma_t = gamma_n * p.tangential_damping_ratio(l);
+        let k_t = 8.0 * pl.g_star * sqrt_rd;
+        let gamma_t = gamma_n * pl.tangential_damping_ratio;
         let mut s = [
             b.history[0][l] + vt[0] * dt,
             b.history[1][l] + vt[1] * dt,
@@ -253,7 +225,7 @@ pub fn hertz_mindlin_batch<P: LaneParams>(
             s[k] -= sn * en[k];
         }
         let s2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
-        let ft_friction = p.friction(l) * f_n.abs();
+        let ft_friction = pl.friction * f_n.abs();
         let slide = k_t * k_t * s2 > ft_friction * ft_friction;
         // sliding implies s2 > 0 (k_t > 0, μ|F_n| ≥ 0); the max() only keeps idle lanes finite
         let ratio = ft_friction / (k_t * s2.max(f64::MIN_POSITIVE).sqrt());
