@@ -214,6 +214,9 @@ pub struct DemSystem {
     /// Tangential history of the wall contacts, one slot per axis (x, y, z): a particle touches at
     /// most one wall of each axis.
     pub wall_history: Vec<[Vec3; 3]>,
+    /// Bit `axis` set when that wall slot's history may be nonzero (so that the particles away from
+    /// the walls, nearly all, need not read their 72 bytes of wall history every step).
+    wall_contact: Vec<u8>,
     /// Force the particles exert on each wall at the last force evaluation (see
     /// [`crate::container::WALL_NAMES`]); the bottom's y component is −(weight carried).
     pub wall_load: [Vec3; 6],
@@ -284,6 +287,7 @@ impl DemSystem {
         };
         Ok(DemSystem {
             wall_history: vec![[[0.0; 3]; 3]; n],
+            wall_contact: vec![0; n],
             neighbours: NeighbourList::new(config.skin),
             particles,
             materials,
@@ -604,6 +608,10 @@ impl DemSystem {
                 .map(|&o| self.wall_history[o as usize])
                 .collect();
             self.wall_history = wh;
+            self.wall_contact = order
+                .iter()
+                .map(|&o| self.wall_contact[o as usize])
+                .collect();
             self.neighbours.build(
                 &self.particles.position,
                 &self.particles.radius,
@@ -749,6 +757,7 @@ impl DemSystem {
         let vel = SharedMut::new(&mut p.velocity);
         let om = SharedMut::new(&mut p.omega);
         let whist = SharedMut::new(&mut self.wall_history);
+        let wcontact = SharedMut::new(&mut self.wall_contact);
         let impulse = SharedMut::new(&mut p.drag_impulse);
         let x_build = &nl.x_build;
         let have_xb = x_build.len() == n;
@@ -765,7 +774,7 @@ impl DemSystem {
         let chunk_stats: Vec<([Vec3; 6], f64, f64)> = map_chunks(n, |c| {
             let r = chunk_range(c, n);
             // SAFETY: disjoint particle ranges per chunk.
-            let (sums, x, f_out, t_out, v, w, wh, imp) = unsafe {
+            let (sums, x, f_out, t_out, v, w, wh, wc, imp) = unsafe {
                 (
                     contact_sums.slice(r.clone()),
                     xs.slice(r.clone()),
@@ -774,6 +783,7 @@ impl DemSystem {
                     vel.slice(r.clone()),
                     om.slice(r.clone()),
                     whist.slice(r.clone()),
+                    wcontact.slice(r.clone()),
                     impulse.slice(r.clone()),
                 )
             };
@@ -810,9 +820,11 @@ impl DemSystem {
                     } else {
                         (2 * axis + 1, hi_gap, -1.0)
                     };
+                    let bit = 1u8 << axis;
                     if gap >= ri {
-                        if wh[k][axis] != [0.0; 3] {
+                        if wc[k] & bit != 0 {
                             wh[k][axis] = [0.0; 3];
+                            wc[k] &= !bit;
                         }
                         continue;
                     }
@@ -834,6 +846,7 @@ impl DemSystem {
                     let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
                     if KICK {
                         wh[k][axis] = h;
+                        wc[k] |= bit;
                     }
                     for d in 0..3 {
                         f[d] += cf.force[d];
@@ -845,8 +858,12 @@ impl DemSystem {
                         max_ov = ov;
                     }
                 }
-                f_out[k] = f;
-                t_out[k] = tq;
+                if !DRIFT {
+                    // (a fused step's forces are used up by the two kicks below and overwritten by
+                    // the next step before anything reads them; the run's last step stores them)
+                    f_out[k] = f;
+                    t_out[k] = tq;
+                }
                 if KICK {
                     let a = half * inv_m[i];
                     let b = half * inv_i[i];
@@ -1111,6 +1128,11 @@ impl DemSystem {
         p.phase = phase;
         p.id = id;
         self.wall_history = wh.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        self.wall_contact = self
+            .wall_history
+            .iter()
+            .map(|h| (0..3).map(|a| u8::from(h[a] != [0.0; 3]) << a).sum())
+            .collect();
         let nl = &mut self.neighbours;
         nl.row_start = lists.row_start;
         nl.partner = lists.partner;
@@ -1153,7 +1175,8 @@ impl DemSystem {
         let total = Particles::bytes_per_particle() * n
             + self.neighbours.bytes()
             + self.contact_sum.capacity() * std::mem::size_of::<ContactSum>()
-            + self.wall_history.capacity() * std::mem::size_of::<[Vec3; 3]>();
+            + self.wall_history.capacity() * std::mem::size_of::<[Vec3; 3]>()
+            + self.wall_contact.capacity();
         total as f64 / n as f64
     }
 

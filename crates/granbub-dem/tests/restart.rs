@@ -151,3 +151,45 @@ fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
     good.load_state(&sys.save_state()).unwrap();
     good.run(10).unwrap();
 }
+
+/// A particle sliding on the bottom wall builds up wall history; leaving the wall drops it, also
+/// after a restore (the system's record of which wall slots hold history is rebuilt from the
+/// checkpoint's history).
+#[test]
+fn wall_history_is_dropped_when_a_particle_leaves_the_wall() {
+    let sliding = || {
+        let mut p = granbub_dem::particles::Particles::new();
+        let r = 0.6e-3;
+        // 1 % of the radius into the bottom wall, sliding along x and pressing on it
+        p.push([0.01, 0.99 * r, 0.004], r, 2500.0, 0, 0);
+        p.velocity[0] = [0.05, -0.05, 0.0];
+        DemSystem::new(
+            p,
+            MaterialTable::new(vec![Material::paper_bulk()]).unwrap(),
+            BoxContainer::open_top(0.02, 0.05, 0.008, 0),
+            DemConfig {
+                gravity: [0.0, -9.81, 0.0],
+                ..DemConfig::default()
+            },
+        )
+        .unwrap()
+    };
+    let mut sys = sliding();
+    sys.run(5).unwrap();
+    assert_ne!(sys.wall_history[0][1], [0.0; 3], "sliding builds history");
+    let saved = sys.save_state();
+
+    let leave = |s: &mut DemSystem| {
+        s.particles.position[0][1] += 2e-3;
+        s.step().unwrap();
+        assert_eq!(
+            s.wall_history[0], [[0.0; 3]; 3],
+            "history kept after leaving the wall"
+        );
+    };
+    leave(&mut sys);
+    let mut restored = sliding();
+    restored.load_state(&saved).unwrap();
+    assert_ne!(restored.wall_history[0][1], [0.0; 3]);
+    leave(&mut restored);
+}
