@@ -4,8 +4,10 @@
 //! gas drag F_d = C_d (u_f − v) with the current particle velocity at every step.
 //!
 //! One step, like LAMMPS: (1) v += dt/2 F/m, ω += dt/2 T/I, x += dt v; (2) rebuild the neighbour list
-//! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, stored, then summed
-//! per particle in list order (deterministic for any thread count); (4) v += dt/2 F/m, ω += dt/2 T/I.
+//! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, added to both
+//! particles in blocks of rows of a fixed order (deterministic for any thread count, see
+//! [`crate::parallel::map_blocks_alternating`]), then walls and body forces per particle;
+//! (4) v += dt/2 F/m, ω += dt/2 T/I.
 
 use crate::checkpoint::{CheckpointError, Decoder, Encoder};
 use crate::contact::hertz_mindlin::{hertz_mindlin_batch, ContactBatch, ParamLanes, LANES};
@@ -96,20 +98,26 @@ impl Default for Lanes {
     }
 }
 
+/// Adds a row particle's running sums to its contact sums (rows come in ascending order and every
+/// partner j > i, so nothing else writes that particle while its sums run). `cur` = usize::MAX:
+/// no row yet.
+#[inline(always)]
+fn add_row_sums(sums: &mut [ContactSum], cur: usize, f: Vec3, t: Vec3) {
+    if cur != usize::MAX {
+        let s = &mut sums[cur];
+        for k in 0..3 {
+            s.f[k] += f[k];
+            s.t[k] += t[k];
+        }
+    }
+}
+
 impl Lanes {
-    /// Adds the running sums to their row particle (rows come in ascending order and every
-    /// partner j > i, so nothing else writes that particle while its sums run).
+    /// Adds the running sums to their row particle (at the end of a block).
     #[inline(always)]
     fn commit(&mut self, sums: &mut [ContactSum]) {
-        if self.cur != usize::MAX {
-            let s = &mut sums[self.cur];
-            for k in 0..3 {
-                s.f[k] += self.sum_f[k];
-                s.t[k] += self.sum_t[k];
-            }
-            self.sum_f = [0.0; 3];
-            self.sum_t = [0.0; 3];
-        }
+        add_row_sums(sums, self.cur, self.sum_f, self.sum_t);
+        (self.cur, self.sum_f, self.sum_t) = (usize::MAX, [0.0; 3], [0.0; 3]);
     }
 
     /// Computes the filled lanes and stores their results in list order: history, the partner's
@@ -164,13 +172,7 @@ impl Lanes {
                 history[q] = [b.history[0][l], b.history[1][l], b.history[2][l]];
             }
             if i != cur {
-                if cur != usize::MAX {
-                    let s = &mut sums[cur];
-                    for k in 0..3 {
-                        s.f[k] += sum_f[k];
-                        s.t[k] += sum_t[k];
-                    }
-                }
+                add_row_sums(sums, cur, sum_f, sum_t);
                 cur = i;
                 sum_f = [0.0; 3];
                 sum_t = [0.0; 3];
@@ -627,7 +629,7 @@ impl DemSystem {
             .resize(self.particles.len(), ContactSum::default());
     }
 
-    /// (3)+(4) Forces at time `t`: pairs, then per particle: gather, walls, gravity, external force;
+    /// (3)+(4) Forces at time `t`: pairs, then per particle: contact sums, walls, gravity, external force;
     /// with `KICK` also the final half kick.
     /// With `DRIFT` also the next step's half kick and drift (see [`DemSystem::run`]); returns the
     /// largest squared displacement since the last list build after that drift (0 without).
@@ -639,7 +641,7 @@ impl DemSystem {
         let nl = &mut self.neighbours;
         let mats = &self.materials;
 
-        // --- pairs: each once; the row particle i sums its share, j's share is stored ---
+        // --- pairs: each once, added to i (running sums) and to j, block by block ---
         let (pos, vel, om, rad, mass, mat) = (
             &p.position,
             &p.velocity,
