@@ -151,7 +151,7 @@ impl MaterialTable {
 
     #[inline(always)]
     pub fn pair(&self, a: u8, b: u8) -> &PairParams {
-        &self.pairs[a as usize * self.n + b as usize]
+        self.pair_by_index(self.pair_index(a, b))
     }
 
     /// Index of the pair (a, b) for [`MaterialTable::pair_by_index`] (at most 255² pairs).

@@ -116,35 +116,29 @@ fn a_checkpoint_with_inconsistent_neighbour_lists_is_refused() {
         .unwrap();
     let q = sys.neighbours.row(first_row).start;
 
-    // a row that points back at (or before) its own particle
-    let mut bad = fresh(1);
-    bad.run(50).unwrap();
-    bad.neighbours.partner[q] = first_row as u32;
+    // each damaged list is refused with the message, and the target stays as it was
     let mut target = fresh(1);
     let before = target.state_hash();
-    let e = target.load_state(&bad.save_state()).unwrap_err();
-    assert!(e.to_string().contains("half list"), "{e}");
-    assert_eq!(
-        target.state_hash(),
-        before,
-        "a refused checkpoint changes nothing"
-    );
-
+    let mut refused = |damage: &dyn Fn(&mut DemSystem)| {
+        let mut bad = fresh(1);
+        bad.run(50).unwrap();
+        damage(&mut bad);
+        let e = target.load_state(&bad.save_state()).unwrap_err();
+        assert!(e.to_string().contains("half list"), "{e}");
+        assert_eq!(
+            target.state_hash(),
+            before,
+            "a refused checkpoint changes nothing"
+        );
+    };
+    // a row that points back at (or before) its own particle
+    refused(&|bad| bad.neighbours.partner[q] = first_row as u32);
     // a pair listed twice (its contact would be added twice)
-    let mut bad = fresh(1);
-    bad.run(50).unwrap();
     assert!(
         sys.neighbours.row(first_row).len() >= 2,
         "fixture: a row of two pairs"
     );
-    bad.neighbours.partner[q + 1] = bad.neighbours.partner[q];
-    let e = target.load_state(&bad.save_state()).unwrap_err();
-    assert!(e.to_string().contains("half list"), "{e}");
-    assert_eq!(
-        target.state_hash(),
-        before,
-        "a refused checkpoint changes nothing"
-    );
+    refused(&|bad| bad.neighbours.partner[q + 1] = bad.neighbours.partner[q]);
 
     // the untouched state loads and continues
     let mut good = fresh(1);
