@@ -49,6 +49,10 @@ struct Grid {
     origin: Vec3,
     inv_cell: f64,
     dims: [usize; 3],
+    /// Axes from slowest to fastest in the cell index: the longest first, the shortest last
+    /// (ties in axis order), so that a layer of cells of the slowest axis, the span of a
+    /// particle's partners in storage order, holds as few particles as the box allows.
+    order: [usize; 3],
 }
 
 impl Grid {
@@ -78,10 +82,13 @@ impl Grid {
             cell *= 1.25;
         }
         let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize) + 1);
+        let mut order = [0, 1, 2];
+        order.sort_by_key(|&k| std::cmp::Reverse(dims[k]));
         Grid {
             origin: lo,
             inv_cell: 1.0 / cell,
             dims,
+            order,
         }
     }
 
@@ -95,8 +102,8 @@ impl Grid {
 
     #[inline]
     fn index(&self, c: [usize; 3]) -> usize {
-        // y (vertical) slowest, then z, then x fastest: cells of one layer are contiguous
-        (c[1] * self.dims[2] + c[2]) * self.dims[0] + c[0]
+        let [a, b, f] = self.order;
+        (c[a] * self.dims[b] + c[b]) * self.dims[f] + c[f]
     }
 
     fn n_cells(&self) -> usize {
@@ -215,10 +222,15 @@ impl NeighbourList {
                 let ci = grid.coords(pi);
                 let lo = ci.map(|x| x.saturating_sub(1));
                 let hi = [0, 1, 2].map(|k| (ci[k] + 1).min(grid.dims[k] - 1));
-                for cy in lo[1]..=hi[1] {
-                    for cz in lo[2]..=hi[2] {
-                        let a = grid.index([lo[0], cy, cz]);
-                        let b = grid.index([hi[0], cy, cz]);
+                let [oa, ob, of] = grid.order;
+                for ca in lo[oa]..=hi[oa] {
+                    for cb in lo[ob]..=hi[ob] {
+                        // the cells along the fastest axis are contiguous in the index
+                        let mut c = [0; 3];
+                        (c[oa], c[ob], c[of]) = (ca, cb, lo[of]);
+                        let a = grid.index(c);
+                        c[of] = hi[of];
+                        let b = grid.index(c);
                         for &j in
                             &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize]
                         {
@@ -358,6 +370,53 @@ impl OldLists<'_> {
                 [sign * h[0], sign * h[1], sign * h[2]]
             }
             Err(_) => [0.0; 3],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The half list holds exactly the pairs within R_i + R_j + skin (against all pairs), each
+    /// once with j > i and partners ascending, in boxes elongated along each axis in turn (the
+    /// cell order puts the longest axis slowest, so each box takes another order).
+    #[test]
+    fn list_holds_exactly_the_pairs_within_the_cutoff_in_any_cell_order() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let skin = 0.3e-3;
+        for long_axis in 0..3 {
+            let mut extent = [8e-3; 3];
+            extent[long_axis] = 40e-3;
+            let n = 1500;
+            let pos: Vec<Vec3> = (0..n)
+                .map(|_| [0, 1, 2].map(|k| rng.gen_range(0.0..extent[k])))
+                .collect();
+            let radius: Vec<f64> = (0..n).map(|_| rng.gen_range(0.4e-3..0.7e-3)).collect();
+            let grid = Grid::new(&pos, 2.0 * 0.7e-3 + skin);
+            assert_eq!(grid.order[0], long_axis, "longest axis slowest");
+            let mut nl = NeighbourList::new(skin);
+            nl.build(&pos, &radius, 0.7e-3, None);
+            let mut want = 0;
+            for i in 0..n {
+                let row: Vec<usize> = nl.row(i).map(|q| nl.j(q)).collect();
+                assert!(row.windows(2).all(|w| w[0] < w[1]), "row {i} ascending");
+                let expect: Vec<usize> = (i + 1..n)
+                    .filter(|&j| {
+                        let d2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
+                        let cut = radius[i] + radius[j] + skin;
+                        d2 < cut * cut
+                    })
+                    .collect();
+                want += expect.len();
+                assert_eq!(row, expect, "row {i}, long axis {long_axis}");
+            }
+            assert!(
+                want > 2 * n,
+                "the test bed must be dense enough ({want} pairs)"
+            );
+            assert_eq!(nl.n_pairs(), want);
         }
     }
 }
