@@ -64,7 +64,8 @@ struct ContactSum {
     t: Vec3,
 }
 
-/// A partly filled [`ContactBatch`] and where each lane's result goes.
+/// A partly filled [`ContactBatch`], where each lane's result goes, and the running sums of the
+/// row particle whose lanes are being flushed.
 struct Lanes {
     batch: ContactBatch,
     /// Pair index (local to the block) of each lane.
@@ -75,6 +76,10 @@ struct Lanes {
     /// Material pair (index into the material table's pairs) of each lane.
     material_pair: [u16; LANES],
     n: usize,
+    /// The row whose force and torque are summed in `sum_f`, `sum_t` (usize::MAX: none).
+    cur: usize,
+    sum_f: Vec3,
+    sum_t: Vec3,
 }
 
 impl Default for Lanes {
@@ -86,13 +91,37 @@ impl Default for Lanes {
             partner: [0; LANES],
             material_pair: [0; LANES],
             n: 0,
+            cur: usize::MAX,
+            sum_f: [0.0; 3],
+            sum_t: [0.0; 3],
+        }
+    }
+}
+
+/// Adds a row particle's running sums to its contact sums (rows come in ascending order and every
+/// partner j > i, so nothing else writes that particle while its sums run). `cur` = usize::MAX:
+/// no row yet.
+#[inline(always)]
+fn add_row_sums(sums: &mut [ContactSum], cur: usize, f: Vec3, t: Vec3) {
+    if cur != usize::MAX {
+        let s = &mut sums[cur];
+        for k in 0..3 {
+            s.f[k] += f[k];
+            s.t[k] += t[k];
         }
     }
 }
 
 impl Lanes {
-    /// Computes the filled lanes and adds their results in list order: history, then the row
-    /// particle's share (F, T_i) and the partner's (−F, T_j). Returns the largest overlap ratio.
+    /// Adds the running sums to their row particle (at the end of a block).
+    #[inline(always)]
+    fn commit(&mut self, sums: &mut [ContactSum]) {
+        add_row_sums(sums, self.cur, self.sum_f, self.sum_t);
+        (self.cur, self.sum_f, self.sum_t) = (usize::MAX, [0.0; 3], [0.0; 3]);
+    }
+
+    /// Computes the filled lanes and stores their results in list order: history, the partner's
+    /// share (F_j = −F, T_j) and the row particle's running sums. Returns the largest overlap ratio.
     #[inline(always)]
     fn flush<const KICK: bool>(
         &mut self,
@@ -131,6 +160,8 @@ impl Lanes {
             }
             hertz_mindlin_batch(b, &p, dt, mode);
         }
+        // the running sums stay in registers while their row lasts
+        let (mut cur, mut sum_f, mut sum_t) = (self.cur, self.sum_f, self.sum_t);
         let b = &self.batch;
         let mut max_ov = 0.0f64;
         for l in 0..self.n {
@@ -140,18 +171,23 @@ impl Lanes {
             if KICK {
                 history[q] = [b.history[0][l], b.history[1][l], b.history[2][l]];
             }
-            let si = &mut sums[i];
-            for k in 0..3 {
-                si.f[k] += b.force[k][l];
-                si.t[k] += b.torque_i[k][l];
+            if i != cur {
+                add_row_sums(sums, cur, sum_f, sum_t);
+                cur = i;
+                sum_f = [0.0; 3];
+                sum_t = [0.0; 3];
             }
             let sj = &mut sums[j];
             for k in 0..3 {
-                sj.f[k] -= b.force[k][l];
+                let f = b.force[k][l];
+                sum_f[k] += f;
+                sum_t[k] += b.torque_i[k][l];
+                sj.f[k] -= f;
                 sj.t[k] += b.torque_j[k][l];
             }
             max_ov = max_ov.max(b.overlap_ratio[l]);
         }
+        (self.cur, self.sum_f, self.sum_t) = (cur, sum_f, sum_t);
         self.n = 0;
         max_ov
     }
@@ -605,7 +641,7 @@ impl DemSystem {
         let nl = &mut self.neighbours;
         let mats = &self.materials;
 
-        // --- pairs: each once, added to i and to j, block by block ---
+        // --- pairs: each once, added to i (running sums) and to j, block by block ---
         let (pos, vel, om, rad, mass, mat) = (
             &p.position,
             &p.velocity,
@@ -695,6 +731,7 @@ impl DemSystem {
                 }
             }
             max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
+            lanes.commit(sums);
             (max_ov, contacts)
         });
 
