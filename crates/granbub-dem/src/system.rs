@@ -21,6 +21,7 @@ use crate::parallel::{chunk_range, map_blocks_alternating, map_chunks, n_chunks,
 use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
+use std::ops::Range;
 use std::sync::Arc;
 
 /// Settings of a DEM system.
@@ -190,6 +191,194 @@ impl Lanes {
         (self.cur, self.sum_f, self.sum_t) = (cur, sum_f, sum_t);
         self.n = 0;
         max_ov
+    }
+}
+
+/// What the per-particle work of a range of particles reports.
+#[derive(Debug, Clone, Copy, Default)]
+struct PassStats {
+    /// Force of the range's particles on each wall.
+    loads: [Vec3; 6],
+    /// Largest wall overlap ratio.
+    max_overlap_ratio: f64,
+    /// Largest squared displacement since the last list build (after the drift of a fused step).
+    max_d2: f64,
+}
+
+impl PassStats {
+    /// Adds another range's report (in a fixed order: the loads are sums).
+    fn merge(&mut self, o: &PassStats) {
+        for w in 0..6 {
+            for d in 0..3 {
+                self.loads[w][d] += o.loads[w][d];
+            }
+        }
+        self.max_overlap_ratio = self.max_overlap_ratio.max(o.max_overlap_ratio);
+        self.max_d2 = self.max_d2.max(o.max_d2);
+    }
+}
+
+/// The per-particle work of a force evaluation: contact sums, walls, body forces, drag, the final
+/// half kick (and with `DRIFT` the next step's half kick and drift). Holds the arrays it writes as
+/// [`SharedMut`] so that blocks of particles can be finished by different threads.
+struct ParticlePass<'a> {
+    sums: SharedMut<ContactSum>,
+    x: SharedMut<Vec3>,
+    v: SharedMut<Vec3>,
+    w: SharedMut<Vec3>,
+    f_out: SharedMut<Vec3>,
+    t_out: SharedMut<Vec3>,
+    wall_history: SharedMut<[Vec3; 3]>,
+    wall_contact: SharedMut<u8>,
+    impulse: SharedMut<Vec3>,
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [u8],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    external_force: &'a [Vec3],
+    drag_coefficient: &'a [f64],
+    fluid_velocity: &'a [Vec3],
+    /// Positions at the last list build (empty before the first build).
+    x_build: &'a [Vec3],
+    /// Wall planes in [`crate::container::WALL_NAMES`] order (an open top at +∞).
+    wall_pos: [f64; 6],
+    wall_material: [u8; 6],
+    v_wall: Vec3,
+    g_eff: Vec3,
+    mats: &'a MaterialTable,
+    dt: f64,
+    mode: NormalForceMode,
+}
+
+impl ParticlePass<'_> {
+    /// Finishes the particles of range `r` (their contact sums complete), clearing their sums.
+    ///
+    /// # Safety
+    /// No other thread may touch the particles of `r` meanwhile.
+    #[inline(always)]
+    unsafe fn run<const KICK: bool, const DRIFT: bool>(&self, r: Range<usize>) -> PassStats {
+        let (dt, half, mode, mats) = (self.dt, 0.5 * self.dt, self.mode, self.mats);
+        let (g_eff, v_wall, wall_pos) = (self.g_eff, self.v_wall, self.wall_pos);
+        let (sums, x, f_out, t_out, v, w, wh, wc, imp) = (
+            self.sums.slice(r.clone()),
+            self.x.slice(r.clone()),
+            self.f_out.slice(r.clone()),
+            self.t_out.slice(r.clone()),
+            self.v.slice(r.clone()),
+            self.w.slice(r.clone()),
+            self.wall_history.slice(r.clone()),
+            self.wall_contact.slice(r.clone()),
+            self.impulse.slice(r.clone()),
+        );
+        let have_xb = !self.x_build.is_empty();
+        let mut loads = [[0.0; 3]; 6];
+        let mut max_ov = 0.0f64;
+        let mut max_d2 = 0.0f64;
+        for (k, i) in r.enumerate() {
+            let ri = self.radius[i];
+            let mi = self.mass[i];
+            // the contact sums of the pair pass, cleared for the next one
+            let ContactSum { mut f, t: mut tq } = std::mem::take(&mut sums[k]);
+            for d in 0..3 {
+                f[d] += self.external_force[i][d] + mi * g_eff[d];
+            }
+            let cd = self.drag_coefficient[i];
+            if cd != 0.0 {
+                // gas drag with the current particle velocity: F_d = C_d (u_f − v)
+                let uf = self.fluid_velocity[i];
+                for d in 0..3 {
+                    let fd = cd * (uf[d] - v[k][d]);
+                    f[d] += fd;
+                    if KICK {
+                        imp[k][d] += fd * dt;
+                    }
+                }
+            }
+            // walls: one slot of history per axis
+            let xi = x[k];
+            for axis in 0..3 {
+                let lo_gap = xi[axis] - wall_pos[2 * axis];
+                let hi_gap = wall_pos[2 * axis + 1] - xi[axis];
+                let (wall, gap, sign) = if lo_gap <= hi_gap {
+                    (2 * axis, lo_gap, 1.0)
+                } else {
+                    (2 * axis + 1, hi_gap, -1.0)
+                };
+                let bit = 1u8 << axis;
+                if gap >= ri {
+                    if wc[k] & bit != 0 {
+                        wh[k][axis] = [0.0; 3];
+                        wc[k] &= !bit;
+                    }
+                    continue;
+                }
+                let delta = ri - gap;
+                let mut en = [0.0; 3];
+                en[axis] = sign;
+                let g = ContactGeometry {
+                    en,
+                    delta,
+                    r_star: ri,
+                    m_star: mi,
+                };
+                let cri = ri - 0.5 * delta;
+                let vi = v[k];
+                let v_rel = [vi[0] - v_wall[0], vi[1] - v_wall[1], vi[2] - v_wall[2]];
+                let w_rel = [cri * w[k][0], cri * w[k][1], cri * w[k][2]];
+                let pp = mats.pair(self.material[i], self.wall_material[wall]);
+                let mut h = wh[k][axis];
+                let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
+                if KICK {
+                    wh[k][axis] = h;
+                    wc[k] |= bit;
+                }
+                for d in 0..3 {
+                    f[d] += cf.force[d];
+                    tq[d] -= cri * cf.n_cross_ft[d];
+                    loads[wall][d] -= cf.force[d];
+                }
+                let ov = delta / ri;
+                if ov > max_ov {
+                    max_ov = ov;
+                }
+            }
+            if !DRIFT {
+                // (a fused step's forces are used up by the two kicks below and overwritten by
+                // the next step before anything reads them; the run's last step stores them)
+                f_out[k] = f;
+                t_out[k] = tq;
+            }
+            if KICK {
+                let a = half * self.inv_mass[i];
+                let b = half * self.inv_inertia[i];
+                for d in 0..3 {
+                    v[k][d] += a * f[d];
+                    w[k][d] += b * tq[d];
+                }
+                if DRIFT {
+                    // the next step's (1), exactly as in initial_integrate
+                    for d in 0..3 {
+                        v[k][d] += a * f[d];
+                        w[k][d] += b * tq[d];
+                        x[k][d] += dt * v[k][d];
+                    }
+                    if have_xb {
+                        let xb = self.x_build[i];
+                        let dx = [x[k][0] - xb[0], x[k][1] - xb[1], x[k][2] - xb[2]];
+                        let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                        if d2 > max_d2 || d2.is_nan() {
+                            max_d2 = if d2.is_nan() { f64::INFINITY } else { d2 };
+                        }
+                    }
+                }
+            }
+        }
+        PassStats {
+            loads,
+            max_overlap_ratio: max_ov,
+            max_d2,
+        }
     }
 }
 
@@ -633,6 +822,12 @@ impl DemSystem {
     /// with `KICK` also the final half kick.
     /// With `DRIFT` also the next step's half kick and drift (see [`DemSystem::run`]); returns the
     /// largest squared displacement since the last list build after that drift (0 without).
+    ///
+    /// The per-particle work of a block runs as soon as its contact sums are complete, while its
+    /// particles are still in cache: the sums of block b hold the pairs of blocks b − 1 and b, so
+    /// after the odd round's block o the blocks o and o + 1 are complete (and block 0 after block 1).
+    /// No block running at the same time reads them (block o + 2 reads o + 2 and o + 3), and every
+    /// particle goes through the same operations as in a separate pass: the result does not change.
     fn compute_forces<const KICK: bool, const DRIFT: bool>(&mut self, t: f64) -> f64 {
         let dt = self.dt;
         let mode = self.config.normal_mode;
@@ -641,106 +836,8 @@ impl DemSystem {
         let nl = &mut self.neighbours;
         let mats = &self.materials;
 
-        // --- pairs: each once, added to i (running sums) and to j, block by block ---
-        let (pos, vel, om, rad, mass, mat) = (
-            &p.position,
-            &p.velocity,
-            &p.omega,
-            &p.radius,
-            &p.mass,
-            &p.material,
-        );
-        let row_start = &nl.row_start;
-        let block = nl.block;
-        let n_blocks = n.div_ceil(block);
-        let partners = SharedMut::new(&mut nl.partner);
-        let histories = SharedMut::new(&mut nl.history);
-        let contact_sums = SharedMut::new(&mut self.contact_sum);
-        let pair_stats: Vec<(f64, usize)> = map_blocks_alternating(n_blocks, |blk| {
-            let b0 = blk * block;
-            let r = b0..(b0 + block).min(n);
-            let pr = row_start[r.start] as usize..row_start[r.end] as usize;
-            let base = pr.start;
-            // SAFETY: the pair ranges of disjoint row blocks are disjoint; the sums of block b are
-            // those of blocks b and b + 1 (NeighbourList::block), and blocks running at once are
-            // two apart (map_blocks_alternating). Indexing into `sums` stays bounds-checked.
-            let (partner, history, sums) = unsafe {
-                (
-                    partners.slice(pr.clone()),
-                    histories.slice(pr),
-                    contact_sums.slice(b0..(b0 + 2 * block).min(n)),
-                )
-            };
-            let mut max_ov = 0.0f64;
-            let mut contacts = 0usize;
-            let mut lanes = Lanes::default();
-            for i in r {
-                let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
-                for q in row_start[i] as usize - base..row_start[i + 1] as usize - base {
-                    let pj = partner[q];
-                    let j = (pj & !TOUCHING) as usize;
-                    debug_assert!(j < n);
-                    // SAFETY: list entries are particle indices < n (built by NeighbourList::build
-                    // for the current particle count, or checked on restore).
-                    let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
-                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    let rsum = ri + rj;
-                    if r2 >= rsum * rsum {
-                        // separated: history dropped (once)
-                        if pj & TOUCHING != 0 {
-                            partner[q] = pj & !TOUCHING;
-                            history[q] = [0.0; 3];
-                        }
-                        continue;
-                    }
-                    if pj & TOUCHING == 0 {
-                        partner[q] = pj | TOUCHING;
-                    }
-                    contacts += 1;
-                    // SAFETY: as above, j < n.
-                    let (mj, vj, wj, mtj) = unsafe {
-                        (
-                            *mass.get_unchecked(j),
-                            *vel.get_unchecked(j),
-                            *om.get_unchecked(j),
-                            *mat.get_unchecked(j),
-                        )
-                    };
-                    let b = &mut lanes.batch;
-                    let l = lanes.n;
-                    for k in 0..3 {
-                        b.d[k][l] = d[k];
-                        b.v_rel[k][l] = vi[k] - vj[k];
-                        b.w_i[k][l] = wi[k];
-                        b.w_j[k][l] = wj[k];
-                        b.history[k][l] = history[q][k];
-                    }
-                    b.r_i[l] = ri;
-                    b.r_j[l] = rj;
-                    b.m_i[l] = mi;
-                    b.m_j[l] = mj;
-                    lanes.material_pair[l] = mats.pair_index(mti, mtj);
-                    lanes.pair[l] = q;
-                    lanes.row[l] = i - b0;
-                    lanes.partner[l] = j - b0;
-                    lanes.n += 1;
-                    if lanes.n == LANES {
-                        max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
-                    }
-                }
-            }
-            max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
-            lanes.commit(sums);
-            (max_ov, contacts)
-        });
-
-        // --- per particle: gather, walls, body forces, final kick ---
-        let half = 0.5 * dt;
         let cont = &self.container;
-        let g_eff = cont.effective_gravity(self.config.gravity, t);
         let wall_off = cont.wall_offset(t);
-        let v_wall = cont.wall_velocity(t);
         let mut wall_pos = [
             cont.lo[0],
             cont.hi[0],
@@ -752,171 +849,163 @@ impl DemSystem {
         if !cont.lid {
             wall_pos[3] = f64::INFINITY;
         }
-        let wall_mat = cont.wall_material;
-        let contact_sums = SharedMut::new(&mut self.contact_sum);
-        let force = SharedMut::new(&mut p.force);
-        let torque = SharedMut::new(&mut p.torque);
-        let vel = SharedMut::new(&mut p.velocity);
-        let om = SharedMut::new(&mut p.omega);
-        let whist = SharedMut::new(&mut self.wall_history);
-        let wcontact = SharedMut::new(&mut self.wall_contact);
-        let impulse = SharedMut::new(&mut p.drag_impulse);
-        let x_build = &nl.x_build;
-        let have_xb = x_build.len() == n;
-        let xs = SharedMut::new(&mut p.position);
-        let (rad, mass, mat, inv_m, inv_i, ext) = (
-            &p.radius,
-            &p.mass,
-            &p.material,
-            &p.inv_mass,
-            &p.inv_inertia,
-            &p.external_force,
-        );
-        let (drag_c, fluid_v) = (&p.drag_coefficient, &p.fluid_velocity);
-        let chunk_stats: Vec<([Vec3; 6], f64, f64)> = map_chunks(n, |c| {
-            let r = chunk_range(c, n);
-            // SAFETY: disjoint particle ranges per chunk.
-            let (sums, x, f_out, t_out, v, w, wh, wc, imp) = unsafe {
-                (
-                    contact_sums.slice(r.clone()),
-                    xs.slice(r.clone()),
-                    force.slice(r.clone()),
-                    torque.slice(r.clone()),
-                    vel.slice(r.clone()),
-                    om.slice(r.clone()),
-                    whist.slice(r.clone()),
-                    wcontact.slice(r.clone()),
-                    impulse.slice(r.clone()),
-                )
-            };
-            let mut loads = [[0.0; 3]; 6];
+        let pass = ParticlePass {
+            sums: SharedMut::new(&mut self.contact_sum),
+            x: SharedMut::new(&mut p.position),
+            v: SharedMut::new(&mut p.velocity),
+            w: SharedMut::new(&mut p.omega),
+            f_out: SharedMut::new(&mut p.force),
+            t_out: SharedMut::new(&mut p.torque),
+            wall_history: SharedMut::new(&mut self.wall_history),
+            wall_contact: SharedMut::new(&mut self.wall_contact),
+            impulse: SharedMut::new(&mut p.drag_impulse),
+            radius: &p.radius,
+            mass: &p.mass,
+            material: &p.material,
+            inv_mass: &p.inv_mass,
+            inv_inertia: &p.inv_inertia,
+            external_force: &p.external_force,
+            drag_coefficient: &p.drag_coefficient,
+            fluid_velocity: &p.fluid_velocity,
+            x_build: if nl.x_build.len() == n {
+                &nl.x_build
+            } else {
+                &[]
+            },
+            wall_pos,
+            wall_material: cont.wall_material,
+            v_wall: cont.wall_velocity(t),
+            g_eff: cont.effective_gravity(self.config.gravity, t),
+            mats,
+            dt,
+            mode,
+        };
+
+        // --- pairs: each once, added to i (running sums) and to j, block by block; then the
+        // per-particle work of the blocks whose sums are complete ---
+        let (rad, mass, mat) = (&p.radius, &p.mass, &p.material);
+        let row_start = &nl.row_start;
+        let block = nl.block;
+        let n_blocks = n.div_ceil(block);
+        let partners = SharedMut::new(&mut nl.partner);
+        let histories = SharedMut::new(&mut nl.history);
+        let block_range = |b: usize| (b * block).min(n)..((b + 1) * block).min(n);
+        let block_stats: Vec<(f64, usize, PassStats)> = map_blocks_alternating(n_blocks, |blk| {
+            let b0 = blk * block;
+            let r = b0..(b0 + block).min(n);
+            let span = b0..(b0 + 2 * block).min(n);
+            let pr = row_start[r.start] as usize..row_start[r.end] as usize;
+            let base = pr.start;
             let mut max_ov = 0.0f64;
-            let mut max_d2 = 0.0f64;
-            for (k, i) in r.enumerate() {
-                let ri = rad[i];
-                let mi = mass[i];
-                // the contact sums of the pair pass, cleared for the next one
-                let ContactSum { mut f, t: mut tq } = std::mem::take(&mut sums[k]);
-                for d in 0..3 {
-                    f[d] += ext[i][d] + mi * g_eff[d];
-                }
-                let cd = drag_c[i];
-                if cd != 0.0 {
-                    // gas drag with the current particle velocity: F_d = C_d (u_f − v)
-                    let uf = fluid_v[i];
-                    for d in 0..3 {
-                        let fd = cd * (uf[d] - v[k][d]);
-                        f[d] += fd;
-                        if KICK {
-                            imp[k][d] += fd * dt;
-                        }
-                    }
-                }
-                // walls: one slot of history per axis
-                let xi = x[k];
-                for axis in 0..3 {
-                    let lo_gap = xi[axis] - wall_pos[2 * axis];
-                    let hi_gap = wall_pos[2 * axis + 1] - xi[axis];
-                    let (wall, gap, sign) = if lo_gap <= hi_gap {
-                        (2 * axis, lo_gap, 1.0)
-                    } else {
-                        (2 * axis + 1, hi_gap, -1.0)
-                    };
-                    let bit = 1u8 << axis;
-                    if gap >= ri {
-                        if wc[k] & bit != 0 {
-                            wh[k][axis] = [0.0; 3];
-                            wc[k] &= !bit;
-                        }
-                        continue;
-                    }
-                    let delta = ri - gap;
-                    let mut en = [0.0; 3];
-                    en[axis] = sign;
-                    let g = ContactGeometry {
-                        en,
-                        delta,
-                        r_star: ri,
-                        m_star: mi,
-                    };
-                    let cri = ri - 0.5 * delta;
-                    let vi = v[k];
-                    let v_rel = [vi[0] - v_wall[0], vi[1] - v_wall[1], vi[2] - v_wall[2]];
-                    let w_rel = [cri * w[k][0], cri * w[k][1], cri * w[k][2]];
-                    let pp = mats.pair(mat[i], wall_mat[wall]);
-                    let mut h = wh[k][axis];
-                    let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
-                    if KICK {
-                        wh[k][axis] = h;
-                        wc[k] |= bit;
-                    }
-                    for d in 0..3 {
-                        f[d] += cf.force[d];
-                        tq[d] -= cri * cf.n_cross_ft[d];
-                        loads[wall][d] -= cf.force[d];
-                    }
-                    let ov = delta / ri;
-                    if ov > max_ov {
-                        max_ov = ov;
-                    }
-                }
-                if !DRIFT {
-                    // (a fused step's forces are used up by the two kicks below and overwritten by
-                    // the next step before anything reads them; the run's last step stores them)
-                    f_out[k] = f;
-                    t_out[k] = tq;
-                }
-                if KICK {
-                    let a = half * inv_m[i];
-                    let b = half * inv_i[i];
-                    for d in 0..3 {
-                        v[k][d] += a * f[d];
-                        w[k][d] += b * tq[d];
-                    }
-                    if DRIFT {
-                        // the next step's (1), exactly as in initial_integrate
-                        for d in 0..3 {
-                            v[k][d] += a * f[d];
-                            w[k][d] += b * tq[d];
-                            x[k][d] += dt * v[k][d];
-                        }
-                        if have_xb {
-                            let xb = x_build[i];
-                            let dx = [x[k][0] - xb[0], x[k][1] - xb[1], x[k][2] - xb[2]];
-                            let d2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-                            if d2 > max_d2 || d2.is_nan() {
-                                max_d2 = if d2.is_nan() { f64::INFINITY } else { d2 };
+            let mut contacts = 0usize;
+            {
+                // SAFETY: the pair ranges of disjoint row blocks are disjoint; the pairs of block b
+                // touch the particles of blocks b and b + 1 (NeighbourList::block), and blocks
+                // running at once are two apart (map_blocks_alternating), as are the blocks whose
+                // per-particle work runs below. Indexing stays bounds-checked.
+                let (partner, history, sums, pos, vel, om) = unsafe {
+                    (
+                        partners.slice(pr.clone()),
+                        histories.slice(pr),
+                        pass.sums.slice(span.clone()),
+                        &*pass.x.slice(span.clone()),
+                        &*pass.v.slice(span.clone()),
+                        &*pass.w.slice(span.clone()),
+                    )
+                };
+                let (rad, mass, mat) = (&rad[span.clone()], &mass[span.clone()], &mat[span]);
+                let mut lanes = Lanes::default();
+                for i in r.start - b0..r.end - b0 {
+                    let (xi, vi, wi, ri, mi, mti) =
+                        (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
+                    let rows =
+                        row_start[b0 + i] as usize - base..row_start[b0 + i + 1] as usize - base;
+                    for q in rows {
+                        let pj = partner[q];
+                        let j = (pj & !TOUCHING) as usize - b0;
+                        debug_assert!(j < pos.len());
+                        // SAFETY: list entries of block b's rows are particle indices in blocks b
+                        // and b + 1 (built by NeighbourList::build, or checked on restore).
+                        let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
+                        let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+                        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                        let rsum = ri + rj;
+                        if r2 >= rsum * rsum {
+                            // separated: history dropped (once)
+                            if pj & TOUCHING != 0 {
+                                partner[q] = pj & !TOUCHING;
+                                history[q] = [0.0; 3];
                             }
+                            continue;
+                        }
+                        if pj & TOUCHING == 0 {
+                            partner[q] = pj | TOUCHING;
+                        }
+                        contacts += 1;
+                        // SAFETY: as above, j < pos.len().
+                        let (mj, vj, wj, mtj) = unsafe {
+                            (
+                                *mass.get_unchecked(j),
+                                *vel.get_unchecked(j),
+                                *om.get_unchecked(j),
+                                *mat.get_unchecked(j),
+                            )
+                        };
+                        let b = &mut lanes.batch;
+                        let l = lanes.n;
+                        for k in 0..3 {
+                            b.d[k][l] = d[k];
+                            b.v_rel[k][l] = vi[k] - vj[k];
+                            b.w_i[k][l] = wi[k];
+                            b.w_j[k][l] = wj[k];
+                            b.history[k][l] = history[q][k];
+                        }
+                        b.r_i[l] = ri;
+                        b.r_j[l] = rj;
+                        b.m_i[l] = mi;
+                        b.m_j[l] = mj;
+                        lanes.material_pair[l] = mats.pair_index(mti, mtj);
+                        lanes.pair[l] = q;
+                        lanes.row[l] = i;
+                        lanes.partner[l] = j;
+                        lanes.n += 1;
+                        if lanes.n == LANES {
+                            max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
                         }
                     }
                 }
+                max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
+                lanes.commit(sums);
             }
-            (loads, max_ov, max_d2)
+            // the blocks whose contact sums are now complete
+            let done = if n_blocks == 1 {
+                0..1
+            } else if blk % 2 == 1 {
+                (if blk == 1 { 0 } else { blk })..(blk + 2).min(n_blocks)
+            } else {
+                0..0
+            };
+            let mut stats = PassStats::default();
+            for b in done {
+                // SAFETY: see above; no block running now touches blocks blk and blk + 1 (or 0).
+                stats.merge(&unsafe { pass.run::<KICK, DRIFT>(block_range(b)) });
+            }
+            (max_ov, contacts, stats)
         });
 
-        let mut loads = [[0.0; 3]; 6];
-        let mut max_ov = 0.0f64;
-        let mut max_d2 = 0.0f64;
-        for (l, m, d2) in &chunk_stats {
-            max_d2 = max_d2.max(*d2);
-            for w in 0..6 {
-                for d in 0..3 {
-                    loads[w][d] += l[w][d];
-                }
-            }
-            max_ov = max_ov.max(*m);
-        }
+        let mut stats = PassStats::default();
         let mut contacts = 0;
-        for &(m, c) in &pair_stats {
-            max_ov = max_ov.max(m);
+        for (m, c, s) in &block_stats {
+            stats.merge(s);
+            stats.max_overlap_ratio = stats.max_overlap_ratio.max(*m);
             contacts += c;
         }
-        self.wall_load = loads;
+        self.wall_load = stats.loads;
         self.stats = StepStats {
-            max_overlap_ratio: max_ov,
+            max_overlap_ratio: stats.max_overlap_ratio,
             contacts,
         };
-        max_d2
+        stats.max_d2
     }
 
     /// The complete dynamic state as a checkpoint section (`dem`): particles (all arrays), contact

@@ -42,3 +42,50 @@ fn fused_run_equals_single_steps() {
     );
     assert_eq!(a.state_hash(), b.state_hash());
 }
+
+/// The per-particle work (body forces, kicks, drift) runs inside the pair pass, block by block as
+/// each block's contact sums complete: every particle must get it exactly once whatever the number
+/// of blocks (1 to 5, odd and even). Free fall on a sparse lattice (no contacts, no walls): after
+/// k steps every particle has fallen g t²/2 and moves at g t, the same bits for all.
+#[test]
+fn every_block_is_integrated_once_for_any_block_count() {
+    use granbub_dem::particles::Particles;
+    let (dt, k, g) = (1e-5, 40u64, 9.81);
+    for n in [1, 512, 513, 1100, 1600, 2100] {
+        let mut p = Particles::new();
+        let side = (n as f64).cbrt().ceil() as usize;
+        for i in 0..n {
+            let c = [i % side, (i / side) % side, i / (side * side)];
+            p.push(
+                c.map(|c| 0.1 + 4e-3 * c as f64),
+                common::R,
+                common::RHO,
+                0,
+                0,
+            );
+        }
+        let mut sys = common::system(p, 0.5, 0.3, dt, [0.0; 3], [1.0; 3]);
+        sys.config.gravity = [0.0, -g, 0.0];
+        sys.run(k).unwrap();
+        let blocks = n.div_ceil(sys.neighbours.block);
+        let t = k as f64 * dt;
+        let v0 = sys.particles.velocity[0];
+        assert!(
+            (v0[1] + g * t).abs() < 1e-9 * g * t,
+            "n = {n} ({blocks} blocks): v_y {} != -g t = {}",
+            v0[1],
+            -g * t
+        );
+        for i in 0..n {
+            assert_eq!(sys.particles.velocity[i], v0, "n = {n}, particle {i}");
+            // (the particles are re-sorted by cell: the id is the index they were pushed at)
+            let id = sys.particles.id[i] as usize;
+            let fall = 0.1 + 4e-3 * ((id / side) % side) as f64 - sys.particles.position[i][1];
+            assert!(
+                (fall - 0.5 * g * t * t).abs() < 1e-6 * 0.5 * g * t * t,
+                "n = {n} ({blocks} blocks), particle {i}: fell {fall} m, g t²/2 = {}",
+                0.5 * g * t * t
+            );
+        }
+    }
+}
