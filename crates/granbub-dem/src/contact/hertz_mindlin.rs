@@ -164,6 +164,10 @@ impl LaneParams for ParamLanes {
 /// sub-models; a unit test checks it against the scalar composition.
 /// The same IEEE operations on the same values whichever [`LaneParams`] supplies the constants, so
 /// the two forms give identical bits.
+///
+/// On a CPU with AVX-512 the batch runs as one 8-lane vector ([`batch_avx512`], chosen at run
+/// time), else as two 4-lane AVX2 vectors: the same correctly rounded operations lane by lane (no
+/// fused multiply-add either way), so the results are the same bits on both.
 #[inline(never)]
 pub fn hertz_mindlin_batch<P: LaneParams>(
     b: &mut ContactBatch,
@@ -171,6 +175,28 @@ pub fn hertz_mindlin_batch<P: LaneParams>(
     dt: f64,
     mode: NormalForceMode,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F (checked just above).
+        unsafe { batch_avx512(b, p, dt, mode) };
+        return;
+    }
+    batch_lanes(b, p, dt, mode)
+}
+
+/// [`batch_lanes`] compiled for AVX-512F.
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn batch_avx512<P: LaneParams>(b: &mut ContactBatch, p: &P, dt: f64, mode: NormalForceMode) {
+    batch_lanes(b, p, dt, mode)
+}
+
+/// The kernel of [`hertz_mindlin_batch`], inlined into each instruction-set version.
+#[inline(always)]
+fn batch_lanes<P: LaneParams>(b: &mut ContactBatch, p: &P, dt: f64, mode: NormalForceMode) {
     let clip = mode == NormalForceMode::ClipAttractive;
     for l in 0..LANES {
         let (dx, dy, dz) = (b.d[0][l], b.d[1][l], b.d[2][l]);
@@ -327,7 +353,27 @@ mod tests {
                     want.push((cf.force, ti, tj, hs));
                 }
                 let mut uniform = b;
+                let mut portable = b;
                 hertz_mindlin_batch(&mut b, &lanes, 1.5e-5, mode);
+                // the dispatched version (AVX-512 where the CPU has it) = the AVX2 one, bit for bit
+                batch_lanes(&mut portable, &lanes, 1.5e-5, mode);
+                for k in 0..3 {
+                    for l in 0..LANES {
+                        for (a, u) in [
+                            (b.force[k][l], portable.force[k][l]),
+                            (b.history[k][l], portable.history[k][l]),
+                            (b.torque_i[k][l], portable.torque_i[k][l]),
+                            (b.torque_j[k][l], portable.torque_j[k][l]),
+                            (b.overlap_ratio[l], portable.overlap_ratio[l]),
+                        ] {
+                            assert_eq!(
+                                a.to_bits(),
+                                u.to_bits(),
+                                "AVX-512 vs AVX2: lane {l}, component {k}"
+                            );
+                        }
+                    }
+                }
                 // one PairParams for all lanes gives the same bits as the lanes filled with it
                 hertz_mindlin_batch(&mut uniform, &p, 1.5e-5, mode);
                 for k in 0..3 {
