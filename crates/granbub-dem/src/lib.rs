@@ -16,7 +16,8 @@
 //! - [`container`]: the box of walls and its vibration (lab frame or box frame);
 //! - [`neighbour`]: cell lists, Verlet lists with skin, history carry-over and re-sorting;
 //! - [`timestep`]: Rayleigh and Hertz time scales and the time-step guard;
-//! - [`system`]: the time loop (velocity Verlet, `nve/sphere`);
+//! - [`system`]: the time loop (velocity Verlet, `nve/sphere`); [`simd`]: the run-time choice of
+//!   AVX-512 or AVX2 versions of its hot loops (same bits);
 //! - [`bed`]: building and settling a bed; [`benchmark`]: the throughput benchmark bed;
 //! - [`io`]: VTK output and LAMMPS/LIGGGHTS data import; [`checkpoint`]: checkpoints and restart.
 //!
@@ -34,6 +35,7 @@ pub mod material;
 pub mod neighbour;
 pub mod parallel;
 pub mod particles;
+pub mod simd;
 pub mod system;
 pub mod timestep;
 pub mod vec3;

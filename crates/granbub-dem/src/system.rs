@@ -218,6 +218,24 @@ impl PassStats {
     }
 }
 
+/// The half list as the pair pass uses it: rows, partners and history by block.
+struct PairLists<'a> {
+    row_start: &'a [u32],
+    partner: SharedMut<u32>,
+    history: SharedMut<Vec3>,
+    /// Rows per block ([`NeighbourList::block`]), particles, blocks.
+    block: usize,
+    n: usize,
+    n_blocks: usize,
+}
+
+impl PairLists<'_> {
+    /// The particles (rows) of block `b`.
+    fn block_range(&self, b: usize) -> Range<usize> {
+        (b * self.block).min(self.n)..((b + 1) * self.block).min(self.n)
+    }
+}
+
 /// The per-particle work of a force evaluation: contact sums, walls, body forces, drag, the final
 /// half kick (and with `DRIFT` the next step's half kick and drift). Holds the arrays it writes as
 /// [`SharedMut`] so that blocks of particles can be finished by different threads.
@@ -379,6 +397,141 @@ impl ParticlePass<'_> {
             max_overlap_ratio: max_ov,
             max_d2,
         }
+    }
+
+    /// The pairs of block `blk`, each once, added to both particles (the row particle's share
+    /// summed in registers), then the per-particle work of the blocks whose contact sums are now
+    /// complete; returns the largest overlap ratio, the contacts, and the per-particle report.
+    ///
+    /// # Safety
+    /// Called from [`map_blocks_alternating`] over the blocks of `lists` (blocks running at once two
+    /// apart), with `self` and `lists` over the same particles and nothing else touching them.
+    #[inline(always)]
+    unsafe fn pair_block<const KICK: bool, const DRIFT: bool>(
+        &self,
+        lists: &PairLists,
+        blk: usize,
+    ) -> (f64, usize, PassStats) {
+        let (block, n, n_blocks) = (lists.block, lists.n, lists.n_blocks);
+        let b0 = blk * block;
+        let r = b0..(b0 + block).min(n);
+        let span = b0..(b0 + 2 * block).min(n);
+        let pr = lists.row_start[r.start] as usize..lists.row_start[r.end] as usize;
+        let base = pr.start;
+        let mut max_ov = 0.0f64;
+        let mut contacts = 0usize;
+        {
+            // SAFETY: the pair ranges of disjoint row blocks are disjoint; the pairs of block b
+            // touch the particles of blocks b and b + 1 (NeighbourList::block), and blocks
+            // running at once are two apart (map_blocks_alternating), as are the blocks whose
+            // per-particle work runs below. Indexing stays bounds-checked.
+            let (partner, history, sums, pos, vel, om) = unsafe {
+                (
+                    lists.partner.slice(pr.clone()),
+                    lists.history.slice(pr),
+                    self.sums.slice(span.clone()),
+                    &*self.x.slice(span.clone()),
+                    &*self.v.slice(span.clone()),
+                    &*self.w.slice(span.clone()),
+                )
+            };
+            let (rad, mass, mat) = (
+                &self.radius[span.clone()],
+                &self.mass[span.clone()],
+                &self.material[span],
+            );
+            let mut lanes = Lanes::default();
+            for i in r.start - b0..r.end - b0 {
+                let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
+                let rows = lists.row_start[b0 + i] as usize - base
+                    ..lists.row_start[b0 + i + 1] as usize - base;
+                for q in rows {
+                    let pj = partner[q];
+                    let j = (pj & !TOUCHING) as usize - b0;
+                    debug_assert!(j < pos.len());
+                    // SAFETY: list entries of block b's rows are particle indices in blocks b
+                    // and b + 1 (built by NeighbourList::build, or checked on restore).
+                    let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
+                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    let rsum = ri + rj;
+                    if r2 >= rsum * rsum {
+                        // separated: history dropped (once)
+                        if pj & TOUCHING != 0 {
+                            partner[q] = pj & !TOUCHING;
+                            history[q] = [0.0; 3];
+                        }
+                        continue;
+                    }
+                    if pj & TOUCHING == 0 {
+                        partner[q] = pj | TOUCHING;
+                    }
+                    contacts += 1;
+                    // SAFETY: as above, j < pos.len().
+                    let (mj, vj, wj, mtj) = unsafe {
+                        (
+                            *mass.get_unchecked(j),
+                            *vel.get_unchecked(j),
+                            *om.get_unchecked(j),
+                            *mat.get_unchecked(j),
+                        )
+                    };
+                    let b = &mut lanes.batch;
+                    let l = lanes.n;
+                    for k in 0..3 {
+                        b.d[k][l] = d[k];
+                        b.v_rel[k][l] = vi[k] - vj[k];
+                        b.w_i[k][l] = wi[k];
+                        b.w_j[k][l] = wj[k];
+                        b.history[k][l] = history[q][k];
+                    }
+                    b.r_i[l] = ri;
+                    b.r_j[l] = rj;
+                    b.m_i[l] = mi;
+                    b.m_j[l] = mj;
+                    lanes.material_pair[l] = self.mats.pair_index(mti, mtj);
+                    lanes.pair[l] = q;
+                    lanes.row[l] = i;
+                    lanes.partner[l] = j;
+                    lanes.n += 1;
+                    if lanes.n == LANES {
+                        max_ov = max_ov
+                            .max(lanes.flush::<KICK>(history, sums, self.mats, self.dt, self.mode));
+                    }
+                }
+            }
+            max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, self.mats, self.dt, self.mode));
+            lanes.commit(sums);
+        }
+        // the blocks whose contact sums are now complete
+        let done = if n_blocks == 1 {
+            0..1
+        } else if blk % 2 == 1 {
+            (if blk == 1 { 0 } else { blk })..(blk + 2).min(n_blocks)
+        } else {
+            0..0
+        };
+        let mut stats = PassStats::default();
+        for b in done {
+            // SAFETY: see above; no block running now touches blocks blk and blk + 1 (or 0).
+            stats.merge(&unsafe { self.run::<KICK, DRIFT>(lists.block_range(b)) });
+        }
+        (max_ov, contacts, stats)
+    }
+
+    /// [`ParticlePass::pair_block`] compiled for AVX-512F (twice the vector registers, so the
+    /// gather loop spills less; the same operations, so the same bits).
+    ///
+    /// # Safety
+    /// As [`ParticlePass::pair_block`], and the CPU must support AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn pair_block_avx512<const KICK: bool, const DRIFT: bool>(
+        &self,
+        lists: &PairLists,
+        blk: usize,
+    ) -> (f64, usize, PassStats) {
+        self.pair_block::<KICK, DRIFT>(lists, blk)
     }
 }
 
@@ -883,114 +1036,26 @@ impl DemSystem {
 
         // --- pairs: each once, added to i (running sums) and to j, block by block; then the
         // per-particle work of the blocks whose sums are complete ---
-        let (rad, mass, mat) = (&p.radius, &p.mass, &p.material);
-        let row_start = &nl.row_start;
         let block = nl.block;
         let n_blocks = n.div_ceil(block);
-        let partners = SharedMut::new(&mut nl.partner);
-        let histories = SharedMut::new(&mut nl.history);
-        let block_range = |b: usize| (b * block).min(n)..((b + 1) * block).min(n);
+        let lists = PairLists {
+            row_start: &nl.row_start,
+            partner: SharedMut::new(&mut nl.partner),
+            history: SharedMut::new(&mut nl.history),
+            block,
+            n,
+            n_blocks,
+        };
+        let avx512 = crate::simd::avx512();
         let block_stats: Vec<(f64, usize, PassStats)> = map_blocks_alternating(n_blocks, |blk| {
-            let b0 = blk * block;
-            let r = b0..(b0 + block).min(n);
-            let span = b0..(b0 + 2 * block).min(n);
-            let pr = row_start[r.start] as usize..row_start[r.end] as usize;
-            let base = pr.start;
-            let mut max_ov = 0.0f64;
-            let mut contacts = 0usize;
-            {
-                // SAFETY: the pair ranges of disjoint row blocks are disjoint; the pairs of block b
-                // touch the particles of blocks b and b + 1 (NeighbourList::block), and blocks
-                // running at once are two apart (map_blocks_alternating), as are the blocks whose
-                // per-particle work runs below. Indexing stays bounds-checked.
-                let (partner, history, sums, pos, vel, om) = unsafe {
-                    (
-                        partners.slice(pr.clone()),
-                        histories.slice(pr),
-                        pass.sums.slice(span.clone()),
-                        &*pass.x.slice(span.clone()),
-                        &*pass.v.slice(span.clone()),
-                        &*pass.w.slice(span.clone()),
-                    )
-                };
-                let (rad, mass, mat) = (&rad[span.clone()], &mass[span.clone()], &mat[span]);
-                let mut lanes = Lanes::default();
-                for i in r.start - b0..r.end - b0 {
-                    let (xi, vi, wi, ri, mi, mti) =
-                        (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
-                    let rows =
-                        row_start[b0 + i] as usize - base..row_start[b0 + i + 1] as usize - base;
-                    for q in rows {
-                        let pj = partner[q];
-                        let j = (pj & !TOUCHING) as usize - b0;
-                        debug_assert!(j < pos.len());
-                        // SAFETY: list entries of block b's rows are particle indices in blocks b
-                        // and b + 1 (built by NeighbourList::build, or checked on restore).
-                        let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
-                        let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-                        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                        let rsum = ri + rj;
-                        if r2 >= rsum * rsum {
-                            // separated: history dropped (once)
-                            if pj & TOUCHING != 0 {
-                                partner[q] = pj & !TOUCHING;
-                                history[q] = [0.0; 3];
-                            }
-                            continue;
-                        }
-                        if pj & TOUCHING == 0 {
-                            partner[q] = pj | TOUCHING;
-                        }
-                        contacts += 1;
-                        // SAFETY: as above, j < pos.len().
-                        let (mj, vj, wj, mtj) = unsafe {
-                            (
-                                *mass.get_unchecked(j),
-                                *vel.get_unchecked(j),
-                                *om.get_unchecked(j),
-                                *mat.get_unchecked(j),
-                            )
-                        };
-                        let b = &mut lanes.batch;
-                        let l = lanes.n;
-                        for k in 0..3 {
-                            b.d[k][l] = d[k];
-                            b.v_rel[k][l] = vi[k] - vj[k];
-                            b.w_i[k][l] = wi[k];
-                            b.w_j[k][l] = wj[k];
-                            b.history[k][l] = history[q][k];
-                        }
-                        b.r_i[l] = ri;
-                        b.r_j[l] = rj;
-                        b.m_i[l] = mi;
-                        b.m_j[l] = mj;
-                        lanes.material_pair[l] = mats.pair_index(mti, mtj);
-                        lanes.pair[l] = q;
-                        lanes.row[l] = i;
-                        lanes.partner[l] = j;
-                        lanes.n += 1;
-                        if lanes.n == LANES {
-                            max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
-                        }
-                    }
+            // SAFETY: the blocks of `lists`, two apart at a time; AVX-512F checked just above.
+            unsafe {
+                #[cfg(target_arch = "x86_64")]
+                if avx512 {
+                    return pass.pair_block_avx512::<KICK, DRIFT>(&lists, blk);
                 }
-                max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, mats, dt, mode));
-                lanes.commit(sums);
+                pass.pair_block::<KICK, DRIFT>(&lists, blk)
             }
-            // the blocks whose contact sums are now complete
-            let done = if n_blocks == 1 {
-                0..1
-            } else if blk % 2 == 1 {
-                (if blk == 1 { 0 } else { blk })..(blk + 2).min(n_blocks)
-            } else {
-                0..0
-            };
-            let mut stats = PassStats::default();
-            for b in done {
-                // SAFETY: see above; no block running now touches blocks blk and blk + 1 (or 0).
-                stats.merge(&unsafe { pass.run::<KICK, DRIFT>(block_range(b)) });
-            }
-            (max_ov, contacts, stats)
         });
 
         let mut stats = PassStats::default();

@@ -89,3 +89,19 @@ fn every_block_is_integrated_once_for_any_block_count() {
         }
     }
 }
+
+/// The AVX-512 versions of the pair pass and contact kernel (run where the CPU has AVX-512F)
+/// give the same bits as the AVX2 baseline: 600 steps of the vibrated bed, forced to the baseline
+/// and not. (On a CPU without AVX-512 both runs take the baseline.)
+#[test]
+fn avx512_and_baseline_kernels_give_the_same_bits() {
+    let run = |baseline: bool| {
+        granbub_dem::simd::force_baseline(baseline);
+        let mut sys = common::vibrated_bed(1500, 5, 2);
+        sys.run(600).unwrap();
+        granbub_dem::simd::force_baseline(false);
+        sys.state_hash()
+    };
+    eprintln!("AVX-512 on this CPU: {}", granbub_dem::simd::avx512());
+    assert_eq!(run(false), run(true), "AVX-512 vs baseline");
+}

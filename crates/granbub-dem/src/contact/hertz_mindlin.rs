@@ -165,8 +165,8 @@ impl LaneParams for ParamLanes {
 /// The same IEEE operations on the same values whichever [`LaneParams`] supplies the constants, so
 /// the two forms give identical bits.
 ///
-/// On a CPU with AVX-512 the batch runs as one 8-lane vector ([`batch_avx512`], chosen at run
-/// time), else as two 4-lane AVX2 vectors: the same correctly rounded operations lane by lane (no
+/// On a CPU with AVX-512 the batch runs as one 8-lane vector (chosen at run time,
+/// [`crate::simd`]), else as two 4-lane AVX2 vectors: the same correctly rounded operations lane by lane (no
 /// fused multiply-add either way), so the results are the same bits on both.
 #[inline(never)]
 pub fn hertz_mindlin_batch<P: LaneParams>(
@@ -176,7 +176,7 @@ pub fn hertz_mindlin_batch<P: LaneParams>(
     mode: NormalForceMode,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx512f") {
+    if crate::simd::avx512() {
         // SAFETY: the CPU has AVX-512F (checked just above).
         unsafe { batch_avx512(b, p, dt, mode) };
         return;
