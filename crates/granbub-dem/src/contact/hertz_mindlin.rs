@@ -285,6 +285,23 @@ mod tests {
     use crate::material::{Material, PairParams};
     use rand::{Rng, SeedableRng};
 
+    /// The outputs of two batches are the same bits in every lane.
+    fn assert_same_bits(a: &ContactBatch, b: &ContactBatch, what: &str) {
+        for k in 0..3 {
+            for l in 0..LANES {
+                for (x, y) in [
+                    (a.force[k][l], b.force[k][l]),
+                    (a.history[k][l], b.history[k][l]),
+                    (a.torque_i[k][l], b.torque_i[k][l]),
+                    (a.torque_j[k][l], b.torque_j[k][l]),
+                    (a.overlap_ratio[l], b.overlap_ratio[l]),
+                ] {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{what}: lane {l}, component {k}");
+                }
+            }
+        }
+    }
+
     /// The batched kernel computes the same contact as the scalar composition (to round-off), in
     /// sticking and sliding, approaching and separating contacts, with and without clipping.
     #[test]
@@ -357,37 +374,10 @@ mod tests {
                 hertz_mindlin_batch(&mut b, &lanes, 1.5e-5, mode);
                 // the dispatched version (AVX-512 where the CPU has it) = the AVX2 one, bit for bit
                 batch_lanes(&mut portable, &lanes, 1.5e-5, mode);
-                for k in 0..3 {
-                    for l in 0..LANES {
-                        for (a, u) in [
-                            (b.force[k][l], portable.force[k][l]),
-                            (b.history[k][l], portable.history[k][l]),
-                            (b.torque_i[k][l], portable.torque_i[k][l]),
-                            (b.torque_j[k][l], portable.torque_j[k][l]),
-                            (b.overlap_ratio[l], portable.overlap_ratio[l]),
-                        ] {
-                            assert_eq!(
-                                a.to_bits(),
-                                u.to_bits(),
-                                "AVX-512 vs AVX2: lane {l}, component {k}"
-                            );
-                        }
-                    }
-                }
+                assert_same_bits(&b, &portable, "AVX-512 vs AVX2");
                 // one PairParams for all lanes gives the same bits as the lanes filled with it
                 hertz_mindlin_batch(&mut uniform, &p, 1.5e-5, mode);
-                for k in 0..3 {
-                    for l in 0..LANES {
-                        for (a, u) in [
-                            (b.force[k][l], uniform.force[k][l]),
-                            (b.history[k][l], uniform.history[k][l]),
-                            (b.torque_i[k][l], uniform.torque_i[k][l]),
-                            (b.torque_j[k][l], uniform.torque_j[k][l]),
-                        ] {
-                            assert_eq!(a.to_bits(), u.to_bits(), "lane {l}, component {k}");
-                        }
-                    }
-                }
+                assert_same_bits(&b, &uniform, "lanes vs one PairParams");
                 for (l, (f, ti, tj, h)) in want.iter().enumerate() {
                     let close = |a: f64, b: f64, s: f64| (a - b).abs() <= 1e-11 * s;
                     let fs = crate::vec3::norm(*f).max(1e-12);
