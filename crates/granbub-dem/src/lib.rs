@@ -12,7 +12,7 @@
 //! - [`particles`]: the structure-of-arrays particle store;
 //! - [`distribution`]: size distributions by mass fraction;
 //! - [`contact`]: the contact law composed of sub-models ([`contact::normal`], [`contact::damping`],
-//!   [`contact::tangential`]) in [`contact::hertz_mindlin`];
+//!   [`contact::tangential`]) in [`contact::hertz_mindlin()`];
 //! - [`container`]: the box of walls and its vibration (lab frame or box frame);
 //! - [`neighbour`]: cell lists, Verlet lists with skin, history carry-over and re-sorting;
 //! - [`timestep`]: Rayleigh and Hertz time scales and the time-step guard;

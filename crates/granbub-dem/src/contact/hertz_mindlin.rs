@@ -1,6 +1,6 @@
-//! Hertz-Mindlin with tangential history: the composition of [`normal::hertz`](super::normal::hertz),
-//! [`damping::viscoelastic`](super::damping::viscoelastic) and
-//! [`tangential::history`](super::tangential::history) (LIGGGHTS `gran model hertz tangential history`).
+//! Hertz-Mindlin with tangential history: the composition of [`normal::hertz`],
+//! [`damping::viscoelastic`] and
+//! [`tangential::history`] (LIGGGHTS `gran model hertz tangential history`).
 
 use super::{damping, normal, tangential};
 use crate::material::PairParams;
