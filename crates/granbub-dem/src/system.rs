@@ -413,8 +413,8 @@ impl ParticlePass<'_> {
         blk: usize,
     ) -> (f64, usize, PassStats) {
         let (block, n, n_blocks) = (lists.block, lists.n, lists.n_blocks);
-        let b0 = blk * block;
-        let r = b0..(b0 + block).min(n);
+        let r = lists.block_range(blk);
+        let b0 = r.start;
         let span = b0..(b0 + 2 * block).min(n);
         let pr = lists.row_start[r.start] as usize..lists.row_start[r.end] as usize;
         let base = pr.start;
@@ -1046,6 +1046,7 @@ impl DemSystem {
             n,
             n_blocks,
         };
+        #[cfg(target_arch = "x86_64")]
         let avx512 = crate::simd::avx512();
         let block_stats: Vec<(f64, usize, PassStats)> = map_blocks_alternating(n_blocks, |blk| {
             // SAFETY: the blocks of `lists`, two apart at a time; AVX-512F checked just above.
