@@ -79,36 +79,108 @@ where
     }
 }
 
-/// Maps blocks `0..n_blocks` through `f` in two rounds, even blocks (in parallel), then odd ones,
-/// and returns the results in block order. Blocks of one round may then write to their own and
-/// the next block's items: no two blocks running at once write the same items, and each item
-/// receives the writes of its block's predecessor and its own in an order fixed by the blocks
-/// alone (not by the thread count).
-pub fn map_blocks_alternating<T, F>(n_blocks: usize, f: F) -> Vec<T>
+/// The block that task `k` of [`map_blocks_dataflow`] runs: 0, then pairs (even 2m, odd
+/// 2m − 1) for m = 1, 2, ... An even block past the end is skipped (`None`).
+#[inline]
+fn dataflow_block(k: usize, n_blocks: usize) -> Option<usize> {
+    let b = if k == 0 {
+        0
+    } else if k % 2 == 1 {
+        k + 1
+    } else {
+        k - 1
+    };
+    (b < n_blocks).then_some(b)
+}
+
+/// Maps blocks `0..n_blocks` through `f`, in parallel, for blocks that write to their own and the
+/// next block's items, and returns the results in block order.
+///
+/// Even blocks need nothing; odd block o starts once even blocks o − 1 and o + 1 are done (no
+/// barrier between the even and the odd ones). So two blocks running at once are never adjacent
+/// and write disjoint items, and every item receives the writes of its even block before those of
+/// its odd one: an order fixed by the blocks alone, not by the thread count or by timing. Tasks
+/// are taken in the order 0, 2, 1, 4, 3, 6, 5, ...; a task waits only for tasks taken before it,
+/// which are running or done, so the workers cannot deadlock. A panic in `f` stops the other
+/// workers and is passed on.
+pub fn map_blocks_dataflow<T, F>(n_blocks: usize, f: F) -> Vec<T>
 where
     T: Send,
     F: Fn(usize) -> T + Sync + Send,
 {
-    use rayon::prelude::*;
-    let round = |first: usize| -> Vec<T> {
-        let count = n_blocks.saturating_sub(first).div_ceil(2);
-        if count <= 1 {
-            (0..count).map(|k| f(first + 2 * k)).collect()
-        } else {
-            (0..count)
-                .into_par_iter()
-                .map(|k| f(first + 2 * k))
-                .collect()
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let workers = rayon::current_num_threads().min(n_blocks.div_ceil(2));
+    if workers <= 1 {
+        let mut out: Vec<Option<T>> = (0..n_blocks).map(|_| None).collect();
+        for k in 0..n_blocks + 1 {
+            if let Some(b) = dataflow_block(k, n_blocks) {
+                out[b] = Some(f(b));
+            }
+        }
+        return out
+            .into_iter()
+            .map(|t| t.expect("every block ran"))
+            .collect();
+    }
+    let next = AtomicUsize::new(0);
+    let done: Vec<AtomicBool> = (0..n_blocks).map(|_| AtomicBool::new(false)).collect();
+    let failed = AtomicBool::new(false);
+    let slots: Vec<Mutex<Option<T>>> = (0..n_blocks).map(|_| Mutex::new(None)).collect();
+    // marks the run failed if `f` panics, so that no worker waits for a block that never ends
+    struct PanicFlag<'a>(&'a AtomicBool);
+    impl Drop for PanicFlag<'_> {
+        fn drop(&mut self) {
+            if std::thread::panicking() {
+                self.0.store(true, Ordering::Release);
+            }
+        }
+    }
+    let work = || {
+        let _flag = PanicFlag(&failed);
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k > n_blocks {
+                return;
+            }
+            let Some(b) = dataflow_block(k, n_blocks) else {
+                continue;
+            };
+            if b % 2 == 1 {
+                for dep in [b - 1, b + 1] {
+                    let mut spins = 0u32;
+                    while dep < n_blocks && !done[dep].load(Ordering::Acquire) {
+                        if failed.load(Ordering::Acquire) {
+                            return;
+                        }
+                        spins += 1;
+                        if spins < 1 << 12 {
+                            std::hint::spin_loop();
+                        } else {
+                            std::thread::yield_now();
+                        }
+                    }
+                }
+            }
+            let r = f(b);
+            *slots[b].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            done[b].store(true, Ordering::Release);
         }
     };
-    let even = round(0);
-    let odd = round(1);
-    let mut out = Vec::with_capacity(n_blocks);
-    let (mut e, mut o) = (even.into_iter(), odd.into_iter());
-    for b in 0..n_blocks {
-        out.extend(if b % 2 == 0 { e.next() } else { o.next() });
-    }
-    out
+    rayon::in_place_scope(|s| {
+        for _ in 1..workers {
+            s.spawn(|_| work());
+        }
+        work();
+    });
+    slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every block ran")
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -117,25 +189,85 @@ mod tests {
     use std::sync::Mutex;
 
     #[test]
-    fn alternating_blocks_run_even_then_odd_and_return_in_block_order() {
-        for n_blocks in [0, 1, 2, 5, 8] {
-            let order = Mutex::new(Vec::new());
+    fn task_order_covers_every_block_once_with_dependencies_first() {
+        for n_blocks in 1..12 {
+            let order: Vec<usize> = (0..n_blocks + 1)
+                .filter_map(|k| dataflow_block(k, n_blocks))
+                .collect();
+            let mut sorted = order.clone();
+            sorted.sort();
+            assert_eq!(sorted, (0..n_blocks).collect::<Vec<_>>(), "{order:?}");
+            let pos = |b: usize| order.iter().position(|&x| x == b).unwrap();
+            for o in (1..n_blocks).step_by(2) {
+                assert!(pos(o - 1) < pos(o), "{order:?}");
+                if o + 1 < n_blocks {
+                    assert!(pos(o + 1) < pos(o), "{order:?}");
+                }
+            }
+        }
+    }
+
+    /// Odd blocks start only after both even neighbours have ended, adjacent blocks never overlap
+    /// in time, and results come back in block order, for 1-4 threads.
+    #[test]
+    fn dataflow_blocks_respect_their_dependencies_and_return_in_block_order() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        for threads in 1..=4 {
             let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(3)
+                .num_threads(threads)
                 .build()
                 .unwrap();
-            let out = pool.install(|| {
-                map_blocks_alternating(n_blocks, |b| {
-                    order.lock().unwrap().push(b);
-                    10 * b
-                })
-            });
-            assert_eq!(out, (0..n_blocks).map(|b| 10 * b).collect::<Vec<_>>());
-            let order = order.into_inner().unwrap();
-            let evens = n_blocks.div_ceil(2);
-            assert_eq!(order.len(), n_blocks);
-            assert!(order[..evens].iter().all(|b| b % 2 == 0), "{order:?}");
-            assert!(order[evens..].iter().all(|b| b % 2 == 1), "{order:?}");
+            for n_blocks in [0, 1, 2, 3, 5, 8, 13] {
+                let clock = AtomicUsize::new(0);
+                let times = Mutex::new(vec![(0usize, 0usize); n_blocks]);
+                let out = pool.install(|| {
+                    map_blocks_dataflow(n_blocks, |b| {
+                        let start = clock.fetch_add(1, Ordering::SeqCst);
+                        // even blocks take longer, so that the odd ones would start early
+                        if b % 2 == 0 {
+                            std::thread::sleep(std::time::Duration::from_millis(2));
+                        }
+                        let end = clock.fetch_add(1, Ordering::SeqCst);
+                        times.lock().unwrap()[b] = (start, end);
+                        10 * b
+                    })
+                });
+                assert_eq!(out, (0..n_blocks).map(|b| 10 * b).collect::<Vec<_>>());
+                let t = times.into_inner().unwrap();
+                for b in 1..n_blocks {
+                    let (a, c) = (t[b - 1], t[b]);
+                    assert!(
+                        a.1 < c.0 || c.1 < a.0,
+                        "blocks {} and {b} overlap: {t:?}",
+                        b - 1
+                    );
+                }
+                for o in (1..n_blocks).step_by(2) {
+                    assert!(t[o - 1].1 < t[o].0, "{t:?}");
+                    if o + 1 < n_blocks {
+                        assert!(t[o + 1].1 < t[o].0, "{t:?}");
+                    }
+                }
+            }
         }
+    }
+
+    #[test]
+    fn a_panicking_block_is_passed_on_without_hanging() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| {
+                map_blocks_dataflow(9, |b| {
+                    if b == 2 {
+                        panic!("block 2 fails");
+                    }
+                    b
+                })
+            })
+        }));
+        assert!(r.is_err());
     }
 }

@@ -6,7 +6,7 @@
 //! One step, like LAMMPS: (1) v += dt/2 F/m, ω += dt/2 T/I, x += dt v; (2) rebuild the neighbour list
 //! if a particle moved more than skin/2; (3) forces at t + dt: every pair once, added to both
 //! particles in blocks of rows of a fixed order (deterministic for any thread count, see
-//! [`crate::parallel::map_blocks_alternating`]), then walls and body forces per particle;
+//! [`crate::parallel::map_blocks_dataflow`]), then walls and body forces per particle;
 //! (4) v += dt/2 F/m, ω += dt/2 T/I.
 
 use crate::checkpoint::{CheckpointError, Decoder, Encoder};
@@ -17,7 +17,7 @@ use crate::error::DemError;
 use crate::material::MaterialTable;
 use crate::neighbour::NeighbourList;
 use crate::neighbour::TOUCHING;
-use crate::parallel::{chunk_range, map_blocks_alternating, map_chunks, n_chunks, SharedMut};
+use crate::parallel::{chunk_range, map_blocks_dataflow, map_chunks, n_chunks, SharedMut};
 use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
@@ -56,6 +56,9 @@ impl Default for DemConfig {
         }
     }
 }
+
+/// Candidates of one row tested at a time by the gather loop.
+const GATHER: usize = 32;
 
 /// Contact force and torque summed on one particle by the pair pass (zero outside
 /// [`DemSystem::compute_forces`]: the per-particle pass reads and clears it).
@@ -404,7 +407,7 @@ impl ParticlePass<'_> {
     /// complete; returns the largest overlap ratio, the contacts, and the per-particle report.
     ///
     /// # Safety
-    /// Called from [`map_blocks_alternating`] over the blocks of `lists` (blocks running at once two
+    /// Called from [`map_blocks_dataflow`] over the blocks of `lists` (blocks running at once two
     /// apart), with `self` and `lists` over the same particles and nothing else touching them.
     #[inline(always)]
     unsafe fn pair_block<const KICK: bool, const DRIFT: bool>(
@@ -423,7 +426,7 @@ impl ParticlePass<'_> {
         {
             // SAFETY: the pair ranges of disjoint row blocks are disjoint; the pairs of block b
             // touch the particles of blocks b and b + 1 (NeighbourList::block), and blocks
-            // running at once are two apart (map_blocks_alternating), as are the blocks whose
+            // running at once are two apart (map_blocks_dataflow), as are the blocks whose
             // per-particle work runs below. Indexing stays bounds-checked.
             let (partner, history, sums, pos, vel, om) = unsafe {
                 (
@@ -445,59 +448,77 @@ impl ParticlePass<'_> {
                 let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
                 let rows = lists.row_start[b0 + i] as usize - base
                     ..lists.row_start[b0 + i + 1] as usize - base;
-                for q in rows {
-                    let pj = partner[q];
-                    let j = (pj & !TOUCHING) as usize - b0;
-                    debug_assert!(j < pos.len());
-                    // SAFETY: list entries of block b's rows are particle indices in blocks b
-                    // and b + 1 (built by NeighbourList::build, or checked on restore).
-                    let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
-                    let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    let rsum = ri + rj;
-                    if r2 >= rsum * rsum {
-                        // separated: history dropped (once)
-                        if pj & TOUCHING != 0 {
-                            partner[q] = pj & !TOUCHING;
-                            history[q] = [0.0; 3];
+                let mut q0 = rows.start;
+                while q0 < rows.end {
+                    let q1 = (q0 + GATHER).min(rows.end);
+                    // (a) which candidates touch, without a branch on the answer (about half
+                    // touch, so the branch would mispredict): their pair index and d = x_i − x_j
+                    // go to a short buffer whose fill count only grows by 0 or 1
+                    let mut touch_q = [0u32; GATHER];
+                    let mut touch_d = [[0.0f64; 3]; GATHER];
+                    let mut nt = 0usize;
+                    for q in q0..q1 {
+                        let pj = partner[q];
+                        let j = (pj & !TOUCHING) as usize - b0;
+                        debug_assert!(j < pos.len());
+                        // SAFETY: list entries of block b's rows are particle indices in blocks b
+                        // and b + 1 (built by NeighbourList::build, or checked on restore).
+                        let (xj, rj) = unsafe { (*pos.get_unchecked(j), *rad.get_unchecked(j)) };
+                        let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+                        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                        let rsum = ri + rj;
+                        let touching = !(r2 >= rsum * rsum);
+                        if touching != (pj & TOUCHING != 0) {
+                            // a contact begins or ends (rare): on separation history is dropped
+                            partner[q] = pj ^ TOUCHING;
+                            if !touching {
+                                history[q] = [0.0; 3];
+                            }
                         }
-                        continue;
+                        touch_q[nt] = q as u32;
+                        touch_d[nt] = d;
+                        nt += touching as usize;
                     }
-                    if pj & TOUCHING == 0 {
-                        partner[q] = pj | TOUCHING;
+                    contacts += nt;
+                    // (b) the touching ones into the lanes, in list order
+                    for (&q, &d) in touch_q[..nt].iter().zip(&touch_d[..nt]) {
+                        let q = q as usize;
+                        let j = (partner[q] & !TOUCHING) as usize - b0;
+                        // SAFETY: as above, j < pos.len().
+                        let (rj, mj, vj, wj, mtj) = unsafe {
+                            (
+                                *rad.get_unchecked(j),
+                                *mass.get_unchecked(j),
+                                *vel.get_unchecked(j),
+                                *om.get_unchecked(j),
+                                *mat.get_unchecked(j),
+                            )
+                        };
+                        let b = &mut lanes.batch;
+                        let l = lanes.n;
+                        for k in 0..3 {
+                            b.d[k][l] = d[k];
+                            b.v_rel[k][l] = vi[k] - vj[k];
+                            b.w_i[k][l] = wi[k];
+                            b.w_j[k][l] = wj[k];
+                            b.history[k][l] = history[q][k];
+                        }
+                        b.r_i[l] = ri;
+                        b.r_j[l] = rj;
+                        b.m_i[l] = mi;
+                        b.m_j[l] = mj;
+                        lanes.material_pair[l] = self.mats.pair_index(mti, mtj);
+                        lanes.pair[l] = q;
+                        lanes.row[l] = i;
+                        lanes.partner[l] = j;
+                        lanes.n += 1;
+                        if lanes.n == LANES {
+                            max_ov = max_ov.max(
+                                lanes.flush::<KICK>(history, sums, self.mats, self.dt, self.mode),
+                            );
+                        }
                     }
-                    contacts += 1;
-                    // SAFETY: as above, j < pos.len().
-                    let (mj, vj, wj, mtj) = unsafe {
-                        (
-                            *mass.get_unchecked(j),
-                            *vel.get_unchecked(j),
-                            *om.get_unchecked(j),
-                            *mat.get_unchecked(j),
-                        )
-                    };
-                    let b = &mut lanes.batch;
-                    let l = lanes.n;
-                    for k in 0..3 {
-                        b.d[k][l] = d[k];
-                        b.v_rel[k][l] = vi[k] - vj[k];
-                        b.w_i[k][l] = wi[k];
-                        b.w_j[k][l] = wj[k];
-                        b.history[k][l] = history[q][k];
-                    }
-                    b.r_i[l] = ri;
-                    b.r_j[l] = rj;
-                    b.m_i[l] = mi;
-                    b.m_j[l] = mj;
-                    lanes.material_pair[l] = self.mats.pair_index(mti, mtj);
-                    lanes.pair[l] = q;
-                    lanes.row[l] = i;
-                    lanes.partner[l] = j;
-                    lanes.n += 1;
-                    if lanes.n == LANES {
-                        max_ov = max_ov
-                            .max(lanes.flush::<KICK>(history, sums, self.mats, self.dt, self.mode));
-                    }
+                    q0 = q1;
                 }
             }
             max_ov = max_ov.max(lanes.flush::<KICK>(history, sums, self.mats, self.dt, self.mode));
@@ -1048,7 +1069,7 @@ impl DemSystem {
         };
         #[cfg(target_arch = "x86_64")]
         let avx512 = crate::simd::avx512();
-        let block_stats: Vec<(f64, usize, PassStats)> = map_blocks_alternating(n_blocks, |blk| {
+        let one = |blk: usize| {
             // SAFETY: the blocks of `lists`, two apart at a time; AVX-512F checked just above.
             unsafe {
                 #[cfg(target_arch = "x86_64")]
@@ -1057,7 +1078,8 @@ impl DemSystem {
                 }
                 pass.pair_block::<KICK, DRIFT>(&lists, blk)
             }
-        });
+        };
+        let block_stats: Vec<(f64, usize, PassStats)> = map_blocks_dataflow(n_blocks, one);
 
         let mut stats = PassStats::default();
         let mut contacts = 0;
