@@ -467,7 +467,9 @@ impl ParticlePass<'_> {
                         let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
                         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                         let rsum = ri + rj;
-                        let touching = !(r2 >= rsum * rsum);
+                        // (a NaN distance counts as touching, so that it reaches the forces)
+                        let separated = r2 >= rsum * rsum;
+                        let touching = !separated;
                         if touching != (pj & TOUCHING != 0) {
                             // a contact begins or ends (rare): on separation history is dropped
                             partner[q] = pj ^ TOUCHING;
