@@ -4,8 +4,10 @@
 //!
 //! The list holds each pair once (i < j) as CSR rows, partners ascending. The force pass adds each
 //! contact to both particles at once, in blocks of rows that are [`NeighbourList::block`] long:
-//! the partners of a block's rows lie in that block or the next, so even blocks can run in
-//! parallel, then odd ones, and every particle's sum has a fixed order (deterministic).
+//! the partners of a block's rows lie in that block or the next, so blocks that are not adjacent
+//! can run in parallel, and with each odd block after its two even neighbours
+//! ([`crate::parallel::map_blocks_dataflow`]) every particle's sum has a fixed order
+//! (deterministic).
 
 use crate::parallel::{chunk_range, map_chunks, CHUNK};
 use crate::vec3::Vec3;

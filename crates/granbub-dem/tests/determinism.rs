@@ -6,8 +6,8 @@ mod common;
 fn run(threads: usize) -> (u64, u64) {
     let mut sys = common::vibrated_bed(1500, 42, threads);
     sys.run(2000).unwrap();
-    // the pair pass runs in blocks, even ones at once, then odd ones: have both rounds parallel
-    // or at least several blocks (1500 particles, blocks of >= 512 rows)
+    // the pair pass runs in blocks, non-adjacent ones at once, each odd one after its even
+    // neighbours: have several blocks (1500 particles, blocks of >= 512 rows)
     let blocks = sys.particles.len().div_ceil(sys.neighbours.block);
     assert!(
         blocks >= 3,
