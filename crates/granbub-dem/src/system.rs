@@ -1001,8 +1001,8 @@ impl DemSystem {
     ///
     /// The per-particle work of a block runs as soon as its contact sums are complete, while its
     /// particles are still in cache: the sums of block b hold the pairs of blocks b − 1 and b, so
-    /// after the odd round's block o the blocks o and o + 1 are complete (and block 0 after block 1).
-    /// No block running at the same time reads them (block o + 2 reads o + 2 and o + 3), and every
+    /// after odd block o the blocks o and o + 1 are complete (and block 0 after block 1).
+    /// No block running at the same time reads them (blocks o ± 2 read o ± 2 and o ± 2 + 1), and every
     /// particle goes through the same operations as in a separate pass: the result does not change.
     fn compute_forces<const KICK: bool, const DRIFT: bool>(&mut self, t: f64) -> f64 {
         let dt = self.dt;
