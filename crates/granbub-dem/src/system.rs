@@ -444,6 +444,8 @@ impl ParticlePass<'_> {
                 &self.material[span],
             );
             let mut lanes = Lanes::default();
+            // the touching candidates of a row (filled and read per row: set up once per block)
+            let mut touch_q = [0u32; GATHER];
             for i in r.start - b0..r.end - b0 {
                 let (xi, vi, wi, ri, mi, mti) = (pos[i], vel[i], om[i], rad[i], mass[i], mat[i]);
                 let rows = lists.row_start[b0 + i] as usize - base
@@ -452,10 +454,8 @@ impl ParticlePass<'_> {
                 while q0 < rows.end {
                     let q1 = (q0 + GATHER).min(rows.end);
                     // (a) which candidates touch, without a branch on the answer (about half
-                    // touch, so the branch would mispredict): their pair index and d = x_i − x_j
-                    // go to a short buffer whose fill count only grows by 0 or 1
-                    let mut touch_q = [0u32; GATHER];
-                    let mut touch_d = [[0.0f64; 3]; GATHER];
+                    // touch, so the branch would mispredict): their pair indices go to a short
+                    // buffer whose fill count grows by 0 or 1
                     let mut nt = 0usize;
                     for q in q0..q1 {
                         let pj = partner[q];
@@ -478,17 +478,17 @@ impl ParticlePass<'_> {
                             }
                         }
                         touch_q[nt] = q as u32;
-                        touch_d[nt] = d;
                         nt += touching as usize;
                     }
                     contacts += nt;
                     // (b) the touching ones into the lanes, in list order
-                    for (&q, &d) in touch_q[..nt].iter().zip(&touch_d[..nt]) {
+                    for &q in &touch_q[..nt] {
                         let q = q as usize;
                         let j = (partner[q] & !TOUCHING) as usize - b0;
                         // SAFETY: as above, j < pos.len().
-                        let (rj, mj, vj, wj, mtj) = unsafe {
+                        let (xj, rj, mj, vj, wj, mtj) = unsafe {
                             (
+                                *pos.get_unchecked(j),
                                 *rad.get_unchecked(j),
                                 *mass.get_unchecked(j),
                                 *vel.get_unchecked(j),
@@ -496,6 +496,9 @@ impl ParticlePass<'_> {
                                 *mat.get_unchecked(j),
                             )
                         };
+                        // (d again: recomputing it from cache costs less than storing it for
+                        // every candidate)
+                        let d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
                         let b = &mut lanes.batch;
                         let l = lanes.n;
                         for k in 0..3 {
