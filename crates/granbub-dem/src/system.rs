@@ -407,8 +407,9 @@ impl ParticlePass<'_> {
     /// complete; returns the largest overlap ratio, the contacts, and the per-particle report.
     ///
     /// # Safety
-    /// Called from [`map_blocks_dataflow`] over the blocks of `lists` (blocks running at once two
-    /// apart), with `self` and `lists` over the same particles and nothing else touching them.
+    /// Called from [`map_blocks_dataflow`] over the blocks of `lists` (blocks running at once never
+    /// adjacent, odd blocks after their even neighbours), with `self` and `lists` over the same
+    /// particles and nothing else touching them.
     #[inline(always)]
     unsafe fn pair_block<const KICK: bool, const DRIFT: bool>(
         &self,
@@ -426,8 +427,9 @@ impl ParticlePass<'_> {
         {
             // SAFETY: the pair ranges of disjoint row blocks are disjoint; the pairs of block b
             // touch the particles of blocks b and b + 1 (NeighbourList::block), and blocks
-            // running at once are two apart (map_blocks_dataflow), as are the blocks whose
-            // per-particle work runs below. Indexing stays bounds-checked.
+            // running at once are never adjacent (map_blocks_dataflow); the per-particle work
+            // below (blocks o and o + 1 after odd block o) touches no block that another block
+            // running now touches. Indexing stays bounds-checked.
             let (partner, history, sums, pos, vel, om) = unsafe {
                 (
                     lists.partner.slice(pr.clone()),
@@ -1075,7 +1077,8 @@ impl DemSystem {
         #[cfg(target_arch = "x86_64")]
         let avx512 = crate::simd::avx512();
         let one = |blk: usize| {
-            // SAFETY: the blocks of `lists`, two apart at a time; AVX-512F checked just above.
+            // SAFETY: the blocks of `lists`, in map_blocks_dataflow's order; AVX-512F checked
+            // just above.
             unsafe {
                 #[cfg(target_arch = "x86_64")]
                 if avx512 {
