@@ -93,6 +93,13 @@ fn dataflow_block(k: usize, n_blocks: usize) -> Option<usize> {
     (b < n_blocks).then_some(b)
 }
 
+/// The task numbers of [`map_blocks_dataflow`] for `n_blocks` blocks (through [`dataflow_block`]:
+/// block 0, then ⌊n/2⌋ pairs, of which an even block past the end is skipped).
+#[inline]
+fn dataflow_tasks(n_blocks: usize) -> std::ops::Range<usize> {
+    0..n_blocks + 1
+}
+
 /// Maps blocks `0..n_blocks` through `f`, in parallel, for blocks that write to their own and the
 /// next block's items, and returns the results in block order.
 ///
@@ -113,7 +120,7 @@ where
     let workers = rayon::current_num_threads().min(n_blocks.div_ceil(2));
     if workers <= 1 {
         let mut out: Vec<Option<T>> = (0..n_blocks).map(|_| None).collect();
-        for k in 0..n_blocks + 1 {
+        for k in dataflow_tasks(n_blocks) {
             if let Some(b) = dataflow_block(k, n_blocks) {
                 out[b] = Some(f(b));
             }
@@ -140,7 +147,7 @@ where
         let _flag = PanicFlag(&failed);
         loop {
             let k = next.fetch_add(1, Ordering::Relaxed);
-            if k > n_blocks {
+            if !dataflow_tasks(n_blocks).contains(&k) {
                 return;
             }
             let Some(b) = dataflow_block(k, n_blocks) else {
@@ -191,7 +198,7 @@ mod tests {
     #[test]
     fn task_order_covers_every_block_once_with_dependencies_first() {
         for n_blocks in 1..12 {
-            let order: Vec<usize> = (0..n_blocks + 1)
+            let order: Vec<usize> = dataflow_tasks(n_blocks)
                 .filter_map(|k| dataflow_block(k, n_blocks))
                 .collect();
             let mut sorted = order.clone();
