@@ -13,9 +13,13 @@
 #                round to round, and the summary gives each code's median and the median of the
 #                per-round ratios: on a shared virtual machine whose speed drifts by 10-30 % within
 #                minutes, codes timed in turns see the same machine
+#        BED_DIR where beds are kept and made (default bench/data)
 #
-# Beds: bench/peers/data/bed_N.data.gz, else ../shared/bench/data/bed_N.data.gz (next to the repo),
-# else $SHARED_BENCH/data/bed_N.data.gz; the LIGGGHTS container mesh box_N.stl is looked up the same way.
+# Beds (TAG = 20k, 100k, ...: the particle count with k = 1000): $BED_DIR/bed_TAG.data, else
+# $BED_DIR/bed_TAG.data.gz, else bench/peers/data/bed_TAG.data.gz (the 20k bed LAMMPS settled, shipped);
+# else the bed is made once with `granbub bench bed --particles N --out $BED_DIR/bed_TAG.data`.
+# The LIGGGHTS container mesh box_TAG.stl: $BED_DIR, then bench/peers/data, else it is written by
+# bench/peers/liggghts/make_box_stl.py from the bed's box (W = xhi - 1 mm, T = yhi - 1 mm, H = zhi - 3 mm).
 # Peers run the vibrated bed (A = 1 mm, f = 10 Hz, dt = 0.1/6500 s); throughput = N * steps / loop time of
 # the timed run ("Loop time of X on P procs for S steps with N atoms", the last one in the log).
 # Exits non-zero when granbub is missing or its bench fails (the peer numbers are still printed).
@@ -32,6 +36,7 @@ GRANBUB="${GRANBUB:-$ROOT/target/release/granbub}"
 GRANBUB_ARGS="${GRANBUB_ARGS:-}"
 KEEP="${KEEP:-0}"
 ROUNDS="${ROUNDS:-1}"
+BED_DIR="${BED_DIR:-$HERE/data}"
 SIZES=("$@")
 [ ${#SIZES[@]} -eq 0 ] && SIZES=(20k 100k)
 
@@ -47,10 +52,47 @@ RESULTS="$TMP/results.tsv"        # code tag N steps wall_s pss status round
 
 find_input() {   # find_input FILE -> path or empty
     local f
-    for f in "$PEERS/data/$1" "$ROOT/../shared/bench/data/$1" "${SHARED_BENCH:-/nonexistent}/data/$1"; do
+    for f in "$BED_DIR/$1" "$PEERS/data/$1"; do
         if [ -f "$f" ]; then echo "$f"; return 0; fi
     done
     return 0
+}
+
+# bed_file TAG -> path of an uncompressed data file of that bed (found, unpacked or made)
+bed_file() {
+    local tag="$1" gz n
+    if [ -f "$BED_DIR/bed_$tag.data" ]; then echo "$BED_DIR/bed_$tag.data"; return 0; fi
+    gz="$(find_input "bed_$tag.data.gz")"
+    if [ -n "$gz" ]; then zcat "$gz" > "$TMP/bed_$tag.data"; echo "$TMP/bed_$tag.data"; return 0; fi
+    case "$tag" in
+        *k) n=$(( ${tag%k} * 1000 )) ;;
+        *) n="$tag" ;;
+    esac
+    if ! [[ "$n" =~ ^[0-9]+$ ]]; then
+        echo "bed size '$tag': expected a particle count such as 20k or 100000" >&2
+        return 2
+    fi
+    if [ ! -x "$GRANBUB" ]; then
+        echo "no bed_$tag.data in $BED_DIR and no granbub to make it: $GRANBUB (cargo build --release)" >&2
+        return 2
+    fi
+    mkdir -p "$BED_DIR"
+    echo "  making bed_$tag.data: $GRANBUB bench bed --particles $n --threads $NP --out $BED_DIR/bed_$tag.data" >&2
+    "$GRANBUB" bench bed --particles "$n" --threads "$NP" --out "$BED_DIR/bed_$tag.data" >&2 || return 2
+    echo "$BED_DIR/bed_$tag.data"
+}
+
+# stl_file TAG BED -> path of the LIGGGHTS container mesh for that bed (found or written)
+stl_file() {
+    local tag="$1" bed="$2" f
+    f="$(find_input "box_$tag.stl")"
+    if [ -n "$f" ]; then echo "$f"; return 0; fi
+    mkdir -p "$BED_DIR"
+    # LAMMPS axes, z up: the bed's box is the container plus 1 mm on the sides and 2 mm below
+    read -r W T H < <(awk '$3 == "xlo" {w = $2 - 0.001} $3 == "ylo" {t = $2 - 0.001} $3 == "zlo" {h = $2 - 0.003}
+        /^Atoms/ {exit} END {printf "%.9g %.9g %.9g\n", w, t, h}' "$bed")
+    python3 "$PEERS/liggghts/make_box_stl.py" "$W" "$T" "$H" "$BED_DIR/box_$tag.stl" >&2 || return 2
+    echo "$BED_DIR/box_$tag.stl"
 }
 
 # "Loop time of X on P procs for S steps with N atoms" (last one) -> "X S N"
@@ -124,15 +166,9 @@ echo "CPU: $(lscpu | sed -n 's/^Model name:[[:space:]]*//p' | head -1), $(nproc)
 echo "steps = $STEPS (peers: + $WARM untimed warm-up steps), ranks/threads = $NP, vibrated bed"
 
 for TAG in "${SIZES[@]}"; do
-    BEDGZ="$(find_input "bed_$TAG.data.gz")"
-    STL="$(find_input "box_$TAG.stl")"
-    if [ -z "$BEDGZ" ] || [ -z "$STL" ]; then
-        echo "bed_$TAG.data.gz or box_$TAG.stl not found (bench/peers/data, ../shared/bench/data, \$SHARED_BENCH/data)" >&2
-        exit 2
-    fi
-    BED="$TMP/bed_$TAG.data"
-    zcat "$BEDGZ" > "$BED"
-    echo "== $TAG: $BEDGZ"
+    BED="$(bed_file "$TAG")" || exit 2
+    STL="$(stl_file "$TAG" "$BED")" || exit 2
+    echo "== $TAG: $BED (mesh $STL)"
 
     for ((ROUND = 1; ROUND <= ROUNDS; ROUND++)); do
         ORDER=(liggghts lammps granbub)

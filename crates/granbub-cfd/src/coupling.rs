@@ -1,4 +1,4 @@
-//! CFD-DEM coupling (cfdemCoupling model A, physics.md §4): one gas step every N DEM steps.
+//! CFD-DEM coupling (cfdemCoupling model A, docs/physics.md §4): one gas step every N DEM steps.
 //!
 //! Per coupling interval [t_n, t_n + Δt], Δt = N dt_DEM:
 //! 1. the DEM runs N steps with the drag coefficient C_d, the interstitial gas velocity u_f and the

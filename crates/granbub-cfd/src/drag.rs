@@ -30,7 +30,7 @@ pub trait DragLaw: Send + Sync {
 }
 
 /// Koch-Hill (Koch & Hill 2001, Annu. Rev. Fluid Mech. 33; Hill, Koch & Ladd 2001, JFM 448) as
-/// coded in cfdemCoupling `KochHillDrag` (physics.md §4): Re_p = d ε w/ν,
+/// coded in cfdemCoupling `KochHillDrag` (docs/physics.md §4): Re_p = d ε w/ν,
 /// F0 = (1 + 3√(φ/2) + 135/64 φ ln φ + 16.14 φ)/(1 + 0.681 φ − 8.48 φ² + 8.16 φ³) for φ < 0.4,
 /// 10 φ/ε³ otherwise; F3 = 0.0673 + 0.212 φ + 0.0232/ε⁵;
 /// β = 18 μ ε² (F0 + F3 Re_p/2)/d²; C_d = V_p β.

@@ -1,7 +1,7 @@
 //! Gas fields on the MAC grid: void fraction ε (cells, this and the previous gas step), the
 //! interstitial velocity u (component d on the faces normal to d), pressure p (cells), and the
-//! exchange coefficient K_sl = Σ_j C_d,j / ΔV (physics.md §4) per cell and per face, with the
-//! particle-velocity source S = Σ_j C_d,j v̄_j / ΔV per face.
+//! exchange coefficient K_sl = Σ_j C_d,j / ΔV (`docs/physics.md` §4) per cell and per face, with
+//! the particle-velocity source S = Σ_j C_d,j v̄_j / ΔV per face.
 
 use crate::grid::Grid;
 

@@ -1,7 +1,7 @@
 //! # granbub-cfd — gas phase and CFD-DEM coupling
 //!
 //! The volume-averaged, incompressible gas equations of the paper (Metzger et al., JFM 2022,
-//! Eqs. 2.3-2.5, cfdemCoupling "model A"; `../shared/design/physics.md` §4) on a uniform MAC
+//! Eqs. 2.3-2.5, cfdemCoupling "model A"; `docs/physics.md` §4) on a uniform MAC
 //! (staggered) grid, coupled to the DEM of `granbub-dem`.
 //!
 //! Modules, named like the physics:

@@ -1,4 +1,4 @@
-//! The gas solver: paper Eqs. 2.3-2.4 (cfdemCoupling model A, physics.md §4),
+//! The gas solver: paper Eqs. 2.3-2.4 (cfdemCoupling model A, docs/physics.md §4),
 //!
 //!   ∂ε/∂t + ∇·(εu) = 0,
 //!   ∂(εu)/∂t + ∇·(εuu) = −ε∇p/ρ_g − R/ρ_g + εν∇²u + εg,

@@ -1,5 +1,5 @@
 //! Void fraction and the particle ↔ cell weights that also distribute the drag to the gas and
-//! interpolate the gas to the particles (physics.md §4).
+//! interpolate the gas to the particles (docs/physics.md §4).
 //!
 //! - "divided" (default, cfdemCoupling `divided`): each sphere is 29 equal-volume pieces, one at
 //!   the centre and two shells of 14 (6 on the ±axes, 8 on the diagonals) at 0.628 R and 0.909 R;

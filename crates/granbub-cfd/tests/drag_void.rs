@@ -25,7 +25,8 @@ fn input(phi: f64, re: f64) -> DragInput {
 
 #[test]
 fn koch_hill_matches_hand_computation() {
-    // (φ, Re_p, F0, F3, C_d) computed by hand from physics.md §4 (μ = 1.8e-5 Pa s, d = 1.16 mm)
+    // (φ, Re_p, F0, F3, C_d) computed by hand from docs/physics.md §4
+    // (μ = 1.8e-5 Pa s, d = 1.16 mm)
     let cases = [
         (0.6, 50.0, 93.75, 2.460125, 4.888346191992186e-06),
         (

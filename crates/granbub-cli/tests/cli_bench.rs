@@ -80,3 +80,101 @@ fn scaling_refuses_bad_options_with_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("gzip -dk"));
 }
+
+/// `granbub bench bed` writes a settled bed as a LAMMPS data file that the data reader reads back
+/// with every value unchanged, and that `bench dem --bed` runs on: the container it implies is the
+/// benchmark container (width W = 60 mm sqrt(N/20 000), 10 mm deep, bottom at 0).
+#[test]
+fn bench_bed_writes_a_data_file_that_reads_back_and_runs() {
+    use granbub_dem::benchmark::{bed_from_data, width_for};
+    use granbub_dem::io::lammps_data::LammpsData;
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bed_tiny.data");
+    let o = granbub(&[
+        "bench",
+        "bed",
+        "--particles",
+        "150",
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let data = LammpsData::read(&out).unwrap();
+    let n = data.len();
+    assert_eq!(n, 150);
+    assert!(data.has_velocities);
+    assert_eq!(data.n_atom_types, 3);
+    assert_eq!(data.id, (1..=n as u32).collect::<Vec<_>>());
+    // size classes: type 1 = d_b, 2 = 0.9 d_b, 3 = 1.1 d_b; all particles 6000 kg/m³
+    for k in 0..n {
+        let want = [1.16e-3, 0.9 * 1.16e-3, 1.1 * 1.16e-3][data.atom_type[k] as usize - 1];
+        assert!((data.diameter[k] / want - 1.0).abs() < 1e-12, "atom {k}");
+        assert!((data.density[k] / 6000.0 - 1.0).abs() < 1e-12, "atom {k}");
+    }
+    // settled: every particle inside the container, slow
+    let w = width_for(150);
+    for (k, x) in data.position.iter().enumerate() {
+        let r = 0.5 * data.diameter[k];
+        assert!(x[0] > -1e-4 && x[0] < w + 1e-4, "atom {k}: {x:?}");
+        assert!(
+            x[1] > r - 1e-4 && x[2] > -1e-4 && x[2] < 0.010 + 1e-4,
+            "atom {k}: {x:?}"
+        );
+    }
+    let v2 = data
+        .velocity
+        .iter()
+        .map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    assert!((v2.sum::<f64>() / n as f64).sqrt() < 0.01, "rms speed");
+    // written text parses back to the same values, bit for bit
+    let mut text = Vec::new();
+    data.write_to(&mut text).unwrap();
+    assert_eq!(
+        LammpsData::parse_str(std::str::from_utf8(&text).unwrap()).unwrap(),
+        data
+    );
+    assert_eq!(
+        text,
+        std::fs::read(&out).unwrap(),
+        "same bytes as the written file"
+    );
+    // the container it implies (data box less the peers' margins) is the benchmark container
+    let sys = bed_from_data(&data, 1, 1).unwrap();
+    for (k, want) in [(0, w), (2, 0.010)] {
+        let ext = sys.container.hi[k] - sys.container.lo[k];
+        assert!((ext - want).abs() < 1e-12, "axis {k}: {ext} vs {want}");
+        assert!(sys.container.lo[k].abs() < 1e-12, "axis {k}");
+    }
+    assert!(sys.container.lo[1].abs() < 1e-12);
+    let o = granbub(&[
+        "bench",
+        "dem",
+        "--bed",
+        out.to_str().unwrap(),
+        "--steps",
+        "5",
+        "--warm",
+        "0",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["particles"].as_u64(), Some(n as u64));
+    // a missing folder is bad input, exit 2, naming the flag
+    let missing = dir.path().join("no/such/bed.data");
+    let o = granbub(&[
+        "bench",
+        "bed",
+        "--particles",
+        "150",
+        "--out",
+        missing.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--out"));
+}

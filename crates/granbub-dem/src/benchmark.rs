@@ -1,4 +1,4 @@
-//! The DEM throughput benchmark bed (`../shared/bench/README.md`): the paper's bulk material and
+//! The DEM throughput benchmark bed (`bench/peers/README.md`): the paper's bulk material and
 //! size distribution in a box 10 mm deep (W = 60 mm for 20 000 particles, 134 mm for 100 000, i.e.
 //! W = 60 mm · sqrt(N/20 000)), open top, settled, then the whole box vibrated at A = 1 mm,
 //! f = 10 Hz as moving walls (like LIGGGHTS's `move/mesh wiggle` and LAMMPS's moving region),
@@ -127,6 +127,51 @@ pub fn bed_from_data(
     }
     let mats = MaterialTable::new(vec![Material::paper_bulk()])?;
     DemSystem::new(p, mats, c, config(threads))
+}
+
+/// The inverse of [`bed_from_data`] (with `tile` = 1): a system's particles and container as a
+/// LAMMPS data file, the box widened by the margins the peer inputs expect (1 mm on the sides,
+/// 2 mm below), atoms sorted by id (granbub's id + 1: LAMMPS ids start at 1), atom types 1, 2, 3
+/// for the size classes d_b, 0.9 d_b and 1.1 d_b of the benchmark bed (the peers give each type
+/// its material constants), velocities and spins included. This is how `granbub bench bed`
+/// writes the beds that `bench/compare.sh` gives to LIGGGHTS, LAMMPS and `granbub bench dem --bed`.
+pub fn bed_to_data(sys: &DemSystem) -> LammpsData {
+    let p = &sys.particles;
+    let c = &sys.container;
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&i| p.id[i]);
+    let d_b = 1.16e-3;
+    let size_type = |d: f64| {
+        if d < 0.95 * d_b {
+            2
+        } else if d > 1.05 * d_b {
+            3
+        } else {
+            1
+        }
+    };
+    let diameter: Vec<f64> = order.iter().map(|&i| 2.0 * p.radius[i]).collect();
+    LammpsData {
+        title: "granbub bench bed: settled benchmark bed (LAMMPS data, z up, SI units)".into(),
+        n_atom_types: 3,
+        box_lo: [c.lo[0] - 0.001, c.lo[1] - 0.002, c.lo[2] - 0.001],
+        box_hi: [c.hi[0] + 0.001, c.hi[1], c.hi[2] + 0.001],
+        id: order.iter().map(|&i| p.id[i] + 1).collect(),
+        atom_type: diameter.iter().map(|&d| size_type(d)).collect(),
+        density: order
+            .iter()
+            .map(|&i| {
+                let r = p.radius[i];
+                p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            })
+            .collect(),
+        diameter,
+        position: order.iter().map(|&i| p.position[i]).collect(),
+        image: vec![[0; 3]; p.len()],
+        velocity: order.iter().map(|&i| p.velocity[i]).collect(),
+        omega: order.iter().map(|&i| p.omega[i]).collect(),
+        has_velocities: true,
+    }
 }
 
 /// Result of a timed run.

@@ -1,7 +1,7 @@
 //! The container: an axis-aligned box of plane walls (bottom, four sides, optional lid) that can
 //! vibrate vertically, y_box(t) = A sin(2π f t) (paper section 2: A = 1 mm, f = 10 Hz).
 //!
-//! Two exact treatments of the vibration of a rigid box (physics.md §3):
+//! Two exact treatments of the vibration of a rigid box (docs/physics.md §3):
 //! - [`VibrationFrame::Lab`]: the walls move; the wall velocity (0, ẏ_box, 0) enters every wall contact;
 //! - [`VibrationFrame::Box`]: walls at rest, the box acceleration moved into gravity:
 //!   g_eff(t) = g + ÿ_box(t) = g − A(2πf)² sin(2πf t), along −y.

@@ -2,7 +2,7 @@
 //!
 //! Soft-sphere DEM as used by the paper's CFD-DEM runs (Metzger et al., JFM 2022, section 2):
 //! Hertz normal contact with viscoelastic damping and Mindlin-type tangential history
-//! (LIGGGHTS `gran model hertz tangential history`, `../shared/design/physics.md` §3),
+//! (LIGGGHTS `gran model hertz tangential history`, `docs/physics.md` §3),
 //! polydisperse spheres with rotation (I = m d²/10), an axis-aligned box of plane walls that can
 //! vibrate vertically, Verlet neighbour lists over cell lists, and rayon parallelism with results
 //! that are bitwise identical for any thread count.

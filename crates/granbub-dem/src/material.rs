@@ -1,4 +1,4 @@
-//! Materials and their pair mixing for the Hertz-Mindlin contact (physics.md §3).
+//! Materials and their pair mixing for the Hertz-Mindlin contact (docs/physics.md §3).
 
 use crate::error::DemError;
 
@@ -78,7 +78,7 @@ impl Material {
     }
 }
 
-/// Pair constants of the contact law between two materials (physics.md §3).
+/// Pair constants of the contact law between two materials (docs/physics.md §3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairParams {
     /// Effective Young's modulus: 1/E* = (1−ν_i²)/E_i + (1−ν_j²)/E_j.

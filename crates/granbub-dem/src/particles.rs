@@ -19,7 +19,7 @@ pub struct Particles {
     /// External force added to every force evaluation (e.g. gas drag), \[N\].
     pub external_force: Vec<Vec3>,
     /// Gas drag coefficient C_d \[kg/s\] set by the coupling: the drag F_d = C_d (u_f − v) is
-    /// evaluated at every DEM step with the current particle velocity (physics.md §4).
+    /// evaluated at every DEM step with the current particle velocity (docs/physics.md §4).
     pub drag_coefficient: Vec<f64>,
     /// Interstitial gas velocity u_f at the particle \[m/s\] (set by the coupling).
     pub fluid_velocity: Vec<Vec3>,

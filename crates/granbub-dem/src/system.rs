@@ -675,7 +675,7 @@ impl DemSystem {
         })
     }
 
-    /// Smallest Rayleigh time over all particles (physics.md §3).
+    /// Smallest Rayleigh time over all particles (docs/physics.md §3).
     pub fn smallest_rayleigh_time(p: &Particles, m: &MaterialTable) -> f64 {
         (0..p.len())
             .map(|i| timestep::rayleigh_time(p.radius[i], &m.materials[p.material[i] as usize]))

@@ -1,4 +1,4 @@
-//! Time scales of the soft-sphere contact and the time-step guard (physics.md §3).
+//! Time scales of the soft-sphere contact and the time-step guard (docs/physics.md §3).
 
 use crate::error::DemError;
 use crate::material::Material;
@@ -71,8 +71,8 @@ mod tests {
 
     #[test]
     fn paper_rayleigh_time() {
-        // physics.md: T_R ≈ 1.13e-4 s for d_b = 1.16 mm; the benchmark's dt = 0.1/6500 s is 15.1 % of
-        // the smallest (0.9 d_b) particle's T_R.
+        // docs/physics.md §3: T_R ≈ 1.13e-4 s for d_b = 1.16 mm; the benchmark's dt = 0.1/6500 s
+        // is 15.1 % of the smallest (0.9 d_b) particle's T_R.
         let m = Material::paper_bulk();
         let tr = rayleigh_time(0.58e-3, &m);
         assert!((tr - 1.13e-4).abs() / 1.13e-4 < 0.01, "{tr}");

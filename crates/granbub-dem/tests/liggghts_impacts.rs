@@ -121,7 +121,8 @@ fn impacts_match_liggghts_within_one_percent() {
 
 #[test]
 fn sliding_wall_impact_exceeds_coulomb_bound_like_liggghts() {
-    // physics.md §3: e = 0.3, mu = 0.15, v_n = 0.5, v_t = 2 -> v_t after = 1.856 m/s (not 2 - 0.0975)
+    // docs/physics.md §3: e = 0.3, mu = 0.15, v_n = 0.5, v_t = 2 -> v_t after = 1.856 m/s
+    // (not 2 - 0.0975)
     let mut p = Particles::new();
     p.push([0.0, R + 1.0005e-6, 0.0], R, RHO, 0, 0);
     p.velocity[0] = [2.0, -0.5, 0.0];

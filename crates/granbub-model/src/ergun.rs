@@ -42,7 +42,7 @@ mod tests {
         let dp = pressure_gradient(u, d, eps, rho_g, nu);
         let weight = (1.0 - eps) * (rho_b - rho_g) * g;
         assert!((dp / weight - 1.0).abs() < 1e-12, "{dp} vs {weight}");
-        // physics.md §4: 35.3 kPa/m.
+        // docs/physics.md §4: 35.3 kPa/m.
         assert!((weight - 35_309.0).abs() < 10.0, "{weight}");
     }
 }

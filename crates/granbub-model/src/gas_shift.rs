@@ -128,7 +128,7 @@ mod tests {
 
     #[test]
     fn paper_gas_shift_numbers() {
-        // Section 3 / physics.md §5: W* = 0.15, Re_b = 88.75.
+        // Section 3 / docs/physics.md §5: W* = 0.15, Re_b = 88.75.
         let small = solve(0.5, 0.15, 88.75, 0.4);
         let large = solve(1.5, 0.15, 88.75, 0.4);
         assert!((small.u_c_star - 0.5320).abs() < 1e-4, "{small:?}");

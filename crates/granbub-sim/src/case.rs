@@ -227,7 +227,7 @@ pub struct StopSpec {
     pub min_time: f64,
 }
 
-/// Inputs of the analytic model (kept apart from the simulation's U, physics.md §1).
+/// Inputs of the analytic model (kept apart from the simulation's U, docs/physics.md §1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSpec {
@@ -717,7 +717,7 @@ impl Case {
             density,
         }
     }
-    /// Smallest Rayleigh time over both phases' smallest particles (physics.md §3).
+    /// Smallest Rayleigh time over both phases' smallest particles (docs/physics.md §3).
     pub fn smallest_rayleigh_time(&self) -> f64 {
         let tb = rayleigh_time(
             0.5 * self.bulk_distribution().min_diameter(),

@@ -32,7 +32,7 @@ fn paper_defaults_are_the_papers() {
     assert!((d.gamma - 0.4025).abs() < 1e-3, "{}", d.gamma);
     assert!((d.re_b_model - 88.75).abs() < 0.01);
     assert!((d.ar_b_model - 3.402e5).abs() / 3.402e5 < 1e-3);
-    // ~3.7e5 particles at paper scale (physics.md §1).
+    // ~3.7e5 particles at paper scale (docs/physics.md §1).
     assert!(
         d.particles > 330_000 && d.particles < 400_000,
         "{}",

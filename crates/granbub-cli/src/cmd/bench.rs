@@ -1,10 +1,11 @@
 //! `granbub bench dem`: DEM throughput on the shared benchmark bed (particle-steps per second);
-//! `granbub bench scaling`: how the cost per particle-step grows with N (two beds timed in turns).
+//! `granbub bench scaling`: how the cost per particle-step grows with N (two beds timed in turns);
+//! `granbub bench bed`: builds, settles and writes a benchmark bed as a LAMMPS data file.
 
 use crate::error::{CliError, CliResult};
 use clap::{Args, Subcommand};
 use granbub_dem::benchmark::{
-    bed_from_data, build_bed, time_interleaved, time_steps, width_for, BenchReport,
+    bed_from_data, bed_to_data, build_bed, time_interleaved, time_steps, width_for, BenchReport,
 };
 use granbub_dem::io::lammps_data::LammpsData;
 use std::path::PathBuf;
@@ -36,6 +37,30 @@ enum BenchWhat {
     /// Time the coupled CFD-DEM step on the same bed with gas at U (box-frame vibration), and the
     /// DEM alone on that bed: same keys as `dem`, plus `dem_alone_*` and `coupling_overhead`.
     CfdDem(crate::cmd::bench_cfd::CfdDemBenchArgs),
+    /// Build and settle the benchmark bed of `dem` and write it as a LAMMPS data file (atom style
+    /// sphere: id type diameter density x y z, then velocities; z up, SI units; types 1, 2, 3 =
+    /// d_b, 0.9 d_b, 1.1 d_b), the input that LIGGGHTS, LAMMPS (`bench/peers`) and
+    /// `bench dem --bed` read. The box is the container plus the peer inputs' margins (1 mm on the
+    /// sides, 2 mm below).
+    ///
+    /// Example: `granbub bench bed --particles 100000 --out bench/data/bed_100k.data`.
+    Bed(BedArgs),
+}
+
+#[derive(Debug, Args)]
+struct BedArgs {
+    /// Number of particles.
+    #[arg(long, default_value_t = 20_000)]
+    particles: usize,
+    /// The data file to write (written atomically; its folder must exist).
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads for the settling (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Seed of the bed builder.
+    #[arg(long, default_value_t = 2024)]
+    seed: u64,
 }
 
 #[derive(Debug, Args)]
@@ -56,8 +81,9 @@ struct DemBenchArgs {
     #[arg(long = "static")]
     static_bed: bool,
     /// Start from a LAMMPS/LIGGGHTS data file (atom style sphere/granular: id type diameter density
-    /// x y z, z up) instead of building a bed, e.g. `../shared/bench/data/bed_20k.data` (gunzip it
-    /// first). The container is the data box less the peer inputs' margins.
+    /// x y z, z up) instead of building a bed, e.g. one written by `granbub bench bed` or
+    /// `bench/peers/data/bed_20k.data.gz` (gunzip it first). The container is the data box less
+    /// the peer inputs' margins.
     #[arg(long)]
     bed: Option<PathBuf>,
     /// With --bed: place this many copies of the bed side by side (e.g. 4 × bed_100k = 400 000
@@ -111,7 +137,48 @@ pub fn run(args: BenchArgs) -> CliResult {
         BenchWhat::Dem(a) => dem(a),
         BenchWhat::Scaling(a) => scaling(a),
         BenchWhat::CfdDem(a) => crate::cmd::bench_cfd::run(a),
+        BenchWhat::Bed(a) => bed(a),
     }
+}
+
+fn bed(a: BedArgs) -> CliResult {
+    let threads = resolve_threads(a.threads)?;
+    if a.particles < 10 {
+        return Err(CliError::usage(format!(
+            "--particles {}: must be >= 10",
+            a.particles
+        )));
+    }
+    let dir = match a.out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(CliError::usage(format!(
+            "--out {}: folder {} does not exist; create it first",
+            a.out.display(),
+            dir.display()
+        )));
+    }
+    eprintln!(
+        "building and settling {} particles in a {:.1} mm x 10 mm box...",
+        a.particles,
+        1e3 * width_for(a.particles)
+    );
+    let (sys, rep) =
+        build_bed(a.particles, threads, a.seed).map_err(|e| CliError::failure(e.to_string()))?;
+    bed_to_data(&sys)
+        .write(&a.out)
+        .map_err(|e| CliError::usage(format!("--out {}: cannot write: {e}", a.out.display())))?;
+    eprintln!(
+        "{} particles settled in {} steps (packed height {:.1} mm, solid fraction {:.3}) -> {}",
+        sys.particles.len(),
+        rep.steps,
+        1e3 * rep.packed_height,
+        rep.solid_fraction,
+        a.out.display()
+    );
+    Ok(())
 }
 
 /// --threads, default all cores; 0 refused.

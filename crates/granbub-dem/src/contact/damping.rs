@@ -1,5 +1,6 @@
 //! Normal/tangential damping sub-model: viscoelastic damping from the restitution coefficient
-//! (LIGGGHTS `hertz`, physics.md §3): γ = −2 sqrt(5/6) β sqrt(S m*), β = ln e / sqrt(ln² e + π²).
+//! (LIGGGHTS `hertz`, `docs/physics.md` §3): γ = −2 sqrt(5/6) β sqrt(S m*),
+//! β = ln e / sqrt(ln² e + π²).
 //! With Hertz stiffness this makes the restitution independent of the impact speed.
 
 /// β = ln e / sqrt(ln² e + π²) (≤ 0).

@@ -1,4 +1,4 @@
-//! Normal elastic sub-model: Hertz (physics.md §3).
+//! Normal elastic sub-model: Hertz (docs/physics.md §3).
 
 /// Hertz stiffnesses at overlap δ: S_n = 2 E* sqrt(R* δ), k_n = (4/3) E* sqrt(R* δ),
 /// so that the elastic force k_n δ = (4/3) E* sqrt(R*) δ^{3/2}.

@@ -1,5 +1,5 @@
 //! Tangential sub-model: Mindlin-type spring with history and a Coulomb cap (LIGGGHTS
-//! `tangential history`, physics.md §3).
+//! `tangential history`, docs/physics.md §3).
 
 use crate::vec3::{dot, scale, sub, Vec3};
 

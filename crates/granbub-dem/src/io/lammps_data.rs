@@ -143,6 +143,60 @@ impl LammpsData {
     pub fn from_reader<R: BufRead>(reader: R) -> Result<Self, LammpsDataError> {
         Parser::new(reader).run()
     }
+
+    /// Writes the data in the layout of LAMMPS `write_data` for atom style `sphere` (which
+    /// LIGGGHTS's `read_data` with atom style `granular` also reads): header, box, `Atoms`
+    /// (`id type diameter density x y z ix iy iz`) and `Velocities` (`id vx vy vz wx wy wz`),
+    /// mapped back to LAMMPS axes (z up). Numbers are written in Rust's shortest round-trip form,
+    /// so [`LammpsData::parse_str`] gives back exactly these values.
+    pub fn write_to<W: io::Write>(&self, w: &mut W) -> io::Result<()> {
+        let lo = lammps_to_granbub(self.box_lo);
+        let hi = lammps_to_granbub(self.box_hi);
+        let title = self.title.lines().next().unwrap_or("");
+        writeln!(w, "{title}\n")?;
+        writeln!(w, "{} atoms", self.len())?;
+        writeln!(w, "{} atom types\n", self.n_atom_types)?;
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            writeln!(w, "{:e} {:e} {axis}lo {axis}hi", lo[k], hi[k])?;
+        }
+        writeln!(w, "\nAtoms\n")?;
+        for k in 0..self.len() {
+            let x = lammps_to_granbub(self.position[k]);
+            let im = lammps_to_granbub(self.image[k]);
+            writeln!(
+                w,
+                "{} {} {:e} {:e} {:e} {:e} {:e} {} {} {}",
+                self.id[k],
+                self.atom_type[k],
+                self.diameter[k],
+                self.density[k],
+                x[0],
+                x[1],
+                x[2],
+                im[0],
+                im[1],
+                im[2]
+            )?;
+        }
+        writeln!(w, "\nVelocities\n")?;
+        for k in 0..self.len() {
+            let v = lammps_to_granbub(self.velocity[k]);
+            // the omega mapping is its own inverse
+            let o = lammps_omega_to_granbub(self.omega[k]);
+            writeln!(
+                w,
+                "{} {:e} {:e} {:e} {:e} {:e} {:e}",
+                self.id[k], v[0], v[1], v[2], o[0], o[1], o[2]
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Writes the data file to `path` atomically (temp file, fsync, rename; see
+    /// [`crate::io::write_atomic`]), in the layout of [`LammpsData::write_to`].
+    pub fn write<P: AsRef<Path>>(&self, path: P) -> io::Result<()> {
+        crate::io::write_atomic(path, |w| self.write_to(w))
+    }
 }
 
 /// Raw atom as read, LAMMPS axes.
