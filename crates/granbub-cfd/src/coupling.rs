@@ -34,6 +34,7 @@ use rayon::prelude::*;
 /// Settings of a coupled run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CouplingConfig {
+    /// Gas density and viscosity (paper: air).
     pub gas: Gas,
     /// Superficial inlet velocity U \[m/s\] (paper: 1.13).
     pub inlet_velocity: f64,
@@ -41,7 +42,9 @@ pub struct CouplingConfig {
     pub cell_size: f64,
     /// DEM steps per gas step N (default 30: 30 × 1.7e-5 s ≈ 5e-4 s, cfdemCoupling's CFD step).
     pub dem_steps_per_gas_step: u64,
+    /// Drag law (default Koch-Hill, as the paper).
     pub drag: DragModel,
+    /// How particle volume is given to the cells (default "divided").
     pub void_fraction: VoidFractionScheme,
     /// Floor of ε (default 0.1).
     pub eps_floor: f64,
@@ -51,6 +54,20 @@ pub struct CouplingConfig {
     pub pressure_force: bool,
     /// Gas solver settings; its `dt` is replaced by N dt_DEM.
     pub solver: SolverConfig,
+    /// Frame in which the inlet velocity U is fixed.
+    pub inlet_frame: InletFrame,
+}
+
+/// Where the gas inlet is fixed. The gas is solved in the vibrating box's frame (g_eff(t)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InletFrame {
+    /// The inlet moves with the box: u = (0, U, 0) at the bottom in the box frame.
+    #[default]
+    Box,
+    /// A static mesh with moving walls (cfdemCoupling's usual vibrated-bed set-up): the inlet
+    /// blows U in the lab, so in the box frame it blows U − ẏ_box(t) (±A 2πf, 5.6 % of U in the
+    /// paper), the "small fluctuations in the local gas velocity due to bed vibration".
+    Lab,
 }
 
 impl Default for CouplingConfig {
@@ -66,6 +83,7 @@ impl Default for CouplingConfig {
             max_floor_cells: 3,
             pressure_force: true,
             solver: SolverConfig::default(),
+            inlet_frame: InletFrame::Box,
         }
     }
 }
@@ -103,7 +121,9 @@ impl MomentumLedger {
 /// What one coupling interval did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CouplingReport {
+    /// What the gas step did (fluxes, mass error, CG iterations, Courant number).
     pub gas: GasStepReport,
+    /// What the void-fraction floor dropped.
     pub floor: FloorReport,
     /// Time at the end of the interval \[s\].
     pub time: f64,
@@ -111,19 +131,26 @@ pub struct CouplingReport {
 
 /// A coupled CFD-DEM system.
 pub struct CfdDem {
+    /// The particles (in the box frame).
     pub dem: DemSystem,
+    /// The gas grid covering the box.
     pub grid: Grid,
+    /// The gas fields.
     pub fields: Fields,
+    /// The gas solver and its boundaries.
     pub solver: GasSolver,
+    /// The coupling settings.
     pub config: CouplingConfig,
+    /// Drag impulse exchanged so far (particles, gas, pending correction).
     pub ledger: MomentumLedger,
     /// Report of the last interval.
     pub last: CouplingReport,
     /// Time of the gas \[s\] (equals the DEM time unless particles are held fixed).
     pub time: f64,
     /// Wall-clock seconds spent in the DEM steps and in the coupling work (void fraction, gas
-    /// step, exchange, particle update) by [`CfdDem::step`], for the benchmark.
+    /// step, exchange, particle update) by [`CfdDem::step`], for the benchmark: the DEM part.
     pub wall_dem: f64,
+    /// The coupling part of that wall-clock time \[s\].
     pub wall_coupling: f64,
     weights: ParticleWeights,
     /// Per cell and component: the (up to two) faces that receive the cell's share and their
@@ -215,6 +242,15 @@ impl CfdDem {
         s.update_particles(false);
         s.check_coupling_step()?;
         Ok(s)
+    }
+
+    /// Inlet velocity in the box frame at time t: U, or U − ẏ_box(t) with the inlet fixed in
+    /// the lab ([`InletFrame::Lab`]).
+    pub fn inlet_velocity(&self, t: f64) -> f64 {
+        match self.config.inlet_frame {
+            InletFrame::Box => self.config.inlet_velocity,
+            InletFrame::Lab => self.config.inlet_velocity - self.dem.container.box_velocity(t),
+        }
     }
 
     /// Gas time step Δt = N dt_DEM.
@@ -536,7 +572,9 @@ impl CfdDem {
         floor: FloorReport,
     ) -> Result<CouplingReport, CfdError> {
         self.exchange_coefficients(vbar);
-        let g_eff = self.gravity(t0 + 0.5 * self.gas_dt());
+        let t_mid = t0 + 0.5 * self.gas_dt();
+        self.solver.bc.inlet_velocity = self.inlet_velocity(t_mid);
+        let g_eff = self.gravity(t_mid);
         let rep = self.solver.step(&self.grid, &mut self.fields, g_eff)?;
         for d in 0..3 {
             self.ledger.to_gas[d] += rep.drag_impulse_on_gas[d];

@@ -8,7 +8,16 @@
 //!   connected when their surfaces are closer than [`GAP_FRACTION`] × mean d_c;
 //! - fragments: connected groups holding at least max(3, 1 %) of the cluster particles;
 //! - cone: x 5-95 % widths of the top and bottom quarters (by height) of the largest group;
-//! - trail share: cluster particles outside the largest group and below its 5 % height quantile.
+//! - body: the largest group (the "coherent body" of section 5); its centroid height;
+//! - trail share: cluster particles outside the body, in groups smaller than a fragment, below
+//!   the body's 5 % height quantile (the "trail of particles" a rising bubble leaves behind);
+//! - fragment share: cluster particles in other groups of fragment size (a broken-up cluster);
+//! - lead width: x 5-95 % width of the leading part, the top [`LEAD_FRACTION`] of all cluster
+//!   particles by height (a rising finger's "thin stream");
+//! - with gas (set by the run loop, NaN otherwise): the void fractions ε_c of the cluster cells
+//!   and ε_b of the bulk cells beside the cluster, U* = |ε u|/U averaged over the cluster cells
+//!   (volume mean) and along the horizontal line through the cluster centre (Fig. 2d's line);
+//!   the centroid's rise speed over the last vibration period.
 
 use crate::contacts::{components, pairs_within};
 use crate::prepare::CLUSTER;
@@ -16,6 +25,15 @@ use serde::{Deserialize, Serialize};
 
 /// Connection gap of the coherence metric, as a fraction of the mean cluster diameter.
 pub const GAP_FRACTION: f64 = 0.25;
+
+/// Share of the cluster particles (the highest ones) that form the leading part whose width
+/// tells a thin rising finger from a wide bubble cap.
+pub const LEAD_FRACTION: f64 = 0.2;
+
+/// Smallest group that counts as a fragment: max(3, 1 % of the cluster particles).
+pub fn fragment_size(n_cluster: usize) -> usize {
+    3usize.max(n_cluster.div_ceil(100))
+}
 
 /// Metrics of one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -38,6 +56,22 @@ pub struct FrameMetrics {
     pub bed_surface: f64,
     /// Mean U* = |ε u|/U over the gas cells inside the cluster, NaN without gas.
     pub u_c_star: f64,
+    /// Centroid height of the body (the largest connected group) \[m\].
+    pub body_centroid_y: f64,
+    /// x 5-95 % width of the top [`LEAD_FRACTION`] of the cluster particles by height \[m\].
+    pub lead_width: f64,
+    /// Share of the cluster particles in groups of fragment size other than the body.
+    pub fragment_share: f64,
+    /// Void fraction of the gas cells inside the cluster (ε_c), NaN without gas.
+    pub eps_cluster: f64,
+    /// Void fraction of the bulk cells beside the cluster (ε_b), NaN without gas.
+    pub eps_bulk: f64,
+    /// U* = |ε u|/U on the cluster's cells of the horizontal line (gas-cell row) through the
+    /// cluster centroid, averaged over depth (Fig. 2d, 3a); NaN without gas.
+    pub u_c_star_line: f64,
+    /// Centroid rise speed dȳ/dt over the last vibration period (or since the first frame)
+    /// \[m/s\]; NaN on the first frame.
+    pub rise_speed: f64,
 }
 
 /// q-quantile (0..1) of `v` by linear interpolation (sorts a copy).
@@ -81,6 +115,12 @@ pub fn cluster_metrics(
         time,
         bed_surface: f64::NAN,
         u_c_star: f64::NAN,
+        body_centroid_y: f64::NAN,
+        lead_width: f64::NAN,
+        eps_cluster: f64::NAN,
+        eps_bulk: f64::NAN,
+        u_c_star_line: f64::NAN,
+        rise_speed: f64::NAN,
         ..Default::default()
     };
     if n == 0 {
@@ -120,7 +160,7 @@ pub fn cluster_metrics(
         .max_by_key(|(k, s)| (**s, usize::MAX - k))
         .expect("n > 0");
     m.coherence = main_size as f64 / n as f64;
-    let min_frag = 3usize.max(n.div_ceil(100));
+    let min_frag = fragment_size(n);
     m.fragments = sizes.iter().filter(|&&s| s >= min_frag).count();
     let main_ys: Vec<f64> = (0..n)
         .filter(|&k| labels[k] == main)
@@ -139,79 +179,91 @@ pub fn cluster_metrics(
         .collect();
     m.top_width = width(&top);
     m.bottom_width = width(&bottom);
-    m.trail_share = (0..n).filter(|&k| labels[k] != main && ys[k] < y05).count() as f64 / n as f64;
+    m.body_centroid_y = main_ys.iter().sum::<f64>() / main_ys.len() as f64;
+    let small = |k: usize| labels[k] != main && sizes[labels[k]] < min_frag;
+    m.trail_share = (0..n).filter(|&k| small(k) && ys[k] < y05).count() as f64 / n as f64;
+    m.fragment_share = (0..n)
+        .filter(|&k| labels[k] != main && sizes[labels[k]] >= min_frag)
+        .count() as f64
+        / n as f64;
+    let y_lead = quantile(&ys, 1.0 - LEAD_FRACTION);
+    let lead: Vec<f64> = (0..n).filter(|&k| ys[k] >= y_lead).map(|k| xs[k]).collect();
+    m.lead_width = width(&lead);
     m
 }
 
+/// The columns of `cluster.csv` and of the checkpoint's frame table: (name, getter, setter).
+type Column = (
+    &'static str,
+    fn(&FrameMetrics) -> f64,
+    fn(&mut FrameMetrics, f64),
+);
+
+macro_rules! columns {
+    ($($name:ident),* $(,)?) => {
+        &[$((
+            stringify!($name),
+            |m: &FrameMetrics| m.$name as f64,
+            |m: &mut FrameMetrics, v: f64| m.$name = v as _,
+        )),*]
+    };
+}
+
+/// Every metric, in the column order of `cluster.csv`.
+pub const COLUMNS: &[Column] = columns!(
+    time,
+    centroid_x,
+    centroid_y,
+    velocity_y,
+    extent_x,
+    extent_y,
+    aspect_ratio,
+    y_top,
+    y_bottom,
+    coherence,
+    fragments,
+    top_width,
+    bottom_width,
+    trail_share,
+    bed_surface,
+    u_c_star,
+    body_centroid_y,
+    lead_width,
+    fragment_share,
+    eps_cluster,
+    eps_bulk,
+    u_c_star_line,
+    rise_speed,
+);
+
+/// Number of metrics per frame.
+pub const N_COLUMNS: usize = 23;
+const _: () = assert!(COLUMNS.len() == N_COLUMNS);
+
 impl FrameMetrics {
-    /// The metrics in the order of [`CSV_COLUMNS`] (fragments as a number).
-    pub fn values(&self) -> [f64; 16] {
-        [
-            self.time,
-            self.centroid_x,
-            self.centroid_y,
-            self.velocity_y,
-            self.extent_x,
-            self.extent_y,
-            self.aspect_ratio,
-            self.y_top,
-            self.y_bottom,
-            self.coherence,
-            self.fragments as f64,
-            self.top_width,
-            self.bottom_width,
-            self.trail_share,
-            self.bed_surface,
-            self.u_c_star,
-        ]
+    /// The metrics in the order of [`COLUMNS`] (fragments as a number).
+    pub fn values(&self) -> [f64; N_COLUMNS] {
+        let mut v = [0.0; N_COLUMNS];
+        for (k, c) in COLUMNS.iter().enumerate() {
+            v[k] = (c.1)(self);
+        }
+        v
     }
 
-    /// The inverse of [`FrameMetrics::values`]; `v` has at least 16 values.
+    /// The inverse of [`FrameMetrics::values`]; `v` has at least [`N_COLUMNS`] values.
     pub fn from_values(v: &[f64]) -> Self {
-        FrameMetrics {
-            time: v[0],
-            centroid_x: v[1],
-            centroid_y: v[2],
-            velocity_y: v[3],
-            extent_x: v[4],
-            extent_y: v[5],
-            aspect_ratio: v[6],
-            y_top: v[7],
-            y_bottom: v[8],
-            coherence: v[9],
-            fragments: v[10] as usize,
-            top_width: v[11],
-            bottom_width: v[12],
-            trail_share: v[13],
-            bed_surface: v[14],
-            u_c_star: v[15],
+        let mut m = FrameMetrics::default();
+        for (k, c) in COLUMNS.iter().enumerate() {
+            (c.2)(&mut m, v[k]);
         }
+        m
     }
 }
 
-/// Column names of `cluster.csv` (in order).
-pub const CSV_COLUMNS: [&str; 16] = [
-    "time",
-    "centroid_x",
-    "centroid_y",
-    "velocity_y",
-    "extent_x",
-    "extent_y",
-    "aspect_ratio",
-    "y_top",
-    "y_bottom",
-    "coherence",
-    "fragments",
-    "top_width",
-    "bottom_width",
-    "trail_share",
-    "bed_surface",
-    "u_c_star",
-];
-
 /// `cluster.csv`: one header line, one row per frame.
 pub fn to_csv(frames: &[FrameMetrics]) -> String {
-    let mut s = CSV_COLUMNS.join(",");
+    let names: Vec<&str> = COLUMNS.iter().map(|c| c.0).collect();
+    let mut s = names.join(",");
     s.push('\n');
     for f in frames {
         let row = f.values();
@@ -222,12 +274,21 @@ pub fn to_csv(frames: &[FrameMetrics]) -> String {
     s
 }
 
-/// Parses `cluster.csv` (as written by [`to_csv`]).
+/// Parses `cluster.csv` by its header: columns are found by name, so files with fewer columns
+/// (written by an older granbub) read with the missing metrics NaN; an unknown column is an error.
 pub fn from_csv(text: &str) -> Result<Vec<FrameMetrics>, String> {
     let mut lines = text.lines();
     let header = lines.next().ok_or("cluster.csv is empty")?;
-    if header.split(',').collect::<Vec<_>>() != CSV_COLUMNS {
-        return Err(format!("cluster.csv: unexpected header `{header}`"));
+    let mut index = Vec::new();
+    for name in header.split(',').map(str::trim) {
+        let k = COLUMNS
+            .iter()
+            .position(|c| c.0 == name)
+            .ok_or_else(|| format!("cluster.csv: unknown column `{name}` in the header"))?;
+        index.push(k);
+    }
+    if !index.contains(&0) {
+        return Err("cluster.csv: no `time` column in the header".into());
     }
     let mut out = Vec::new();
     for (k, line) in lines.enumerate() {
@@ -236,15 +297,20 @@ pub fn from_csv(text: &str) -> Result<Vec<FrameMetrics>, String> {
         }
         let v: Result<Vec<f64>, _> = line.split(',').map(|c| c.trim().parse::<f64>()).collect();
         let v = v.map_err(|e| format!("cluster.csv line {}: {e}", k + 2))?;
-        if v.len() != CSV_COLUMNS.len() {
+        if v.len() != index.len() {
             return Err(format!(
                 "cluster.csv line {}: {} columns, expected {}",
                 k + 2,
                 v.len(),
-                CSV_COLUMNS.len()
+                index.len()
             ));
         }
-        out.push(FrameMetrics::from_values(&v));
+        let mut row = [f64::NAN; N_COLUMNS];
+        row[10] = 0.0; // fragments
+        for (c, &x) in index.iter().zip(&v) {
+            row[*c] = x;
+        }
+        out.push(FrameMetrics::from_values(&row));
     }
     Ok(out)
 }

@@ -57,6 +57,45 @@ pub struct Case {
     /// Blow-up guards of a run (absent in older case files: the defaults).
     #[serde(default)]
     pub guard: GuardSpec,
+    /// Contact-law options (absent in older case files: the defaults).
+    #[serde(default)]
+    pub contact: ContactSpec,
+}
+
+/// Allowed values of `gas.drag` (cfdemCoupling's drag models; the paper uses Koch-Hill).
+pub const DRAG_LAWS: [&str; 5] = ["koch_hill", "di_felice", "beetstra", "gidaspow", "wen_yu"];
+/// Allowed values of `gas.void_fraction`.
+pub const VOID_FRACTION_SCHEMES: [&str; 2] = ["divided", "centre"];
+/// Allowed values of `gas.inlet_frame`.
+pub const INLET_FRAMES: [&str; 2] = ["box", "lab"];
+/// Allowed values of `contact.normal_force`.
+pub const NORMAL_FORCES: [&str; 2] = ["liggghts", "clip_attractive"];
+
+fn default_drag() -> String {
+    DRAG_LAWS[0].into()
+}
+fn default_void_fraction() -> String {
+    VOID_FRACTION_SCHEMES[0].into()
+}
+fn default_inlet_frame() -> String {
+    INLET_FRAMES[0].into()
+}
+
+/// Contact-law options of the DEM (docs/physics.md §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSpec {
+    /// Normal force: `liggghts` (F_n = k_n δ − γ_n v_n, attractive values kept, as LIGGGHTS
+    /// `hertz tangential history`) or `clip_attractive` (F_n clipped at zero near separation).
+    pub normal_force: String,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec {
+            normal_force: NORMAL_FORCES[0].into(),
+        }
+    }
 }
 
 /// The box (axes: x = width, y = vertical, z = depth).
@@ -146,6 +185,18 @@ pub struct GasSpec {
     pub cell_size: f64,
     /// Coupling interval: DEM steps per gas step.
     pub dem_steps_per_gas_step: u64,
+    /// Gas-particle drag law: `koch_hill` (the paper's, Eq. 2.5's F_d), `di_felice`,
+    /// `beetstra`, `gidaspow` or `wen_yu`.
+    #[serde(default = "default_drag")]
+    pub drag: String,
+    /// Void-fraction scheme: `divided` (29 pieces per sphere, cfdemCoupling's default) or
+    /// `centre` (each sphere's volume in the cell of its centre).
+    #[serde(default = "default_void_fraction")]
+    pub void_fraction: String,
+    /// Frame of the inlet velocity: `box` (U fixed to the vibrating box) or `lab` (a static
+    /// mesh with moving walls, cfdemCoupling's usual set-up: U − ẏ_box(t) in the box frame).
+    #[serde(default = "default_inlet_frame")]
+    pub inlet_frame: String,
 }
 
 /// Vertical vibration of the box y_box = A sin(2π f t).
@@ -284,6 +335,9 @@ impl Case {
                 gravity: 9.81,
                 cell_size: 0.005,
                 dem_steps_per_gas_step: 30,
+                drag: default_drag(),
+                void_fraction: default_void_fraction(),
+                inlet_frame: default_inlet_frame(),
             },
             vibration: VibrationSpec {
                 amplitude: 1e-3,
@@ -313,6 +367,7 @@ impl Case {
                 eps: inputs.eps(),
             },
             guard: GuardSpec::default(),
+            contact: ContactSpec::default(),
         }
     }
 
@@ -486,6 +541,18 @@ impl Case {
                 "must be >= 0 m/s",
             ));
         }
+        one_of("gas.drag", &gs.drag, &DRAG_LAWS)?;
+        one_of(
+            "gas.void_fraction",
+            &gs.void_fraction,
+            &VOID_FRACTION_SCHEMES,
+        )?;
+        one_of("gas.inlet_frame", &gs.inlet_frame, &INLET_FRAMES)?;
+        one_of(
+            "contact.normal_force",
+            &self.contact.normal_force,
+            &NORMAL_FORCES,
+        )?;
         pos("gas.density", gs.density)?;
         pos("gas.viscosity", gs.viscosity)?;
         pos("gas.gravity", gs.gravity)?;
@@ -751,6 +818,57 @@ impl Case {
             g: self.gas.gravity,
         }
     }
+    /// The drag law of `gas.drag` (validated).
+    pub fn drag_model(&self) -> granbub_cfd::drag::DragModel {
+        use granbub_cfd::drag::DragModel as D;
+        match self.gas.drag.as_str() {
+            "di_felice" => D::DiFelice,
+            "beetstra" => D::Beetstra,
+            "gidaspow" => D::Gidaspow,
+            "wen_yu" => D::WenYu,
+            _ => D::KochHill,
+        }
+    }
+
+    /// The void-fraction scheme of `gas.void_fraction` (validated).
+    pub fn void_fraction_scheme(&self) -> granbub_cfd::void_fraction::VoidFractionScheme {
+        use granbub_cfd::void_fraction::VoidFractionScheme as V;
+        match self.gas.void_fraction.as_str() {
+            "centre" => V::Centre,
+            _ => V::Divided,
+        }
+    }
+
+    /// Whether the inlet is fixed in the lab (`gas.inlet_frame = "lab"`).
+    pub fn inlet_in_lab_frame(&self) -> bool {
+        self.gas.inlet_frame == "lab"
+    }
+
+    /// The normal-force mode of `contact.normal_force` (validated).
+    pub fn normal_force_mode(&self) -> granbub_dem::contact::NormalForceMode {
+        use granbub_dem::contact::NormalForceMode as N;
+        match self.contact.normal_force.as_str() {
+            "clip_attractive" => N::ClipAttractive,
+            _ => N::Unclipped,
+        }
+    }
+
+    /// Homogeneous U_mf of the bulk (mean diameter d_b, density ρ_b) at void fraction `eps`
+    /// under the case's drag law ([`granbub_cfd::drag::homogeneous_u_mf`]) \[m/s\].
+    pub fn u_mf_drag(&self, eps: f64) -> f64 {
+        granbub_cfd::drag::homogeneous_u_mf(
+            self.drag_model().law(),
+            self.bulk.diameter,
+            eps,
+            self.bulk.density,
+            granbub_cfd::Gas {
+                density: self.gas.density,
+                viscosity: self.gas.viscosity,
+            },
+            self.gas.gravity,
+        )
+    }
+
     /// Derived numbers shown by `granbub check`.
     pub fn derived(&self) -> Derived {
         let g = &self.geometry;
@@ -767,6 +885,7 @@ impl Case {
         let dt = self.dt();
         let bed = self.bed_properties();
         let u_mf = bed.u_mf(self.model.eps);
+        let u_mf_drag = self.u_mf_drag(self.model.eps);
         let h = self.gas.cell_size;
         let cells = [g.width / h, (g.fill_height + g.freeboard) / h, g.depth / h]
             .map(|r| r.round() as usize);
@@ -790,6 +909,9 @@ impl Case {
             dt_over_rayleigh: dt / tr,
             u_mf_b: u_mf,
             u_over_umf: self.gas.inlet_velocity / u_mf,
+            u_mf_b_drag: u_mf_drag,
+            u_over_umf_drag: self.gas.inlet_velocity / u_mf_drag,
+            drag: self.gas.drag.clone(),
             re_b_sim: bed.reynolds(self.gas.inlet_velocity),
             re_b_model: self.model.re_b,
             ar_b_sim: bed.archimedes(),
@@ -830,7 +952,14 @@ pub struct Derived {
     pub dt_over_rayleigh: f64,
     /// Ergun U_mf,b at the model's ε \[m/s\].
     pub u_mf_b: f64,
+    /// U / (Ergun U_mf,b).
     pub u_over_umf: f64,
+    /// Homogeneous U_mf,b under the case's drag law at the model's ε \[m/s\].
+    pub u_mf_b_drag: f64,
+    /// U / (U_mf,b under the case's drag law).
+    pub u_over_umf_drag: f64,
+    /// The case's drag law (`gas.drag`).
+    pub drag: String,
     /// Re_b = U d_b/ν of the simulation's U.
     pub re_b_sim: f64,
     /// Re_b of the model inputs.
@@ -854,6 +983,23 @@ pub struct Derived {
     pub u_c_star_model: Option<f64>,
     pub analytic_regime: Option<String>,
     pub validity_warning: Option<String>,
+}
+
+/// `key = "value"` must be one of `allowed`.
+fn one_of(key: &str, value: &str, allowed: &[&str]) -> Result<(), CaseError> {
+    if allowed.contains(&value) {
+        Ok(())
+    } else {
+        Err(bad(
+            key,
+            format!("{value:?}"),
+            &format!(
+                "must be one of {}{}",
+                allowed.join(", "),
+                suggest(value, allowed)
+            ),
+        ))
+    }
 }
 
 fn distribution(d: f64, classes: &[[f64; 2]]) -> SizeDistribution {
@@ -1097,6 +1243,47 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
         nested = t;
     }
     merge(table, nested, "");
+    Ok(())
+}
+
+/// Checks that `path` (`cluster.d_star`) names a value of the case schema; the error names the
+/// first unknown part with the nearest valid name (sweep files use it for their keys).
+pub fn check_key(path: &str) -> Result<(), CaseError> {
+    let sch = schema();
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut s = &sch;
+    for (i, part) in parts.iter().enumerate() {
+        let here = parts[..i].join(".");
+        let Some(v) = s.get(*part) else {
+            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
+            return Err(CaseError(format!(
+                "{path}: unknown case key `{}`{}; valid keys{}: {}",
+                join(&here, part),
+                suggest(part, &names),
+                if here.is_empty() {
+                    String::new()
+                } else {
+                    format!(" in {here}")
+                },
+                names.join(", ")
+            )));
+        };
+        match v {
+            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
+            toml::Value::Table(_) => {
+                return Err(CaseError(format!(
+                    "{path}: is a table of the case; give one of its keys"
+                )))
+            }
+            _ if i + 1 < parts.len() => {
+                return Err(CaseError(format!(
+                    "{path}: `{}` is a value, not a table",
+                    join(&here, part)
+                )))
+            }
+            _ => {}
+        }
+    }
     Ok(())
 }
 

@@ -1,27 +1,42 @@
-//! Regime classifier: maps a cluster's metric history to the five regimes of section 5, or says
-//! "ambiguous". Lengths are in units of the initial cluster width W_c; "start" is the first frame,
-//! "end" the last. The thresholds (documented in the README too):
+//! Regime classifier: maps a cluster's metric history to the five regimes of section 5 of the
+//! paper, or says "ambiguous". Each rule is the paper's own description of a regime, turned into
+//! measured quantities ([`crate::analysis`]). Lengths are in units of the initial cluster width
+//! W_c; "start" is the first frame, "end" the last, "late" the second half of the run.
 //!
 //! | quantity | meaning |
 //! |---|---|
-//! | Δȳ = (ȳ_end − ȳ_start)/W_c | centroid rise (negative: descent) |
-//! | Δy_top = (y95_end − y95_start)/W_c | rise of the cluster top |
-//! | C_end, C_early | coherence at the end; largest coherence in the first third |
-//! | A_end | aspect ratio (y extent / x extent) at the end |
-//! | w_end = extent_x,end / extent_x,start | horizontal narrowing |
-//! | κ_end = top-quarter width / bottom-quarter width | cone |
+//! | Δȳ = (ȳ_end − ȳ_start)/W_c | centroid rise of all cluster particles (negative: descent) |
+//! | Δȳ_body | rise of the body's centroid (the largest connected group) |
+//! | Δy_top, Δy_bottom | rise of the 95 % and 5 % height quantiles (tip and base) |
+//! | drift_late | centroid drift over the late half (least-squares slope × its duration) |
+//! | C_early, C_end | share of the body: largest in the first third; at the end |
+//! | T_end, F_end | trail share (small groups left below the body), fragment share |
+//! | L_end = extent_y,end / W_c | vertical extent (5-95 %) |
+//! | λ_end = lead width / W_c | width of the leading part (top 20 % of the particles) |
+//! | κ_end = top-quarter width / bottom-quarter width of the body | cone |
 //!
-//! Rules, in this order:
+//! Rules, in this order (the first that holds decides):
 //! 1. fewer than [`MIN_FRAMES`] frames → ambiguous;
-//! 2. **sinking droplet**: Δȳ ≤ −[`MOVE`] and Δy_top < 0 (or the run stopped at the bottom);
-//! 3. rising (Δy_top ≥ [`MOVE`] or the run stopped at the surface):
-//!    - **disintegrating bubble**: C_early ≥ [`COHERENT`] and (C_end < [`BROKEN`] or ≥ 3 fragments);
-//!    - **rising finger**: A_end ≥ [`FINGER_ASPECT`] and w_end ≤ [`FINGER_NARROWING`];
-//!    - **rising bubble**: Δȳ ≥ [`MOVE`], C_end ≥ [`COHERENT`], A_end < [`FINGER_ASPECT`];
-//!    - else ambiguous;
-//! 4. stagnant (|Δȳ| < [`STAGNANT`] and Δy_top < [`MOVE`]): **stagnant cone** if κ_end ≤
-//!    [`CONE_RATIO`] and C_end ≥ [`COHERENT`]; else ambiguous ("stagnant, not conical");
-//! 5. anything else (moved by between [`STAGNANT`] and [`MOVE`]) → ambiguous.
+//! 2. **sinking droplet** ("sinks … flattens and performs ultimately a binary split"): Δȳ ≤
+//!    −[`MOVE`] and the top sank (Δy_top < 0), or the run stopped at the bottom while sinking; a
+//!    split (two or more fragments) is reported, not required;
+//! 3. **rising finger** ("the cluster strongly elongates and only a thin stream of particles
+//!    rises"): the tip rose (Δy_top ≥ [`MOVE`] or stopped at the surface), L_end ≥
+//!    [`FINGER_LENGTH`] and λ_end ≤ [`FINGER_LEAD_WIDTH`], whatever the remnant below does;
+//! 4. **stagnant cone** ("the cluster remains stagnant" and develops "a conical shape"; particles
+//!    at the top "rearrange to an incipient granular finger" and "rest on top"): the base and the
+//!    centroid stay (|Δy_bottom|, |Δȳ| < [`STAGNANT`], |drift_late| < [`STAGNANT_DRIFT`]), the top
+//!    narrows (κ_end ≤ [`CONE_RATIO`]) and the body holds C_end ≥ [`COHERENT`]; the tip may rise;
+//! 5. rising (Δy_top ≥ [`MOVE`], Δȳ ≥ [`MOVE`] or stopped at the surface):
+//!    - **disintegrating bubble** ("rises first as a coherent granular bubble", then "full
+//!      disintegration"): C_early ≥ [`COHERENT`], C_end < [`BROKEN`] and the lost particles are
+//!      not a trail: 1 − C_end − T_end ≥ [`SCATTERED`];
+//!    - **rising bubble** (a coherent body "rises to the top of the bed", possibly leaving "a
+//!      trail of particles"): Δȳ_body ≥ [`MOVE`] (or stopped at the surface), C_end ≥ [`BROKEN`]
+//!      and C_end + T_end ≥ [`COHERENT`]; the trail share is reported;
+//!    - else ambiguous ("rose but fits no rising regime");
+//! 6. stagnant but not a cone → ambiguous ("stagnant, not conical"), anything else (moved by
+//!    between [`STAGNANT`] and [`MOVE`], or drifting) → ambiguous, each with the numbers.
 //!
 //! Confidence: "high" if every deciding quantity is past its threshold by ≥ 50 % of the threshold,
 //! "medium" if by ≥ 15 %, else "low".
@@ -34,17 +49,22 @@ use serde::Serialize;
 pub const MIN_FRAMES: usize = 5;
 /// Displacement (in W_c) that counts as rising or sinking.
 pub const MOVE: f64 = 0.5;
-/// Largest centroid displacement (in W_c) of a stagnant cluster.
+/// Largest displacement (in W_c) of the centroid and the base of a stagnant cluster.
 pub const STAGNANT: f64 = 0.25;
-/// Coherence of a coherent cluster.
+/// Largest centroid drift (in W_c) over the late half of a stagnant cluster's run (tells a
+/// stagnant cone from one that sinks slowly).
+pub const STAGNANT_DRIFT: f64 = 0.1;
+/// Share of the body of a coherent cluster (with its trail, for a rising bubble).
 pub const COHERENT: f64 = 0.7;
-/// Coherence below which a cluster has disintegrated.
+/// Share of the body below which a cluster has disintegrated.
 pub const BROKEN: f64 = 0.5;
-/// Aspect ratio of a finger.
-pub const FINGER_ASPECT: f64 = 2.5;
-/// Horizontal extent of a finger relative to the initial cluster.
-pub const FINGER_NARROWING: f64 = 0.6;
-/// Top/bottom quarter width ratio of a cone.
+/// Share of the cluster, neither body nor trail, of a disintegrated bubble.
+pub const SCATTERED: f64 = 0.25;
+/// Vertical extent (in W_c) of a finger; the initial square has 0.9.
+pub const FINGER_LENGTH: f64 = 2.0;
+/// Width (in W_c) of a finger's leading part; a bubble's cap is about as wide as W_c.
+pub const FINGER_LEAD_WIDTH: f64 = 0.5;
+/// Top/bottom quarter width ratio of a cone (a triangle gives about 0.5, a square 1).
 pub const CONE_RATIO: f64 = 0.6;
 
 /// How a run ended.
@@ -104,111 +124,222 @@ fn ambiguous(reason: String) -> Verdict {
     }
 }
 
+/// Least-squares slope of `y(t)` over the frames, times the frames' time span (the drift a
+/// straight line through them gives); 0 for fewer than two frames.
+fn drift(frames: &[FrameMetrics], y: impl Fn(&FrameMetrics) -> f64) -> f64 {
+    let n = frames.len() as f64;
+    if frames.len() < 2 {
+        return 0.0;
+    }
+    let tm = frames.iter().map(|f| f.time).sum::<f64>() / n;
+    let ym = frames.iter().map(&y).sum::<f64>() / n;
+    let (mut sty, mut stt) = (0.0, 0.0);
+    for f in frames {
+        sty += (f.time - tm) * (y(f) - ym);
+        stt += (f.time - tm) * (f.time - tm);
+    }
+    let span = frames[frames.len() - 1].time - frames[0].time;
+    if stt > 0.0 {
+        sty / stt * span
+    } else {
+        0.0
+    }
+}
+
+/// The measured quantities the rules use (see the module table).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Observables {
+    pub dy: f64,
+    pub dy_body: f64,
+    pub dtop: f64,
+    pub dbottom: f64,
+    pub drift_late: f64,
+    pub c_early: f64,
+    pub c_end: f64,
+    pub trail_end: f64,
+    pub fragment_end: f64,
+    pub fragments_end: usize,
+    pub length_end: f64,
+    pub lead_end: f64,
+    pub cone_ratio_end: f64,
+}
+
+impl Observables {
+    /// The quantities of a history (at least one frame) of a cluster of initial width `w_c`.
+    pub fn of(frames: &[FrameMetrics], w_c: f64) -> Self {
+        let s = &frames[0];
+        let e = &frames[frames.len() - 1];
+        let third = (frames.len() / 3).max(1);
+        let t_mid = 0.5 * (s.time + e.time);
+        let late_from = frames
+            .iter()
+            .position(|f| f.time >= t_mid)
+            .unwrap_or(frames.len() - 1);
+        let body = |f: &FrameMetrics| {
+            if f.body_centroid_y.is_finite() {
+                f.body_centroid_y
+            } else {
+                f.centroid_y
+            }
+        };
+        Observables {
+            dy: (e.centroid_y - s.centroid_y) / w_c,
+            dy_body: (body(e) - body(s)) / w_c,
+            dtop: (e.y_top - s.y_top) / w_c,
+            dbottom: (e.y_bottom - s.y_bottom) / w_c,
+            drift_late: drift(&frames[late_from..], |f| f.centroid_y) / w_c,
+            c_early: frames[..third]
+                .iter()
+                .map(|f| f.coherence)
+                .fold(0.0, f64::max),
+            c_end: e.coherence,
+            trail_end: e.trail_share,
+            fragment_end: e.fragment_share,
+            fragments_end: e.fragments,
+            length_end: e.extent_y / w_c,
+            lead_end: e.lead_width / w_c,
+            cone_ratio_end: if e.bottom_width > 0.0 {
+                e.top_width / e.bottom_width
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+
+    fn describe(&self, stop: StopReason) -> String {
+        format!(
+            "Δȳ = {:+.2} W_c (body {:+.2}), Δy_top = {:+.2} W_c, Δy_bottom = {:+.2} W_c, late drift {:+.2} W_c, body share {:.2} early → {:.2} end, trail {:.2}, fragments {:.2} ({} groups), extent {:.2} W_c, lead width {:.2} W_c, cone ratio {:.2}, stop: {stop:?}",
+            self.dy,
+            self.dy_body,
+            self.dtop,
+            self.dbottom,
+            self.drift_late,
+            self.c_early,
+            self.c_end,
+            self.trail_end,
+            self.fragment_end,
+            self.fragments_end,
+            self.length_end,
+            self.lead_end,
+            self.cone_ratio_end
+        )
+    }
+}
+
 /// Classifies a history of frames of a cluster of initial width `w_c` \[m\].
 pub fn classify(frames: &[FrameMetrics], w_c: f64, stop: StopReason) -> Verdict {
     if frames.len() < MIN_FRAMES {
         return ambiguous(format!("only {} frames (need {MIN_FRAMES})", frames.len()));
     }
-    let s = &frames[0];
-    let e = &frames[frames.len() - 1];
-    let dy = (e.centroid_y - s.centroid_y) / w_c;
-    let dtop = (e.y_top - s.y_top) / w_c;
-    let third = (frames.len() / 3).max(1);
-    let c_early = frames[..third]
-        .iter()
-        .map(|f| f.coherence)
-        .fold(0.0, f64::max);
-    let c_end = e.coherence;
-    let a_end = e.aspect_ratio;
-    let w_end = if s.extent_x > 0.0 {
-        e.extent_x / s.extent_x
-    } else {
-        f64::NAN
-    };
-    let kappa = if e.bottom_width > 0.0 {
-        e.top_width / e.bottom_width
-    } else {
-        f64::INFINITY
-    };
-    let nums = format!(
-        "Δȳ = {dy:+.2} W_c, Δy_top = {dtop:+.2} W_c, coherence {c_early:.2} early → {c_end:.2} end, {} fragments, aspect {a_end:.2}, width ratio {w_end:.2}, cone ratio {kappa:.2}, stop: {stop:?}",
-        e.fragments
-    );
-    let verdict = |r: Regime, margins: &[f64], why: &str| Verdict {
+    let o = Observables::of(frames, w_c);
+    let nums = o.describe(stop);
+    let verdict = |r: Regime, margins: &[f64], why: String| Verdict {
         regime: Some(r),
         confidence: confidence(margins),
         reason: format!("{why}: {nums}"),
     };
     let at_bottom = stop == StopReason::ReachedBottom;
     let at_surface = stop == StopReason::ReachedSurface;
-    if (dy <= -MOVE && dtop < 0.0) || (at_bottom && dy < 0.0) {
+
+    // 2. sinking droplet
+    if (o.dy <= -MOVE && o.dtop < 0.0) || (at_bottom && o.dy < 0.0) {
         let m = if at_bottom {
             1.0
         } else {
-            margin(-dy, MOVE, true)
+            margin(-o.dy, MOVE, true)
         };
-        return verdict(Regime::SinkingDroplet, &[m], "centroid descended");
-    }
-    if dtop >= MOVE || at_surface {
-        let m_rise = if at_surface {
-            1.0
+        let why = if o.fragments_end >= 2 {
+            format!("sank and split into {} parts", o.fragments_end)
         } else {
-            margin(dtop, MOVE, true)
+            "sank".to_string()
         };
-        if c_early >= COHERENT && (c_end < BROKEN || e.fragments >= 3) {
-            let m_break = if c_end < BROKEN {
-                margin(c_end, BROKEN, false)
-            } else {
-                margin(e.fragments as f64, 3.0, true) + 0.5
-            };
+        return verdict(Regime::SinkingDroplet, &[m], why);
+    }
+    let tip_rose = o.dtop >= MOVE || at_surface;
+    let m_tip = if at_surface {
+        1.0
+    } else {
+        margin(o.dtop, MOVE, true)
+    };
+
+    // 3. rising finger
+    if tip_rose && o.length_end >= FINGER_LENGTH && o.lead_end <= FINGER_LEAD_WIDTH {
+        return verdict(
+            Regime::RisingFinger,
+            &[
+                m_tip,
+                margin(o.length_end, FINGER_LENGTH, true),
+                margin(o.lead_end, FINGER_LEAD_WIDTH, false),
+            ],
+            "elongated, a thin stream rose".to_string(),
+        );
+    }
+
+    // 4. stagnant cone
+    let base_stays = o.dbottom.abs() < STAGNANT
+        && o.dy.abs() < STAGNANT
+        && o.drift_late.abs() < STAGNANT_DRIFT
+        && !at_surface;
+    if base_stays && o.cone_ratio_end <= CONE_RATIO && o.c_end >= COHERENT {
+        return verdict(
+            Regime::StagnantCone,
+            &[
+                margin(o.dbottom.abs(), STAGNANT, false),
+                margin(o.dy.abs(), STAGNANT, false),
+                margin(o.drift_late.abs(), STAGNANT_DRIFT, false),
+                margin(o.cone_ratio_end, CONE_RATIO, false),
+                margin(o.c_end, COHERENT, true) * 5.0,
+            ],
+            "base and centroid stayed, the top narrowed to a cone".to_string(),
+        );
+    }
+
+    // 5. rising
+    if tip_rose || o.dy >= MOVE {
+        let scattered = 1.0 - o.c_end - o.trail_end;
+        if o.c_early >= COHERENT && o.c_end < BROKEN && scattered >= SCATTERED {
             return verdict(
                 Regime::DisintegratingBubble,
-                &[m_rise, margin(c_early, COHERENT, true) * 5.0, m_break],
-                "rose coherently, then fell apart",
-            );
-        }
-        if a_end >= FINGER_ASPECT && w_end <= FINGER_NARROWING {
-            return verdict(
-                Regime::RisingFinger,
                 &[
-                    m_rise,
-                    margin(a_end, FINGER_ASPECT, true),
-                    margin(w_end, FINGER_NARROWING, false),
+                    m_tip.max(margin(o.dy, MOVE, true)),
+                    margin(o.c_early, COHERENT, true) * 5.0,
+                    margin(o.c_end, BROKEN, false),
+                    margin(scattered, SCATTERED, true),
                 ],
-                "rose as a thin, elongated stream",
+                "rose coherently, then fell apart".to_string(),
             );
         }
-        if (dy >= MOVE || at_surface) && c_end >= COHERENT && a_end < FINGER_ASPECT {
-            let m_dy = if at_surface {
+        let body_rose = o.dy_body >= MOVE || at_surface;
+        if body_rose && o.c_end >= BROKEN && o.c_end + o.trail_end >= COHERENT {
+            let m_body = if at_surface {
                 1.0
             } else {
-                margin(dy, MOVE, true)
+                margin(o.dy_body, MOVE, true)
+            };
+            let why = if o.trail_end >= 0.05 {
+                format!(
+                    "a coherent body rose, leaving a trail of {:.0} % of the particles",
+                    100.0 * o.trail_end
+                )
+            } else {
+                "a coherent body rose".to_string()
             };
             return verdict(
                 Regime::RisingBubble,
                 &[
-                    m_rise.min(m_dy),
-                    margin(c_end, COHERENT, true) * 5.0,
-                    margin(a_end, FINGER_ASPECT, false),
+                    m_body,
+                    margin(o.c_end + o.trail_end, COHERENT, true) * 5.0,
+                    margin(o.c_end, BROKEN, true),
                 ],
-                "rose as a coherent, roundish cluster",
+                why,
             );
         }
         return ambiguous(format!("rose but fits no rising regime: {nums}"));
     }
-    if dy.abs() < STAGNANT && dtop < MOVE {
-        if kappa <= CONE_RATIO && c_end >= COHERENT {
-            return verdict(
-                Regime::StagnantCone,
-                &[
-                    margin(dy.abs(), STAGNANT, false),
-                    margin(kappa, CONE_RATIO, false),
-                    margin(c_end, COHERENT, true) * 5.0,
-                ],
-                "stayed put and formed a cone",
-            );
-        }
+    if base_stays {
         return ambiguous(format!("stagnant, not conical: {nums}"));
     }
-    ambiguous(format!("moved between {STAGNANT} and {MOVE} W_c: {nums}"))
+    ambiguous(format!(
+        "neither stagnant nor moved by {MOVE} W_c (stagnant: |Δȳ|, |Δy_bottom| < {STAGNANT}, late drift < {STAGNANT_DRIFT}): {nums}"
+    ))
 }

@@ -3,7 +3,7 @@
 //! - `vtk/series.pvd` with `vtk/particles_NNNNNN.vtu` (and `vtk/gas_NNNNNN.vti` with gas);
 //! - `cluster.csv`: the cluster metrics per frame ([`crate::analysis`]);
 //! - `gas_profile.csv`: U* along the horizontal line through the cluster centre (Fig. 2d),
-//!   averaged over the first part of the run;
+//!   averaged over whole vibration periods early in the run ([`gas_shift_window`]);
 //! - `gas_map.csv`: the superficial gas velocity ε u/U per cell (averaged over depth and the
 //!   first part of the run), for the gas-speed map with streamlines (Fig. 2a-b);
 //! - `strip/strip_NNN.bin`: the central 0.375 W cut-out at the strip times (for the time strip);
@@ -11,7 +11,7 @@
 
 use crate::analysis::{from_csv, FrameMetrics};
 use crate::case::Case;
-use crate::classifier::{classify, StopReason, Verdict};
+use crate::classifier::{classify, Observables, StopReason, Verdict, MIN_FRAMES};
 use granbub_dem::io::write_atomic_bytes;
 use serde::Serialize;
 use std::path::Path;
@@ -41,8 +41,17 @@ pub struct Summary {
     pub d_star: f64,
     pub drho_star: f64,
     pub w_star: f64,
-    /// Mean U* in the cluster over the first part of the run (null without gas).
+    /// Mean U* over the cluster's gas cells (volume mean) in the gas-shift window (null
+    /// without gas).
     pub u_c_star_sim: Option<f64>,
+    /// The measurements of section 3 and 5 (flattened into the summary's top level).
+    #[serde(flatten)]
+    pub measured: Measurements,
+    /// U/U_mf,b of the bulk at the model's ε: Ergun (Eq. 4.2) and the case's drag law.
+    pub u_over_umf_ergun: f64,
+    pub u_over_umf_drag: f64,
+    /// The gas-particle drag law of the run (`gas.drag`).
+    pub drag: String,
     pub u_c_star_model: Option<f64>,
     pub analytic_regime: Option<String>,
     pub particles: usize,
@@ -125,7 +134,98 @@ pub struct RunAnalysis {
     pub u_c_star_sim: Option<f64>,
     pub u_c_star_model: Option<f64>,
     pub analytic_regime: Option<String>,
+    #[serde(flatten)]
+    pub measured: Measurements,
     pub last: Option<FrameMetrics>,
+}
+
+/// Whether frame time `t` lies in the half-open window `[t0, t1)` (to round-off).
+pub fn in_window(t: f64, (t0, t1): (f64, f64)) -> bool {
+    t >= t0 - 1e-9 && t < t1 - 1e-9
+}
+
+/// The gas-shift window: whole vibration periods from the start of [`first_part`], as many as
+/// fit in it (at least one): \[t0, t0 + k/f). Without vibration the first part itself.
+pub fn gas_shift_window(case: &Case) -> (f64, f64) {
+    let (t0, t1) = first_part(case.time.end_time);
+    let f = case.vibration.frequency;
+    if case.vibration.amplitude > 0.0 && f > 0.0 {
+        let k = ((t1 - t0) * f + 1e-9).floor().max(1.0);
+        (t0, t0 + k / f)
+    } else {
+        (t0, t1 + 1e-6)
+    }
+}
+
+/// What a run measured beside its regime (summary.json).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Measurements {
+    /// The gas-shift window \[t0, t1) \[s\] ([`gas_shift_window`]).
+    pub gas_window: [f64; 2],
+    /// Whole vibration periods in it (0 without vibration).
+    pub gas_window_periods: f64,
+    /// Frames averaged (fewer than the window holds if the run ended inside it).
+    pub gas_window_frames: usize,
+    /// U_c* as the paper measures it: U* on the cluster's cells of the horizontal line through
+    /// the cluster centre, averaged over the window (Figs. 2d, 3a); null without gas.
+    pub u_c_star_line: Option<f64>,
+    /// Mean void fraction ε_c of the cluster cells and ε_b of the bulk cells beside the cluster
+    /// over the window (solid fraction = 1 − ε); null without gas.
+    pub eps_cluster: Option<f64>,
+    pub eps_bulk: Option<f64>,
+    /// Centroid rise speed over the whole run (least-squares slope of ȳ(t)) \[m/s\] and in W_c/s.
+    pub rise_speed: Option<f64>,
+    pub rise_speed_w_c_per_s: Option<f64>,
+    /// The quantities the classifier decided on (null with fewer frames than it needs).
+    pub observables: Option<Observables>,
+}
+
+fn window_mean(
+    frames: &[FrameMetrics],
+    w: (f64, f64),
+    x: impl Fn(&FrameMetrics) -> f64,
+) -> Option<f64> {
+    let v: Vec<f64> = frames
+        .iter()
+        .filter(|f| in_window(f.time, w))
+        .map(x)
+        .filter(|v| v.is_finite())
+        .collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// The measurements of a metric history.
+pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
+    let w = gas_shift_window(case);
+    let f = case.vibration.frequency;
+    let periods = if case.vibration.amplitude > 0.0 && f > 0.0 {
+        ((w.1 - w.0) * f).round()
+    } else {
+        0.0
+    };
+    let n = frames.len() as f64;
+    let slope = (frames.len() >= 2).then(|| {
+        let tm = frames.iter().map(|f| f.time).sum::<f64>() / n;
+        let ym = frames.iter().map(|f| f.centroid_y).sum::<f64>() / n;
+        let (mut a, mut b) = (0.0, 0.0);
+        for f in frames {
+            a += (f.time - tm) * (f.centroid_y - ym);
+            b += (f.time - tm) * (f.time - tm);
+        }
+        a / b.max(1e-300)
+    });
+    Measurements {
+        gas_window: [w.0, w.1],
+        gas_window_periods: periods,
+        gas_window_frames: frames.iter().filter(|f| in_window(f.time, w)).count(),
+        u_c_star_line: window_mean(frames, w, |f| f.u_c_star_line),
+        eps_cluster: window_mean(frames, w, |f| f.eps_cluster),
+        eps_bulk: window_mean(frames, w, |f| f.eps_bulk),
+        rise_speed: slope,
+        rise_speed_w_c_per_s: slope.map(|s| s / case.cluster.width),
+        observables: (frames.len() >= MIN_FRAMES)
+            .then(|| Observables::of(frames, case.cluster.width)),
+    }
 }
 
 /// The first part of a run, where the gas shift is measured: t in \[min(0.05 s, 0.25 t_end),
@@ -134,19 +234,9 @@ pub fn first_part(end_time: f64) -> (f64, f64) {
     ((0.25 * end_time).min(0.05), (0.25 * end_time).max(0.1))
 }
 
-/// Mean U_c* over the frames of the first part of the run ([`first_part`]).
-pub fn u_c_star_first_part(frames: &[FrameMetrics], end_time: f64) -> Option<f64> {
-    let (t0, t1) = first_part(end_time);
-    let v: Vec<f64> = frames
-        .iter()
-        .filter(|f| f.time >= t0 - 1e-9 && f.time <= t1 + 1e-9 && f.u_c_star.is_finite())
-        .map(|f| f.u_c_star)
-        .collect();
-    if v.is_empty() {
-        None
-    } else {
-        Some(v.iter().sum::<f64>() / v.len() as f64)
-    }
+/// Mean volume-mean U_c* over the frames of the gas-shift window ([`gas_shift_window`]).
+pub fn u_c_star_volume(frames: &[FrameMetrics], case: &Case) -> Option<f64> {
+    window_mean(frames, gas_shift_window(case), |f| f.u_c_star)
 }
 
 /// Re-analyses a run folder: reads `case.toml`, `cluster.csv` and the stop reason of
@@ -179,9 +269,10 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
         d_star: d.d_star,
         drho_star: d.drho_star,
         w_star: d.w_star,
-        u_c_star_sim: u_c_star_first_part(&frames, case.time.end_time),
+        u_c_star_sim: u_c_star_volume(&frames, &case),
         u_c_star_model: d.u_c_star_model,
         analytic_regime: d.analytic_regime.clone(),
+        measured: measure(&frames, &case),
         last: frames.last().copied(),
         verdict,
     };
@@ -189,6 +280,9 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
         s.insert("regime".into(), a.verdict.name().into());
         s.insert("confidence".into(), a.verdict.confidence.into());
         s.insert("reason".into(), a.verdict.reason.clone().into());
+        if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(&a.measured) {
+            s.extend(m);
+        }
         let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
         write_text(&summary_path, &text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
     }

@@ -12,7 +12,7 @@
 //! after the preparation (whose seed is in the case), so this is the complete state: a resumed run
 //! continues bit for bit.
 
-use crate::analysis::FrameMetrics;
+use crate::analysis::{FrameMetrics, N_COLUMNS};
 use crate::case::Case;
 use crate::prepare::PrepareReport;
 use granbub_cfd::coupling::CfdDem;
@@ -77,6 +77,7 @@ impl LoopState {
     pub fn encode(&self) -> Vec<u8> {
         let mut e = Encoder::default();
         let fr: Vec<f64> = self.frames.iter().flat_map(FrameMetrics::values).collect();
+        e.u64(N_COLUMNS as u64);
         e.f64s(&fr);
         e.f64s(&self.profile_sum);
         e.f64s(&self.share_sum);
@@ -108,14 +109,26 @@ impl LoopState {
     /// Reads the `run` section.
     pub fn decode(data: &[u8]) -> Result<Self, CheckpointError> {
         let mut d = Decoder::new("run", data);
+        let width = d.u64()?;
+        if width != N_COLUMNS as u64 {
+            return Err(CheckpointError::Mismatch {
+                section: "run".into(),
+                what: format!(
+                    "frame table of {width} metrics per frame, this granbub records {N_COLUMNS} (resume it with the granbub version that wrote it)"
+                ),
+            });
+        }
         let fr = d.f64s()?;
-        if fr.len() % 16 != 0 {
+        if fr.len() % N_COLUMNS != 0 {
             return Err(CheckpointError::Mismatch {
                 section: "run".into(),
                 what: "frame table of the wrong length".into(),
             });
         }
-        let frames = fr.chunks_exact(16).map(FrameMetrics::from_values).collect();
+        let frames = fr
+            .chunks_exact(N_COLUMNS)
+            .map(FrameMetrics::from_values)
+            .collect();
         let profile_sum = d.f64s()?;
         let share_sum = d.f64s()?;
         let profile_frames = d.u64()?;
@@ -235,9 +248,12 @@ pub struct Restored {
 
 /// Reads the newest valid checkpoint of the run folder `dir` (falls back to the older one).
 pub fn load(dir: &Path) -> Result<Restored, CheckpointError> {
-    let cdir = dir.join(CHECKPOINT_DIR);
-    let l = checkpoint::load_newest_valid(&cdir)?;
-    let get = |n: &str| checkpoint::section(&l.sections, n).map(|s| s.to_vec());
+    load_where(dir, &mut |_| Ok(()))
+}
+
+fn decode(path: &Path, bytes: &[u8]) -> Result<Restored, CheckpointError> {
+    let sections = checkpoint::unseal(&path.display().to_string(), bytes)?;
+    let get = |n: &str| checkpoint::section(&sections, n).map(|s| s.to_vec());
     let case_text = String::from_utf8(get("case")?).map_err(|_| CheckpointError::Mismatch {
         section: "case".into(),
         what: "not UTF-8".into(),
@@ -251,13 +267,50 @@ pub fn load(dir: &Path) -> Result<Restored, CheckpointError> {
     let dem = get("dem")?;
     let gas = get("gas").ok();
     Ok(Restored {
-        path: l.path,
-        skipped: l.skipped,
+        path: path.to_path_buf(),
+        skipped: Vec::new(),
         case_text,
         state,
         prepare,
         dem,
         gas,
+    })
+}
+
+/// Reads the newest valid checkpoint of the run folder `dir` that `accept` takes, newest first:
+/// damaged ones and those `accept` refuses (with its reason, e.g. a checkpoint of another run)
+/// are listed in `skipped`. A run folder without `checkpoints/` has no valid checkpoint.
+pub fn load_where(
+    dir: &Path,
+    accept: &mut dyn FnMut(&Restored) -> Result<(), String>,
+) -> Result<Restored, CheckpointError> {
+    let cdir = dir.join(CHECKPOINT_DIR);
+    if !cdir.is_dir() {
+        return Err(CheckpointError::NoneValid {
+            dir: cdir.display().to_string(),
+            skipped: Vec::new(),
+        });
+    }
+    let mut skipped = Vec::new();
+    for path in checkpoint::list(&cdir)?.into_iter().rev() {
+        let r = match std::fs::read(&path) {
+            Ok(b) => decode(&path, &b).map_err(|e| e.to_string()),
+            Err(e) => Err(format!("{}: {e}", path.display())),
+        };
+        match r {
+            Ok(mut r) => match accept(&r) {
+                Ok(()) => {
+                    r.skipped = skipped;
+                    return Ok(r);
+                }
+                Err(why) => skipped.push(format!("{}: {why}", path.display())),
+            },
+            Err(e) => skipped.push(e),
+        }
+    }
+    Err(CheckpointError::NoneValid {
+        dir: cdir.display().to_string(),
+        skipped,
     })
 }
 

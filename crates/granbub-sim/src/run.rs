@@ -21,7 +21,7 @@ use crate::classifier::{classify, StopReason};
 use crate::output::{self, Snapshot, Summary};
 use crate::prepare::{self, PrepareReport, CLUSTER};
 use crate::restart::{self, Engine, LoopState};
-use granbub_cfd::coupling::{CfdDem, CouplingConfig};
+use granbub_cfd::coupling::{CfdDem, CouplingConfig, InletFrame};
 use granbub_cfd::{CfdError, Gas};
 use granbub_dem::bed::packed_height;
 use granbub_dem::checkpoint::CheckpointError;
@@ -57,6 +57,10 @@ pub enum SimError {
         checkpoint: PathBuf,
         dir: PathBuf,
     },
+    /// Stopped by a signal while preparing the bed, before the first checkpoint: nothing to
+    /// resume (the run folder is left empty; a bulk bed not yet settled is not cached).
+    #[error("stopped by {} during the bed preparation, before the first checkpoint: nothing to resume; run the case again to start over (into {})", signal_name(*.signal), .dir.display())]
+    InterruptedPreparing { signal: i32, dir: PathBuf },
     #[error("DEM: {0}")]
     Dem(#[from] DemError),
     #[error("gas: {0}")]
@@ -155,6 +159,60 @@ pub fn check_out_dir(out: &Path, force: bool) -> Result<(), SimError> {
     Ok(())
 }
 
+/// Takes the exclusive lock of a run folder (`granbub_sim::lock`): a second run or resume of
+/// the same folder is refused naming the holder; a stale lock of a process that died is taken
+/// over with a warning.
+fn lock_run_dir(dir: &Path, log: &mut dyn FnMut(&str)) -> Result<crate::lock::DirLock, SimError> {
+    let l = crate::lock::lock_dir(dir)
+        .map_err(|e| SimError::Input(format!("--out {}: {e}", dir.display())))?;
+    if let Some(pid) = l.stale_pid {
+        log(&format!(
+            "warning: {}: taking over the stale lock of pid {pid}, which ended without releasing it",
+            dir.display()
+        ));
+    }
+    Ok(l)
+}
+
+/// Removes the temporary files (`.NAME.tmp-PID[-SEQ]` of the atomic writes) that a process
+/// killed while writing left in the run folder, its checkpoints, VTK and strip folders (the
+/// folder is locked: no other writer is at work). Returns how many it removed.
+pub fn remove_stale_temps(dir: &Path) -> usize {
+    let mut n = 0;
+    for d in [
+        dir.to_path_buf(),
+        dir.join(restart::CHECKPOINT_DIR),
+        dir.join(output::VTK_DIR),
+        dir.join(output::STRIP_DIR),
+    ] {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with('.')
+                && name.contains(".tmp-")
+                && e.file_type().is_ok_and(|t| t.is_file())
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+fn report_stale_temps(dir: &Path, log: &mut dyn FnMut(&str)) {
+    let n = remove_stale_temps(dir);
+    if n > 0 {
+        log(&format!(
+            "removed {n} temporary file(s) left in {} by an interrupted write",
+            dir.display()
+        ));
+    }
+}
+
 impl Engine {
     fn dem_mut(&mut self) -> &mut DemSystem {
         match self {
@@ -243,6 +301,13 @@ fn coupling_config(case: &Case) -> CouplingConfig {
         inlet_velocity: case.gas.inlet_velocity,
         cell_size: case.gas.cell_size,
         dem_steps_per_gas_step: case.gas.dem_steps_per_gas_step,
+        drag: case.drag_model(),
+        void_fraction: case.void_fraction_scheme(),
+        inlet_frame: if case.inlet_in_lab_frame() {
+            InletFrame::Lab
+        } else {
+            InletFrame::Box
+        },
         ..Default::default()
     }
 }
@@ -263,10 +328,36 @@ fn set_vibration(case: &Case, dem: &mut DemSystem) {
     }
 }
 
-/// Gas cells inside the cluster: cells whose solid (by particle centre) is ≥ 50 % cluster and
-/// whose solid fraction is ≥ 0.2. Returns (mean U* over them, U* profile along x through the
-/// cluster centroid row averaged over depth, cluster share per column on that row).
-fn gas_in_cluster(c: &CfdDem, centroid_y: f64) -> (f64, Vec<f64>, Vec<f64>) {
+/// What the gas grid shows around the cluster at one frame.
+struct GasAroundCluster {
+    /// Mean U* over the cluster cells (volume mean).
+    u_c_star_volume: f64,
+    /// Mean U* over the cluster's cells of the centre line (Fig. 2d, 3a).
+    u_c_star_line: f64,
+    /// Mean ε of the cluster cells (ε_c) and of the bulk cells beside the cluster (ε_b).
+    eps_cluster: f64,
+    eps_bulk: f64,
+    /// U* along x on the gas-cell row through the cluster centroid, averaged over depth.
+    profile: Vec<f64>,
+    /// Cluster share of the solid per column on that row.
+    share: Vec<f64>,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n > 0 {
+        s / n as f64
+    } else {
+        f64::NAN
+    }
+}
+
+/// The gas around the cluster. Cluster cells: solid (by particle centre) ≥ 20 % of the cell and
+/// ≥ 50 % of it cluster. Bulk cells beside it: no cluster solid, solid ≥ 20 % of the cell, in the
+/// rows that hold cluster cells, within one W_c of the cluster's x-extent. The centre line is the
+/// gas-cell row through the cluster centroid; its cluster cells are the columns whose solid is
+/// ≥ 50 % cluster (over the depth).
+fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluster {
     let g = &c.grid;
     let p = &c.dem.particles;
     let n = g.n_cells();
@@ -284,15 +375,24 @@ fn gas_in_cluster(c: &CfdDem, centroid_y: f64) -> (f64, Vec<f64>, Vec<f64>) {
     let u_in = c.config.inlet_velocity.max(1e-12);
     let ustar = c.fields.u_star(g, u_in);
     let vol = g.cell_volume();
-    let (mut sum, mut cnt) = (0.0, 0usize);
-    for cell in 0..n {
-        if solid[cell] > 0.2 * vol && clus[cell] >= 0.5 * solid[cell] {
-            sum += ustar[cell];
-            cnt += 1;
-        }
-    }
-    let j = (((centroid_y - g.origin[1]) / g.h).floor().max(0.0) as usize).min(g.n[1] - 1);
-    let mut prof = vec![0.0; g.n[0]];
+    let in_cluster = |cell: usize| solid[cell] > 0.2 * vol && clus[cell] >= 0.5 * solid[cell];
+    let cluster_cells: Vec<usize> = (0..n).filter(|&cell| in_cluster(cell)).collect();
+    let rows: std::collections::BTreeSet<usize> = cluster_cells
+        .iter()
+        .map(|&cell| (cell / g.n[0]) % g.n[1])
+        .collect();
+    let half = 0.5 * m.extent_x + w_c;
+    let bulk_cells = (0..n).filter(|&cell| {
+        let (i, j) = (cell % g.n[0], (cell / g.n[0]) % g.n[1]);
+        let x = g.origin[0] + (i as f64 + 0.5) * g.h;
+        rows.contains(&j)
+            && clus[cell] == 0.0
+            && solid[cell] > 0.2 * vol
+            && (x - m.centroid_x).abs() <= half
+    });
+    let eps_bulk = mean(bulk_cells.map(|cell| c.fields.eps[cell]));
+    let j = (((m.centroid_y - g.origin[1]) / g.h).floor().max(0.0) as usize).min(g.n[1] - 1);
+    let mut profile = vec![0.0; g.n[0]];
     let mut share = vec![0.0; g.n[0]];
     for i in 0..g.n[0] {
         let (mut s, mut sc, mut ss) = (0.0, 0.0, 0.0);
@@ -302,14 +402,37 @@ fn gas_in_cluster(c: &CfdDem, centroid_y: f64) -> (f64, Vec<f64>, Vec<f64>) {
             sc += clus[cell];
             ss += solid[cell];
         }
-        prof[i] = s / g.n[2] as f64;
+        profile[i] = s / g.n[2] as f64;
         share[i] = if ss > 0.0 { sc / ss } else { 0.0 };
     }
-    (
-        if cnt > 0 { sum / cnt as f64 } else { f64::NAN },
-        prof,
+    GasAroundCluster {
+        u_c_star_volume: mean(cluster_cells.iter().map(|&cell| ustar[cell])),
+        u_c_star_line: mean((0..g.n[0]).filter(|&i| share[i] >= 0.5).map(|i| profile[i])),
+        eps_cluster: mean(cluster_cells.iter().map(|&cell| c.fields.eps[cell])),
+        eps_bulk,
+        profile,
         share,
-    )
+    }
+}
+
+/// Centroid rise speed at frame `m` over the last vibration period (1/f; 0.1 s without
+/// vibration), or since the first frame if the run is younger.
+fn rise_speed(frames: &[FrameMetrics], m: &FrameMetrics, case: &Case) -> f64 {
+    let f = case.vibration.frequency;
+    let window = if case.vibration.amplitude > 0.0 && f > 0.0 {
+        1.0 / f
+    } else {
+        0.1
+    };
+    let earlier = frames
+        .iter()
+        .rev()
+        .find(|p| p.time <= m.time - window + 1e-9)
+        .or(frames.first());
+    match earlier {
+        Some(p) if m.time > p.time => (m.centroid_y - p.centroid_y) / (m.time - p.time),
+        _ => f64::NAN,
+    }
 }
 
 /// Superficial gas velocity ε u / U at the cell centres, averaged over depth: (x, y) per (i, j),
@@ -354,7 +477,20 @@ fn snapshot(d: &DemSystem, width: f64, time: f64) -> Snapshot {
 /// Runs a case into `opts.out`; returns the summary (also written to summary.json).
 pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError> {
     let out = opts.out.clone();
+    if out.exists() && !out.is_dir() {
+        return Err(SimError::Input(format!(
+            "--out {}: is a file, not a folder",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| out_err(&out, e))?;
+    let _lock = lock_run_dir(&out, opts.log)?;
     check_out_dir(&out, opts.force)?;
+    report_stale_temps(&out, opts.log);
+    // frames of an earlier, longer run must not stay beside the new series
+    for d in [output::VTK_DIR, output::STRIP_DIR] {
+        let _ = std::fs::remove_dir_all(out.join(d));
+    }
     std::fs::create_dir_all(out.join(output::VTK_DIR)).map_err(|e| out_err(&out, e))?;
     std::fs::create_dir_all(out.join(output::STRIP_DIR)).map_err(|e| out_err(&out, e))?;
     for stale in [
@@ -369,7 +505,17 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     output::write_text(&out.join(output::CASE_FILE), &case.to_toml())
         .map_err(|e| out_err(&out, e))?;
     let wall0 = Instant::now();
-    let (prepared, prep) = prepare::prepare(case, &opts.cache_dir, opts.threads, opts.log)?;
+    let Some((prepared, prep)) =
+        prepare::prepare_or_stop(case, &opts.cache_dir, opts.threads, opts.log, opts.stop)?
+    else {
+        // stopped before anything can be resumed: leave the folder as a fresh run finds it
+        let _ = std::fs::remove_file(out.join(output::CASE_FILE));
+        for d in [output::VTK_DIR, output::STRIP_DIR] {
+            let _ = std::fs::remove_dir(out.join(d));
+        }
+        let signal = opts.stop.map_or(0, |s| s.load(Ordering::SeqCst)) as i32;
+        return Err(SimError::InterruptedPreparing { signal, dir: out });
+    };
     // A fresh system (t = 0) with the vibration in the box frame.
     let mut dem = DemSystem::new(
         prepared.particles,
@@ -394,6 +540,11 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
 pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summary, SimError> {
     let dir = opts.out.clone();
     let case_path = dir.join(output::CASE_FILE);
+    let _lock = if case_path.is_file() {
+        Some(lock_run_dir(&dir, opts.log)?)
+    } else {
+        None
+    };
     let text = std::fs::read_to_string(&case_path).map_err(|e| {
         SimError::Input(format!(
             "{}: {e} (is {} a run folder?)",
@@ -403,30 +554,47 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     })?;
     let mut case = Case::from_toml_str(&text, &[])
         .map_err(|e| SimError::Input(format!("{}: {e}", case_path.display())))?;
-    let r = restart::load(&dir).map_err(|e| match e {
-        CheckpointError::NoneValid { .. } => SimError::Input(format!(
-            "{e}; nothing to resume (start again with `granbub run --force`)"
-        )),
-        e => ckpt_err(e),
-    })?;
+    report_stale_temps(&dir, opts.log);
+    // A checkpoint of another case (copied in from another run, or case.toml edited after it)
+    // is foreign: skipped like a damaged one, the older checkpoints are tried.
+    let mut foreign = 0;
+    let r = restart::load_where(&dir, &mut |r| {
+        let mut same = Case::from_toml_str(&r.case_text, &[])
+            .map_err(|e| format!("its case does not validate: {e}"))?;
+        // the end time may differ (a run extended with --end-time, or case.toml edited for it)
+        same.time.end_time = case.time.end_time;
+        if same == case {
+            Ok(())
+        } else {
+            foreign += 1;
+            Err(format!(
+                "a foreign checkpoint: its case differs from {}",
+                case_path.display()
+            ))
+        }
+    });
+    let r = match r {
+        Ok(r) => r,
+        Err(CheckpointError::NoneValid { skipped, .. }) if foreign > 0 && foreign == skipped.len() => {
+            return Err(SimError::Input(format!(
+                "{}: was changed after its checkpoints were written, or they are of another run (a resume continues the same case, only time.end_time may change; use `--end-time` to extend it, or start again with `granbub run --force`)",
+                case_path.display()
+            )))
+        }
+        Err(e @ CheckpointError::NoneValid { .. }) => {
+            return Err(SimError::Input(format!(
+                "{e}; nothing to resume (start again with `granbub run --force`)"
+            )))
+        }
+        Err(e) => return Err(ckpt_err(e)),
+    };
     for s in &r.skipped {
-        (opts.log)(&format!("warning: skipped a damaged checkpoint: {s}"));
-    }
-    let ckpt_case = Case::from_toml_str(&r.case_text, &[]).map_err(|e| {
-        SimError::Input(format!(
-            "{}: its case does not validate: {e}",
-            r.path.display()
-        ))
-    })?;
-    // the end time may differ (a run extended with --end-time, or case.toml edited for it)
-    let mut same = ckpt_case;
-    same.time.end_time = case.time.end_time;
-    if same != case {
-        return Err(SimError::Input(format!(
-            "{}: was changed after the checkpoint {} was written (a resume continues the same case, only time.end_time may change; use `--end-time` to extend it, or start again with `granbub run --force`)",
-            case_path.display(),
-            r.path.display()
-        )));
+        let kind = if s.contains("a foreign checkpoint") {
+            "foreign"
+        } else {
+            "damaged"
+        };
+        (opts.log)(&format!("warning: skipped a {kind} checkpoint: {s}"));
     }
     if r.state.stopped_early != 0 {
         return Err(SimError::Input(format!(
@@ -530,7 +698,7 @@ fn drive(
         },
         case.time.end_time
     ));
-    let (t_first0, t_first) = output::first_part(case.time.end_time);
+    let (t_window0, t_window1) = output::gas_shift_window(case);
     let mut stop = StopReason::EndTime;
     let run0 = Instant::now();
     let steps_before = st.steps_done;
@@ -545,10 +713,15 @@ fn drive(
             let p = &d.particles;
             let mut m = cluster_metrics(t, &p.position, &p.radius, &p.phase, Some(&p.velocity));
             m.bed_surface = packed_height(p, &d.container).0;
+            m.rise_speed = rise_speed(&st.frames, &m, case);
             if let Engine::Coupled(c) = &engine {
-                let (u, prof, share) = gas_in_cluster(c, m.centroid_y);
-                m.u_c_star = u;
-                if t >= t_first0 - eps && t <= t_first + eps {
+                let gas = gas_around_cluster(c, &m, case.cluster.width);
+                m.u_c_star = gas.u_c_star_volume;
+                m.u_c_star_line = gas.u_c_star_line;
+                m.eps_cluster = gas.eps_cluster;
+                m.eps_bulk = gas.eps_bulk;
+                let (prof, share) = (gas.profile, gas.share);
+                if output::in_window(t, (t_window0, t_window1)) {
                     if st.profile_sum.is_empty() {
                         st.profile_sum = vec![0.0; prof.len()];
                         st.share_sum = vec![0.0; prof.len()];
@@ -707,7 +880,11 @@ fn drive(
         d_star: d.d_star,
         drho_star: d.drho_star,
         w_star: d.w_star,
-        u_c_star_sim: output::u_c_star_first_part(&st.frames, case.time.end_time),
+        u_c_star_sim: output::u_c_star_volume(&st.frames, case),
+        measured: output::measure(&st.frames, case),
+        u_over_umf_ergun: d.u_over_umf,
+        u_over_umf_drag: d.u_over_umf_drag,
+        drag: case.gas.drag.clone(),
         u_c_star_model: d.u_c_star_model,
         analytic_regime: d.analytic_regime,
         particles: n,
@@ -724,6 +901,13 @@ fn drive(
         resumes: st.resumes,
         prepare: prep,
     };
+    crate::rate::record(
+        &opts.cache_dir,
+        &case.name,
+        n,
+        case.gas.enabled,
+        summary.particle_steps_per_second,
+    );
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     output::write_text(&out.join(output::SUMMARY_JSON), &json).map_err(|e| io_err(&out, e))?;
     Ok(summary)

@@ -1,10 +1,21 @@
 //! `granbub check CASE|--case NAME [--set k=v ...] [--json]`: validates a case and prints the
 //! derived numbers without running it (particles per phase, smallest T_R and dt/T_R, U/U_mf,b,
-//! Re_b, Ar_b, W*, d_c/W_c, gas cells, particle-steps and the wall time at the benchmark speed).
+//! Re_b, Ar_b, W*, d_c/W_c, gas cells, particle-steps and the wall time at a rate measured on
+//! this machine).
+//!
+//! U/U_mf,b is given twice: with Ergun's U_mf (Eq. 4.2, the paper's model) and with the homogeneous
+//! U_mf of the drag law the gas phase uses (`gas.drag`, Koch-Hill by default), at the model's ε (or
+//! `--eps`, e.g. a bed's measured ε_b) and ±0.02 around it, because the bulk sits near minimum
+//! fluidization and U_mf moves fast with ε.
+//!
+//! The wall-time estimate uses, in this order: `--rate`; the rate the last run on this machine
+//! recorded in the bed cache (`rates.json`); a probe (a small settled benchmark bed timed for a few
+//! hundred steps with the case's thread count).
 
 use crate::error::{CliError, CliResult};
 use clap::Args;
-use granbub_sim::case::{Case, BENCHMARK_PARTICLE_STEPS_PER_SECOND};
+use granbub_sim::case::Case;
+use granbub_sim::rate;
 use std::path::PathBuf;
 
 /// Which case: a TOML file or a built-in name, with `--set` overrides.
@@ -50,15 +61,83 @@ pub struct CheckArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Void fraction ε at which U/U_mf,b is evaluated (default: the model's, `model.eps`).
+    #[arg(long, value_name = "EPS")]
+    eps: Option<f64>,
+    /// Particle-steps per second for the wall-time estimate (skips the recorded rate and the probe).
+    #[arg(long, value_name = "PARTICLE_STEPS_PER_S")]
+    rate: Option<f64>,
+    /// Do not probe the machine when no rate is recorded (the estimate is then left out).
+    #[arg(long)]
+    no_probe: bool,
+    /// Threads of the probe (default: all cores), as the run would use.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Cache folder holding `rates.json` (default $GRANBUB_CACHE or .granbub-cache).
+    #[arg(long, value_name = "DIR")]
+    cache: Option<PathBuf>,
 }
 
 pub fn run(a: CheckArgs) -> CliResult {
     let case = a.case.load()?;
     let d = case.derived();
+    let eps = a.eps.unwrap_or(case.model.eps);
+    if !(eps.is_finite() && eps > 0.2 && eps < 0.9) {
+        return Err(CliError::usage(format!(
+            "--eps {eps}: must be a void fraction in (0.2, 0.9) (a packed bed has about 0.4)"
+        )));
+    }
+    if let Some(r) = a.rate {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(CliError::usage(format!(
+                "--rate {r}: must be > 0 particle-steps per second"
+            )));
+        }
+    }
+    let fluid: Vec<FluidizationRow> = [eps - 0.02, eps, eps + 0.02]
+        .into_iter()
+        .map(|e| {
+            let ergun = case.bed_properties().u_mf(e);
+            let drag = case.u_mf_drag(e);
+            FluidizationRow {
+                eps: e,
+                u_mf_ergun: ergun,
+                u_mf_drag: drag,
+                u_over_umf_ergun: case.gas.inlet_velocity / ergun,
+                u_over_umf_drag: case.gas.inlet_velocity / drag,
+            }
+        })
+        .collect();
+    let cache = a
+        .cache
+        .clone()
+        .unwrap_or_else(granbub_sim::prepare::default_cache_dir);
+    let measured = match a.rate {
+        Some(r) => Some(rate::Measured {
+            particle_steps_per_second: r,
+            source: "--rate".into(),
+        }),
+        None => match rate::recorded(&cache) {
+            Some(m) => Some(m),
+            None if a.no_probe => None,
+            None => Some(
+                rate::probe(a.threads)
+                    .map_err(|e| CliError::failure(format!("rate probe: {e}")))?,
+            ),
+        },
+    };
+    let wall = measured
+        .as_ref()
+        .map(|m| d.particle_steps / m.particle_steps_per_second);
     if a.json {
         let mut v = serde_json::to_value(&d).map_err(|e| CliError::failure(e.to_string()))?;
         v["case"] = case.name.clone().into();
         v["gas"] = case.gas.enabled.into();
+        v["fluidization"] =
+            serde_json::to_value(&fluid).map_err(|e| CliError::failure(e.to_string()))?;
+        v["estimated_wall_seconds"] = wall.into();
+        v["rate"] =
+            serde_json::to_value(&measured).map_err(|e| CliError::failure(e.to_string()))?;
         println!("{v}");
         return Ok(());
     }
@@ -81,17 +160,33 @@ pub fn run(a: CheckArgs) -> CliResult {
         d.dt, d.dt_over_rayleigh, d.rayleigh_time
     );
     println!(
-        "  gas            {}U = {} m/s, U/U_mf,b = {:.3} (Ergun U_mf,b = {:.3} m/s at ε = {})",
+        "  gas            {}U = {} m/s, drag {}, void fraction {}, inlet fixed to the {}",
         if case.gas.enabled {
             ""
         } else {
             "OFF (DEM only), "
         },
         case.gas.inlet_velocity,
-        d.u_over_umf,
-        d.u_mf_b,
-        case.model.eps
+        case.gas.drag,
+        case.gas.void_fraction,
+        case.gas.inlet_frame
     );
+    for r in &fluid {
+        println!(
+            "  U/U_mf,b       ε = {:.3}: Ergun {:.3} (U_mf,b = {:.3} m/s), {} {:.3} (U_mf,b = {:.3} m/s){}",
+            r.eps,
+            r.u_over_umf_ergun,
+            r.u_mf_ergun,
+            case.gas.drag,
+            r.u_over_umf_drag,
+            r.u_mf_drag,
+            if (r.eps - eps).abs() < 1e-12 {
+                if a.eps.is_some() { "  (--eps)" } else { "  (model.eps)" }
+            } else {
+                ""
+            }
+        );
+    }
     println!(
         "  Re_b, Ar_b     simulation {:.2}, {:.4e}; model {:.2}, {:.4e}",
         d.re_b_sim, d.ar_b_sim, d.re_b_model, d.ar_b_model
@@ -101,10 +196,20 @@ pub fn run(a: CheckArgs) -> CliResult {
         "  gas cells      {} = {} x {} x {}",
         d.cells, d.cells_xyz[0], d.cells_xyz[1], d.cells_xyz[2]
     );
-    println!(
-        "  cost           {} steps, {:.3e} particle-steps, ~{:.0} s wall at {:.0e} particle-steps/s (DEM alone; the gas adds to it)",
-        d.steps, d.particle_steps, d.estimated_wall_seconds, BENCHMARK_PARTICLE_STEPS_PER_SECOND
-    );
+    match (&measured, wall) {
+        (Some(m), Some(w)) => println!(
+            "  cost           {} steps, {:.3e} particle-steps, ~{} wall at {:.3e} particle-steps/s ({})",
+            d.steps,
+            d.particle_steps,
+            human_seconds(w),
+            m.particle_steps_per_second,
+            m.source
+        ),
+        _ => println!(
+            "  cost           {} steps, {:.3e} particle-steps (no rate measured on this machine: run `granbub check` without --no-probe, or give --rate)",
+            d.steps, d.particle_steps
+        ),
+    }
     if let (Some(u), Some(r)) = (d.u_c_star_model, &d.analytic_regime) {
         println!("  model          U_c* = {u:.4}, analytic regime {r}");
     }
@@ -112,4 +217,25 @@ pub fn run(a: CheckArgs) -> CliResult {
         println!("  warning        {w}");
     }
     Ok(())
+}
+
+/// U/U_mf,b at one void fraction, both laws.
+#[derive(Debug, serde::Serialize)]
+struct FluidizationRow {
+    eps: f64,
+    u_mf_ergun: f64,
+    u_mf_drag: f64,
+    u_over_umf_ergun: f64,
+    u_over_umf_drag: f64,
+}
+
+/// "3.2 h", "12 min", "45 s".
+fn human_seconds(s: f64) -> String {
+    if s >= 7200.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else if s >= 120.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{s:.0} s")
+    }
 }

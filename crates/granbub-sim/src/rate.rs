@@ -1,0 +1,106 @@
+//! Measured throughput on this machine, for wall-time estimates (`granbub check`, sweep plans).
+//!
+//! Every finished run records its particle-steps per second in `rates.json` in the bed cache
+//! folder (the newest replaces the older); when none is recorded, a probe times a small settled
+//! benchmark bed. Machines of one kind can differ several-fold from day to day, so the source and
+//! age of a rate are always reported with it.
+
+use granbub_dem::io::write_atomic_bytes;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// File in the cache folder.
+pub const RATES_FILE: &str = "rates.json";
+
+/// Particles of the probe bed.
+pub const PROBE_PARTICLES: usize = 3000;
+/// Timed steps of the probe (after 50 warm-up steps).
+pub const PROBE_STEPS: u64 = 300;
+
+/// A rate and where it came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Measured {
+    pub particle_steps_per_second: f64,
+    /// "the run `demo` (24500 particles, gas on) 2.1 h ago", "probe ...", "--rate".
+    pub source: String,
+}
+
+/// What `rates.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    pub case: String,
+    pub particles: usize,
+    pub gas: bool,
+    pub particle_steps_per_second: f64,
+    /// Seconds since the Unix epoch when it was recorded.
+    pub unix_time: u64,
+}
+
+fn now() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+/// Records a finished run's rate (best effort: a cache folder that cannot be written is skipped).
+pub fn record(cache_dir: &Path, case: &str, particles: usize, gas: bool, rate: f64) {
+    if !(rate.is_finite() && rate > 0.0) {
+        return;
+    }
+    let r = Record {
+        case: case.to_string(),
+        particles,
+        gas,
+        particle_steps_per_second: rate,
+        unix_time: now(),
+    };
+    if std::fs::create_dir_all(cache_dir).is_ok() {
+        if let Ok(text) = serde_json::to_string_pretty(&r) {
+            let _ = write_atomic_bytes(&cache_dir.join(RATES_FILE), text.as_bytes());
+        }
+    }
+}
+
+/// The recorded rate, if any (a damaged file counts as none).
+pub fn recorded(cache_dir: &Path) -> Option<Measured> {
+    let text = std::fs::read_to_string(cache_dir.join(RATES_FILE)).ok()?;
+    let r: Record = serde_json::from_str(&text).ok()?;
+    if !(r.particle_steps_per_second.is_finite() && r.particle_steps_per_second > 0.0) {
+        return None;
+    }
+    let age = now().saturating_sub(r.unix_time) as f64;
+    let age = if age >= 7200.0 {
+        format!("{:.1} h", age / 3600.0)
+    } else {
+        format!("{:.0} min", age / 60.0)
+    };
+    Some(Measured {
+        particle_steps_per_second: r.particle_steps_per_second,
+        source: format!(
+            "measured by the run `{}` ({} particles, gas {}) {age} ago, {}",
+            r.case,
+            r.particles,
+            if r.gas { "on" } else { "off" },
+            cache_dir.join(RATES_FILE).display()
+        ),
+    })
+}
+
+/// Times [`PROBE_STEPS`] steps of a settled, vibrated [`PROBE_PARTICLES`]-particle benchmark bed
+/// (DEM alone; the coupled gas adds a few % at the paper's cell size).
+pub fn probe(threads: Option<usize>) -> Result<Measured, granbub_dem::DemError> {
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let (mut sys, _) = granbub_dem::benchmark::build_bed(PROBE_PARTICLES, threads, 1)?;
+    let rep = granbub_dem::benchmark::time_steps(&mut sys, 50, PROBE_STEPS, true)?;
+    Ok(Measured {
+        particle_steps_per_second: rep.particle_steps_per_second,
+        source: format!(
+            "probe: {PROBE_STEPS} steps of a settled {PROBE_PARTICLES}-particle bed on this machine, {threads} thread(s), DEM alone"
+        ),
+    })
+}
