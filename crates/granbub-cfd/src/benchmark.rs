@@ -29,9 +29,13 @@ pub fn build(n: usize, threads: usize, seed: u64, u: f64) -> Result<CfdDem, CfdE
 /// Timing of one run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timing {
+    /// DEM steps timed.
     pub steps: u64,
+    /// Wall-clock time of the timed steps \[s\].
     pub wall_seconds: f64,
+    /// N · steps / wall time.
     pub particle_steps_per_second: f64,
+    /// Neighbour-list builds during the timed steps.
     pub neighbour_builds: u64,
 }
 

@@ -12,6 +12,7 @@
 /// Table 2 outlet pressure over density, p/ρ_g \[m²/s²\].
 pub const OUTLET_KINEMATIC_PRESSURE: f64 = 1e5;
 
+/// The boundary values of Table 2: inlet velocity and outlet pressure.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Boundaries {
     /// Superficial inlet velocity U \[m/s\] (paper: 1.13 m/s).
@@ -54,6 +55,8 @@ pub enum Side {
     Outlet,
 }
 
+/// Which boundary the low (`high` = false) or high side of axis `e` is: the bottom of the vertical
+/// axis (1) is the inlet, its top the outlet, every other side a full-slip wall (Table 2).
 #[inline]
 pub fn side(e: usize, high: bool) -> Side {
     match (e, high) {

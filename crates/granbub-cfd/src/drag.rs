@@ -14,6 +14,7 @@ pub struct DragInput {
     pub eps: f64,
     /// Slip speed |u_f − v_p| \[m/s\] (interstitial).
     pub slip: f64,
+    /// The gas (ρ_g, ν; μ = ρ_g ν).
     pub gas: Gas,
 }
 
@@ -25,7 +26,9 @@ impl DragInput {
 
 /// A drag law: the coefficient C_d of F_d = C_d (u_f − v_p).
 pub trait DragLaw: Send + Sync {
+    /// The law's name in case files and on the command line (`koch-hill`, `di-felice`, ...).
     fn name(&self) -> &'static str;
+    /// C_d \[kg/s\] of F_d = C_d (u_f − v_p) for one particle.
     fn coefficient(&self, q: &DragInput) -> f64;
 }
 
@@ -171,15 +174,21 @@ impl DragLaw for Gidaspow {
 /// The drag law of a run (default Koch-Hill, as the paper).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DragModel {
+    /// [`KochHill`], the paper's law (default).
     #[default]
     KochHill,
+    /// [`DiFelice`].
     DiFelice,
+    /// [`Beetstra`] (van der Hoef and Kuipers).
     Beetstra,
+    /// [`Gidaspow`] (Ergun below ε = 0.8, Wen-Yu above).
     Gidaspow,
+    /// [`WenYu`].
     WenYu,
 }
 
 impl DragModel {
+    /// Every law, the default first.
     pub const ALL: [DragModel; 5] = [
         DragModel::KochHill,
         DragModel::DiFelice,
@@ -187,6 +196,7 @@ impl DragModel {
         DragModel::Gidaspow,
         DragModel::WenYu,
     ];
+    /// The law itself.
     pub fn law(&self) -> &'static dyn DragLaw {
         match self {
             DragModel::KochHill => &KochHill,
@@ -196,6 +206,7 @@ impl DragModel {
             DragModel::WenYu => &WenYu,
         }
     }
+    /// The model of a [`DragLaw::name`]; `None` for an unknown name.
     pub fn parse(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|m| m.law().name() == s)
     }

@@ -5,6 +5,7 @@
 
 use crate::grid::Grid;
 
+/// The gas state on a [`Grid`]: ε, u, p and the drag exchange terms of Eq. 2.4.
 #[derive(Debug, Clone)]
 pub struct Fields {
     /// Void fraction ε per cell at the current time.

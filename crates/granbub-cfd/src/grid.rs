@@ -9,6 +9,8 @@ use granbub_dem::container::BoxContainer;
 /// Default cell size: 5 mm cubes (paper section 2).
 pub const DEFAULT_CELL_SIZE: f64 = 5e-3;
 
+/// A uniform Cartesian grid of cubic cells; cell (i, j, k) has index i + n_x (j + n_y k), and the
+/// faces normal to axis d form an (n + e_d) array indexed the same way (MAC staggering).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid {
     /// Cells per axis.
@@ -51,6 +53,7 @@ impl Grid {
         Self::new(c.lo, c.hi, h)
     }
 
+    /// Number of cells.
     pub fn n_cells(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
     }
@@ -62,6 +65,7 @@ impl Grid {
     pub fn face_area(&self) -> f64 {
         self.h * self.h
     }
+    /// Index of cell (i, j, k).
     #[inline]
     pub fn cell(&self, i: usize, j: usize, k: usize) -> usize {
         i + self.n[0] * (j + self.n[1] * k)
@@ -80,6 +84,7 @@ impl Grid {
         m[d] += 1;
         m
     }
+    /// Number of faces normal to axis d.
     pub fn n_faces(&self, d: usize) -> usize {
         let m = self.face_dims(d);
         m[0] * m[1] * m[2]

@@ -19,6 +19,7 @@
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
+#![warn(missing_docs)]
 // Index loops over components and cells mirror the equations; iterator chains would obscure them.
 #![allow(clippy::needless_range_loop)]
 // `!(x > 0.0)` style guards are deliberate: they also reject NaN.

@@ -10,6 +10,7 @@ use crate::grid::Grid;
 /// A 7-point operator from face coefficients `c[d]` (arrays shaped like the face arrays).
 #[derive(Debug, Clone)]
 pub struct FaceOperator {
+    /// Coefficient c_f of each face normal to axis d.
     pub c: [Vec<f64>; 3],
     diag: Vec<f64>,
 }
@@ -17,12 +18,14 @@ pub struct FaceOperator {
 /// Result of a CG solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CgStats {
+    /// Iterations done.
     pub iterations: usize,
     /// Final residual norm ‖b − Mx‖₂.
     pub residual: f64,
 }
 
 impl FaceOperator {
+    /// The operator of coefficients `c` on grid `g`; the diagonal Σ_faces c_f is precomputed.
     pub fn new(g: &Grid, c: [Vec<f64>; 3]) -> Self {
         let mut diag = vec![0.0; g.n_cells()];
         for (cell, dg) in diag.iter_mut().enumerate() {
@@ -36,6 +39,7 @@ impl FaceOperator {
         FaceOperator { c, diag }
     }
 
+    /// The diagonal Σ_faces c_f per cell (the Jacobi preconditioner).
     pub fn diagonal(&self) -> &[f64] {
         &self.diag
     }

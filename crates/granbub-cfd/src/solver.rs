@@ -35,6 +35,7 @@ pub struct SolverConfig {
     /// Mass-conservation tolerance: the CG stops when the continuity defect is below this fraction
     /// of the inlet flux.
     pub mass_tolerance: f64,
+    /// Most CG iterations per pressure solve (more is [`CfdError::NotConverged`]).
     pub max_cg_iterations: usize,
 }
 
@@ -60,6 +61,7 @@ pub struct GasStepReport {
     pub gas_volume_rate: f64,
     /// |inflow − outflow − d/dt ∫ε dV| / inflow.
     pub mass_error: f64,
+    /// CG iterations of the pressure solve.
     pub cg_iterations: usize,
     /// Courant number of the old velocity.
     pub cfl: f64,
@@ -70,8 +72,11 @@ pub struct GasStepReport {
 /// The gas solver state.
 #[derive(Debug, Clone)]
 pub struct GasSolver {
+    /// Gas density and viscosity.
     pub gas: Gas,
+    /// Inlet velocity and outlet pressure (Table 2).
     pub bc: Boundaries,
+    /// Time step and tolerances.
     pub config: SolverConfig,
     /// Gas steps done.
     pub step: u64,
@@ -79,6 +84,8 @@ pub struct GasSolver {
 }
 
 impl GasSolver {
+    /// A solver for `gas` with boundaries `bc`; refuses a time step that is not positive, a
+    /// negative inlet velocity and a gas without positive density and viscosity.
     pub fn new(gas: Gas, bc: Boundaries, config: SolverConfig) -> Result<Self, CfdError> {
         if !(config.dt.is_finite() && config.dt > 0.0) {
             return Err(CfdError::invalid(

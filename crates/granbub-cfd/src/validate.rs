@@ -34,6 +34,7 @@ pub const CASES: [&str; 4] = [
 
 /// Paper bulk: d_b = 1.16 mm, ρ_b = 6000 kg/m³.
 pub const D_B: f64 = 1.16e-3;
+/// Paper bulk density ρ_b \[kg/m³\].
 pub const RHO_B: f64 = 6000.0;
 const G: f64 = 9.81;
 
@@ -49,17 +50,23 @@ pub enum Size {
 /// One checked quantity.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Check {
+    /// What is checked (e.g. `plateau / bed weight`).
     pub what: String,
+    /// The value the case measured.
     pub measured: f64,
+    /// The value it should have (the law, or the bound of [`Check::at_least`]).
     pub expected: f64,
     /// Relative tolerance |measured − expected| ≤ tolerance · |expected|; with `absolute` a bound:
     /// measured ≤ tolerance (at_most) or measured ≥ expected (at_least).
     pub tolerance: f64,
+    /// A bound rather than a relative tolerance.
     pub absolute: bool,
+    /// Whether the check passed.
     pub pass: bool,
 }
 
 impl Check {
+    /// Passes when |measured − expected| ≤ tolerance · |expected|.
     pub fn relative(what: &str, measured: f64, expected: f64, tolerance: f64) -> Self {
         let pass = (measured - expected).abs() <= tolerance * expected.abs();
         Check {
@@ -71,6 +78,7 @@ impl Check {
             pass,
         }
     }
+    /// Passes when measured ≥ bound.
     pub fn at_least(what: &str, measured: f64, bound: f64) -> Self {
         Check {
             what: what.into(),
@@ -81,6 +89,7 @@ impl Check {
             pass: measured >= bound,
         }
     }
+    /// Passes when measured ≤ bound.
     pub fn at_most(what: &str, measured: f64, bound: f64) -> Self {
         Check {
             what: what.into(),
@@ -96,7 +105,9 @@ impl Check {
 /// Result of one case.
 #[derive(Debug, Clone)]
 pub struct CaseReport {
+    /// Case name (`packed-bed`, `fluidization`, `gas-shift`, `mass-conservation`).
     pub name: String,
+    /// Its checks.
     pub checks: Vec<Check>,
     /// Case-specific values (JSON object).
     pub values: Value,
@@ -105,9 +116,11 @@ pub struct CaseReport {
 }
 
 impl CaseReport {
+    /// Whether every check passed.
     pub fn passed(&self) -> bool {
         self.checks.iter().all(|c| c.pass)
     }
+    /// The report as one JSON object: `case`, `pass`, `checks` and the case-specific values.
     pub fn to_json(&self) -> Value {
         let checks: Vec<Value> = self
             .checks

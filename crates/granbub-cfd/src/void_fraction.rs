@@ -18,14 +18,18 @@ pub const OUTER_SHELL: f64 = 0.909;
 /// Default floor of ε (cfdemCoupling's minimum void fraction 0.1).
 pub const DEFAULT_FLOOR: f64 = 0.1;
 
+/// How a particle's volume is given to the gas cells.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum VoidFractionScheme {
+    /// 29 equal-volume pieces, each to the cell that holds it (cfdemCoupling `divided`, default).
     #[default]
     Divided,
+    /// The whole volume to the cell of the centre.
     Centre,
 }
 
 impl VoidFractionScheme {
+    /// The scheme of a name in case files: `divided`, `centre` (or `center`).
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "divided" => Some(Self::Divided),
@@ -63,12 +67,16 @@ pub fn divided_offsets() -> [[f64; 3]; 29] {
 /// flat: particle j owns entries `start[j]..start[j+1]`.
 #[derive(Debug, Clone, Default)]
 pub struct ParticleWeights {
+    /// Start of each particle's entries (one more than the particles).
     pub start: Vec<usize>,
+    /// Cell of each entry.
     pub cell: Vec<u32>,
+    /// Fraction of the particle's volume in that cell.
     pub weight: Vec<f64>,
 }
 
 impl ParticleWeights {
+    /// The (cell, weight) entries of particle j.
     pub fn entries(&self, j: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let r = self.start[j]..self.start[j + 1];
         self.cell[r.clone()]
@@ -76,9 +84,11 @@ impl ParticleWeights {
             .zip(&self.weight[r])
             .map(|(&c, &w)| (c as usize, w))
     }
+    /// Number of particles.
     pub fn len(&self) -> usize {
         self.start.len().saturating_sub(1)
     }
+    /// True without particles.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
