@@ -26,7 +26,8 @@ impl DragInput {
 
 /// A drag law: the coefficient C_d of F_d = C_d (u_f − v_p).
 pub trait DragLaw: Send + Sync {
-    /// The law's name in case files and on the command line (`koch-hill`, `di-felice`, ...).
+    /// The law's name (`koch-hill`, `di-felice`, `beetstra`, `gidaspow`, `wen-yu`), which
+    /// [`DragModel::parse`] reads back.
     fn name(&self) -> &'static str;
     /// C_d \[kg/s\] of F_d = C_d (u_f − v_p) for one particle.
     fn coefficient(&self, q: &DragInput) -> f64;
