@@ -28,7 +28,84 @@ impl fmt::Display for CaseError {
 impl std::error::Error for CaseError {}
 
 fn bad(key: &str, value: impl fmt::Display, rule: &str) -> CaseError {
-    CaseError(format!("{key} = {value}: {rule}"))
+    CaseError(format!("{key} = {}: {rule}", echo(&value.to_string())))
+}
+
+/// A value as echoed in an error: a number with more than 17 digits (1e308 written out) in
+/// exponent form, a long text cut to its first 80 characters.
+fn echo(v: &str) -> String {
+    match v.parse::<f64>() {
+        Ok(x) if v.len() > 17 => return format!("{x:e}"),
+        _ => {}
+    }
+    let n = v.chars().count();
+    if n > 100 {
+        let head: String = v.chars().take(80).collect();
+        format!("{head}... ({n} characters)")
+    } else {
+        v.to_string()
+    }
+}
+
+/// "line L, column C: " of a byte offset into `text`.
+fn at_line(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    let Some(r) = span else {
+        return String::new();
+    };
+    let before = &text[..r.start.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    format!("line {line}, column {col}: ")
+}
+
+/// The deserialisation error of a merged case table, if any.
+fn deserialize_error(table: &toml::Table) -> Option<String> {
+    toml::Value::Table(table.clone())
+        .try_into::<Case>()
+        .err()
+        .map(|e| one_line(&e))
+}
+
+/// Finds the value that a deserialisation error (`invalid value: integer -1, expected u64`,
+/// `unknown variant`) is about: the first one whose replacement by the schema's value changes
+/// the error. Returns `key = value: error`.
+fn locate_error(table: &toml::Table, msg: &str) -> String {
+    let sch = schema();
+    let mut leaves: Vec<(Vec<String>, toml::Value)> = Vec::new();
+    for (k, v) in table {
+        match v {
+            toml::Value::Table(t) => {
+                for (k2, v2) in t {
+                    leaves.push((vec![k.clone(), k2.clone()], v2.clone()));
+                }
+            }
+            v => leaves.push((vec![k.clone()], v.clone())),
+        }
+    }
+    for (path, v) in leaves {
+        let def = match path.as_slice() {
+            [a] => sch.get(a),
+            [a, b] => sch.get(a).and_then(|t| t.get(b)),
+            _ => None,
+        };
+        let Some(def) = def else { continue };
+        let mut trial = table.clone();
+        match path.as_slice() {
+            [a] => {
+                trial.insert(a.clone(), def.clone());
+            }
+            [a, b] => {
+                if let Some(toml::Value::Table(t)) = trial.get_mut(a) {
+                    t.insert(b.clone(), def.clone());
+                }
+            }
+            _ => {}
+        }
+        if deserialize_error(&trial).as_deref() != Some(msg) {
+            return format!("{} = {}: {msg}", path.join("."), echo(&v.to_string()));
+        }
+    }
+    msg.to_string()
 }
 
 /// The built-in cases.
@@ -410,9 +487,13 @@ impl Case {
 
     /// Parses a case file (merged over its base), applies `--set` overrides, validates.
     pub fn from_toml_str(text: &str, sets: &[String]) -> Result<Self, CaseError> {
-        let user: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| CaseError(format!("case file: {}", one_line(&e))))?;
+        let user: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            CaseError(format!(
+                "case file: {}{}",
+                at_line(text, e.span()),
+                one_line(&e)
+            ))
+        })?;
         check_keys(&user, &schema(), "")?;
         let base = match user.get("base") {
             Some(toml::Value::String(b)) => b.clone(),
@@ -433,9 +514,10 @@ impl Case {
         for s in sets {
             apply_set(&mut table, s)?;
         }
-        let case: Case = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| CaseError(one_line(&e)))?;
+        let case: Case = match toml::Value::Table(table.clone()).try_into() {
+            Ok(c) => c,
+            Err(e) => return Err(CaseError(locate_error(&table, &one_line(&e)))),
+        };
         case.validate()?;
         Ok(case)
     }
@@ -673,6 +755,58 @@ impl Case {
         self.model_inputs()
             .map_err(|e| CaseError(format!("model: {e}")))?;
         self.validate_size()?;
+        self.validate_physics()?;
+        Ok(())
+    }
+
+    /// Bounds that a run would otherwise meet only as a blow-up after the whole preparation:
+    /// the vibration resolved by the time step (a period of at least 20 dt, and the box moving at
+    /// most 10 % of the smaller mean particle radius per step at its peak speed A·2πf), and the
+    /// gas within the Courant limit of its explicit convection (U/ε · N dt / h ≤ 1, the
+    /// solver's `cfl_max`; `granbub_cfd::solver`).
+    fn validate_physics(&self) -> Result<(), CaseError> {
+        let dt = self.dt();
+        let v = &self.vibration;
+        if v.amplitude > 0.0 && v.frequency > 0.0 {
+            let f_max = 1.0 / (20.0 * dt);
+            if v.frequency > f_max {
+                return Err(bad(
+                    "vibration.frequency",
+                    v.frequency,
+                    &format!("a period is fewer than 20 time steps of dt = {dt:.4e} s: at most {f_max:.4e} Hz"),
+                ));
+            }
+            let r = 0.5 * self.bulk.diameter.min(self.cluster_diameter());
+            let speed = v.amplitude * 2.0 * std::f64::consts::PI * v.frequency;
+            if speed * dt > 0.1 * r {
+                return Err(bad(
+                    "vibration.frequency",
+                    v.frequency,
+                    &format!(
+                        "with vibration.amplitude = {} m the box moves at up to A·2πf = {speed:.4e} m/s, more than 10 % of the particle radius {r:.3e} m per time step of {dt:.4e} s: lower the frequency or the amplitude (Γ = Aω²/g = {:.4e})",
+                        v.amplitude,
+                        speed * 2.0 * std::f64::consts::PI * v.frequency / self.gas.gravity
+                    ),
+                ));
+            }
+        }
+        let gs = &self.gas;
+        if gs.enabled && gs.inlet_velocity > 0.0 {
+            let dt_gas = dt * gs.dem_steps_per_gas_step as f64;
+            let eps = self.model.eps;
+            let courant = gs.inlet_velocity / eps * dt_gas / gs.cell_size;
+            if courant.is_nan() || courant > 1.0 {
+                return Err(bad(
+                    "gas.inlet_velocity",
+                    gs.inlet_velocity,
+                    &format!(
+                        "the gas in the bed (U/ε, ε = {eps}) crosses {courant:.3} cells of gas.cell_size = {} m per gas step of {dt_gas:.4e} s (gas.dem_steps_per_gas_step × dt): the Courant number must be <= 1, so U <= {:.4} m/s here (or lower gas.dem_steps_per_gas_step)",
+                        gs.cell_size,
+                        eps * gs.cell_size / dt_gas
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -717,6 +851,16 @@ impl Case {
             ));
         }
         let dt = self.dt();
+        let tr = self.smallest_rayleigh_time();
+        if let (Some(f), false) = (self.time.rayleigh_fraction, dt.is_finite() && dt > 0.0) {
+            if tr.is_finite() && tr > 0.0 {
+                return Err(bad(
+                    "time.rayleigh_fraction",
+                    f,
+                    &format!("gives the time step dt = {dt:e} s (this fraction of the smallest Rayleigh time {tr:.4e} s), which is not usable: raise it (default 0.15)"),
+                ));
+            }
+        }
         if !(dt.is_finite() && dt > 0.0) {
             return Err(CaseError(format!(
                 "time step dt = {dt:e} s is not usable: it follows from the smallest Rayleigh time, so check material.youngs_modulus, bulk.density and bulk.diameter"

@@ -11,7 +11,8 @@
 
 use crate::case::Case;
 use crate::contacts::{overlap_ratios, pairs_within};
-use granbub_dem::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions};
+use granbub_dem::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions, SettleReport};
+use granbub_dem::checkpoint::fnv1a;
 use granbub_dem::container::BoxContainer;
 use granbub_dem::io::write_atomic_bytes;
 use granbub_dem::material::MaterialTable;
@@ -22,6 +23,7 @@ use granbub_dem::DemError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Solid fraction the bed builder fills for (random close packing of these spheres: 0.59-0.62).
 pub const BED_SOLID_FRACTION: f64 = 0.6;
@@ -81,6 +83,7 @@ pub fn dem_config(case: &Case, dt: f64, threads: Option<usize>) -> DemConfig {
         gravity: [0.0, -case.gas.gravity, 0.0],
         time_step: TimeStep::Fixed(dt),
         threads,
+        normal_mode: case.normal_force_mode(),
         ..Default::default()
     }
 }
@@ -91,6 +94,12 @@ pub fn bulk_cache_key(case: &Case) -> String {
         "{CACHE_VERSION}|{:?}|{:?}|{:?}|{}|{}",
         case.geometry, case.bulk, case.material, case.gas.gravity, case.seed
     );
+    // the contact law settles the bed too; the default adds nothing, so older caches stay valid
+    let text = if case.contact == crate::case::ContactSpec::default() {
+        text
+    } else {
+        format!("{text}|{:?}", case.contact)
+    };
     let mut h: u64 = 0xcbf29ce484222325;
     for b in text.bytes() {
         h ^= b as u64;
@@ -111,15 +120,22 @@ pub fn default_cache_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(".granbub-cache"))
 }
 
+#[derive(Debug)]
 struct CachedBed {
     position: Vec<[f64; 3]>,
     radius: Vec<f64>,
     height: f64,
 }
 
-fn save_bed(path: &Path, bed: &CachedBed) -> std::io::Result<()> {
-    let mut b = Vec::with_capacity(24 + bed.position.len() * 32);
-    b.extend_from_slice(b"GBBED001");
+/// Magic of the bulk-bed cache files (version 2: with a checksum).
+const BED_MAGIC: &[u8; 8] = b"GBBED002";
+
+/// Bytes of a cached bed: magic, count (u64), height (f64), per particle x, y, z, r (f64), then
+/// the FNV-1a 64 checksum (u64) of everything before it (the checksum of the checkpoints,
+/// [`granbub_dem::checkpoint::fnv1a`]).
+fn encode_bed(bed: &CachedBed) -> Vec<u8> {
+    let mut b = Vec::with_capacity(32 + bed.position.len() * 32);
+    b.extend_from_slice(BED_MAGIC);
     b.extend_from_slice(&(bed.position.len() as u64).to_le_bytes());
     b.extend_from_slice(&bed.height.to_le_bytes());
     for (x, r) in bed.position.iter().zip(&bed.radius) {
@@ -127,35 +143,80 @@ fn save_bed(path: &Path, bed: &CachedBed) -> std::io::Result<()> {
             b.extend_from_slice(&v.to_le_bytes());
         }
     }
+    let sum = fnv1a(&b);
+    b.extend_from_slice(&sum.to_le_bytes());
+    b
+}
+
+fn save_bed(path: &Path, bed: &CachedBed) -> std::io::Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d)?;
     }
-    write_atomic_bytes(path, &b)
+    write_atomic_bytes(path, &encode_bed(bed))
 }
 
-fn load_bed(path: &Path) -> Option<CachedBed> {
-    let b = std::fs::read(path).ok()?;
-    if b.len() < 24 || &b[..8] != b"GBBED001" {
-        return None;
+/// Reads a cached bed: `Ok(None)` if there is none, `Err(why)` if the file is damaged (bad
+/// magic, truncated, checksum mismatch, non-finite values).
+fn decode_bed(b: &[u8]) -> Result<CachedBed, String> {
+    if b.len() < 8 || (&b[..8] != BED_MAGIC && &b[..7] != b"GBBED00") {
+        return Err("not a granbub bulk-bed cache file (bad magic)".into());
+    }
+    if &b[..8] != BED_MAGIC {
+        return Err(format!(
+            "an older cache format ({}), without a checksum",
+            String::from_utf8_lossy(&b[..8])
+        ));
+    }
+    if b.len() < 32 {
+        return Err(format!("truncated ({} bytes)", b.len()));
+    }
+    let n = u64::from_le_bytes(b[8..16].try_into().unwrap());
+    let expected = n
+        .checked_mul(32)
+        .and_then(|x| x.checked_add(32))
+        .unwrap_or(u64::MAX);
+    if b.len() as u64 != expected {
+        return Err(format!(
+            "truncated or padded ({} bytes, {expected} expected for {n} particles)",
+            b.len()
+        ));
+    }
+    let n = n as usize;
+    let body = b.len() - 8;
+    let sum = u64::from_le_bytes(b[body..].try_into().unwrap());
+    if fnv1a(&b[..body]) != sum {
+        return Err("damaged (checksum mismatch)".into());
     }
     let f = |o: usize| f64::from_le_bytes(b[o..o + 8].try_into().unwrap());
-    let n = u64::from_le_bytes(b[8..16].try_into().unwrap()) as usize;
-    if b.len() != 24 + 32 * n {
-        return None;
-    }
     let height = f(16);
     let mut position = Vec::with_capacity(n);
     let mut radius = Vec::with_capacity(n);
     for k in 0..n {
         let o = 24 + 32 * k;
-        position.push([f(o), f(o + 8), f(o + 16)]);
-        radius.push(f(o + 24));
+        let x = [f(o), f(o + 8), f(o + 16)];
+        let r = f(o + 24);
+        if !(x.iter().all(|v| v.is_finite()) && r.is_finite() && r > 0.0) {
+            return Err(format!("particle {k} is not finite"));
+        }
+        position.push(x);
+        radius.push(r);
     }
-    Some(CachedBed {
+    if !(height.is_finite() && height > 0.0) {
+        return Err(format!("bed height {height:e} is not usable"));
+    }
+    Ok(CachedBed {
         position,
         radius,
         height,
     })
+}
+
+fn load_bed(path: &Path) -> Result<Option<CachedBed>, String> {
+    match std::fs::read(path) {
+        Ok(b) => decode_bed(&b).map(Some),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Mean particle speed below which a bed counts as settled here \[m/s\]: 5 mm/s (the vibrated,
@@ -172,6 +233,45 @@ fn settle_options(p: &Particles) -> SettleOptions {
     }
 }
 
+/// Settles like [`settle`], in pieces of `check_every` steps (the same steps and checks, so the
+/// same bits), looking at `stop` between them: `Ok(None)` when a signal number was stored there.
+fn settle_or_stop(
+    sys: &mut DemSystem,
+    opts: &SettleOptions,
+    stop: Option<&AtomicUsize>,
+) -> Result<Option<SettleReport>, DemError> {
+    let Some(stop) = stop else {
+        return settle(sys, opts).map(Some);
+    };
+    let piece = SettleOptions {
+        max_steps: opts.check_every,
+        ..*opts
+    };
+    let mut steps = 0;
+    loop {
+        if stop.load(Ordering::SeqCst) != 0 {
+            return Ok(None);
+        }
+        match settle(sys, &piece) {
+            Ok(mut r) => {
+                r.steps += steps;
+                return Ok(Some(r));
+            }
+            Err(DemError::NotSettled { ke, threshold, .. }) => {
+                steps += opts.check_every;
+                if steps >= opts.max_steps {
+                    return Err(DemError::NotSettled {
+                        steps,
+                        ke,
+                        threshold,
+                    });
+                }
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 /// The settled bulk bed of a case (from the cache, or built, settled and cached).
 /// Returns the bulk particles, the settled height and whether the cache was hit.
 pub fn settled_bulk_bed(
@@ -180,20 +280,39 @@ pub fn settled_bulk_bed(
     threads: Option<usize>,
     log: &mut dyn FnMut(&str),
 ) -> Result<(Particles, f64, bool, String), DemError> {
+    settled_bulk_bed_or_stop(case, cache_dir, threads, log, None).map(|r| r.expect("no stop flag"))
+}
+
+/// [`settled_bulk_bed`] that stops (`Ok(None)`, nothing cached) when `stop` holds a signal.
+/// A damaged cache file (checksum, length, magic) is reported with a warning and rebuilt.
+pub fn settled_bulk_bed_or_stop(
+    case: &Case,
+    cache_dir: &Path,
+    threads: Option<usize>,
+    log: &mut dyn FnMut(&str),
+    stop: Option<&AtomicUsize>,
+) -> Result<Option<(Particles, f64, bool, String)>, DemError> {
     let key = bulk_cache_key(case);
     let path = bulk_cache_path(cache_dir, &key);
     let rho = case.bulk.density;
-    if let Some(bed) = load_bed(&path) {
-        let mut p = Particles::new();
-        for (x, r) in bed.position.iter().zip(&bed.radius) {
-            p.push(*x, *r, rho, 0, BULK);
+    match load_bed(&path) {
+        Ok(Some(bed)) => {
+            let mut p = Particles::new();
+            for (x, r) in bed.position.iter().zip(&bed.radius) {
+                p.push(*x, *r, rho, 0, BULK);
+            }
+            log(&format!(
+                "bulk bed from cache {} ({} particles)",
+                path.display(),
+                p.len()
+            ));
+            return Ok(Some((p, bed.height, true, key)));
         }
-        log(&format!(
-            "bulk bed from cache {} ({} particles)",
-            path.display(),
-            p.len()
-        ));
-        return Ok((p, bed.height, true, key));
+        Ok(None) => {}
+        Err(why) => log(&format!(
+            "warning: bulk-bed cache {}: {why}; not used, rebuilding it",
+            path.display()
+        )),
     }
     let c = container(case);
     let spec = BedSpec {
@@ -211,7 +330,9 @@ pub fn settled_bulk_bed(
     let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
     let mut sys = DemSystem::new(p, mats, c, dem_config(case, 0.15 * tr, threads))?;
     let opts = settle_options(&sys.particles);
-    let rep = settle(&mut sys, &opts)?;
+    let Some(rep) = settle_or_stop(&mut sys, &opts, stop)? else {
+        return Ok(None);
+    };
     log(&format!(
         "bulk bed settled in {} steps: height {:.4} m, solid fraction {:.3}",
         rep.steps, rep.packed_height, rep.solid_fraction
@@ -231,7 +352,7 @@ pub fn settled_bulk_bed(
     for (x, r) in bed.position.iter().zip(&bed.radius) {
         p.push(*x, *r, rho, 0, BULK);
     }
-    Ok((p, bed.height, false, key))
+    Ok(Some((p, bed.height, false, key)))
 }
 
 /// The cuboid \[x0, x1\] × \[y0, y1\] (full depth) of the cluster.
@@ -257,6 +378,16 @@ pub fn insert_cluster(
     bulk_all: Particles,
     case: &Case,
 ) -> Result<(Particles, usize, f64, f64), DemError> {
+    insert_cluster_or_stop(bulk_all, case, None).map(|r| r.expect("no stop flag"))
+}
+
+/// [`insert_cluster`] that stops (`Ok(None)`) between overlap-removal sweeps when `stop` holds a
+/// signal number.
+pub fn insert_cluster_or_stop(
+    bulk_all: Particles,
+    case: &Case,
+    stop: Option<&AtomicUsize>,
+) -> Result<Option<(Particles, usize, f64, f64)>, DemError> {
     let ([x0, x1], [y0, y1]) = cuboid(case);
     let t = case.geometry.depth;
     let vc = (x1 - x0) * (y1 - y0) * t;
@@ -306,7 +437,11 @@ pub fn insert_cluster(
         .collect();
     let mut removals = 0;
     loop {
-        let (converged, worst) = push_apart(&mut pos, &diam, &p, &fixed, t, 200, target);
+        let Some((converged, worst)) =
+            push_apart(&mut pos, &diam, &p, &fixed, t, 200, target, stop)
+        else {
+            return Ok(None);
+        };
         if converged || removals >= 40 || pos.is_empty() {
             break;
         }
@@ -339,12 +474,14 @@ pub fn insert_cluster(
     for (k, id) in p.id.iter_mut().enumerate() {
         *id = k as u32;
     }
-    Ok((p, removed, phi_b, vol / vc))
+    Ok(Some((p, removed, phi_b, vol / vc)))
 }
 
 /// Jacobi overlap removal of the movable spheres `pos` (diameters `diam`) against each other, the
 /// fixed bulk spheres `fixed` and the depth walls z = 0, T, until no overlap exceeds `target` × the
-/// smaller radius. Returns (converged, worst δ/R of each movable sphere).
+/// smaller radius. Returns (converged, worst δ/R of each movable sphere), or None when `stop`
+/// holds a signal number (looked at before every sweep).
+#[allow(clippy::too_many_arguments)]
 fn push_apart(
     pos: &mut [[f64; 3]],
     diam: &[f64],
@@ -353,7 +490,8 @@ fn push_apart(
     depth: f64,
     max_iter: usize,
     target: f64,
-) -> (bool, Vec<f64>) {
+    stop: Option<&AtomicUsize>,
+) -> Option<(bool, Vec<f64>)> {
     let n = pos.len();
     let nf = fixed.len();
     let mut all_r: Vec<f64> = diam.iter().map(|d| 0.5 * d).collect();
@@ -361,6 +499,9 @@ fn push_apart(
     let idx: Vec<usize> = (0..n + nf).collect();
     let mut worst = vec![0.0; n];
     for _ in 0..max_iter {
+        if stop.is_some_and(|s| s.load(Ordering::SeqCst) != 0) {
+            return None;
+        }
         let mut all_pos: Vec<[f64; 3]> = pos.to_vec();
         all_pos.extend(fixed.iter().map(|&i| bulk.position[i]));
         let mut disp = vec![[0.0f64; 3]; n];
@@ -412,10 +553,10 @@ fn push_apart(
             }
         }
         if max_ratio <= target {
-            return (true, worst);
+            return Some((true, worst));
         }
     }
-    (false, worst)
+    Some((false, worst))
 }
 
 /// The prepared bed: bulk + cluster, settled together; the overlap criterion checked.
@@ -425,9 +566,27 @@ pub fn prepare(
     threads: Option<usize>,
     log: &mut dyn FnMut(&str),
 ) -> Result<(DemSystem, PrepareReport), DemError> {
-    let (bulk, height, hit, key) = settled_bulk_bed(case, cache_dir, threads, log)?;
+    prepare_or_stop(case, cache_dir, threads, log, None).map(|r| r.expect("no stop flag"))
+}
+
+/// [`prepare`] that stops promptly (`Ok(None)`; a bulk bed not yet settled is discarded, not
+/// cached) when a signal number is stored in `stop` (SIGINT, SIGTERM).
+pub fn prepare_or_stop(
+    case: &Case,
+    cache_dir: &Path,
+    threads: Option<usize>,
+    log: &mut dyn FnMut(&str),
+    stop: Option<&AtomicUsize>,
+) -> Result<Option<(DemSystem, PrepareReport)>, DemError> {
+    let Some((bulk, height, hit, key)) =
+        settled_bulk_bed_or_stop(case, cache_dir, threads, log, stop)?
+    else {
+        return Ok(None);
+    };
     log("inserting the cluster");
-    let (p, removed, phi_b, phi_c) = insert_cluster(bulk, case)?;
+    let Some((p, removed, phi_b, phi_c)) = insert_cluster_or_stop(bulk, case, stop)? else {
+        return Ok(None);
+    };
     let n_c = p.phase.iter().filter(|&&ph| ph == CLUSTER).count();
     log(&format!(
         "cluster: {removed} bulk particles removed (φ = {phi_b:.3}), {n_c} cluster particles inserted (φ = {phi_c:.3})"
@@ -446,7 +605,9 @@ pub fn prepare(
         dem_config(case, case.dt(), threads),
     )?;
     let opts = settle_options(&sys.particles);
-    let rep = settle(&mut sys, &opts)?;
+    let Some(rep) = settle_or_stop(&mut sys, &opts, stop)? else {
+        return Ok(None);
+    };
     let steps = rep.steps;
     let (oc, ob_settled) = overlap_check(&sys.particles, case);
     log(&format!(
@@ -473,7 +634,7 @@ pub fn prepare(
         overlap_criterion_met: met,
         relax_steps: steps,
     };
-    Ok((sys, report))
+    Ok(Some((sys, report)))
 }
 
 /// Worst δ/min(R) of the cluster particles and of the bulk particles in the cuboid's height band.
@@ -490,4 +651,50 @@ pub fn overlap_check(p: &Particles, case: &Case) -> (f64, f64) {
         }
     }
     (oc, ob)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_damaged_bed_cache_is_refused_with_the_reason() {
+        let bed = CachedBed {
+            position: vec![[0.001, 0.002, 0.003], [0.004, 0.005, 0.006]],
+            radius: vec![5e-4, 6e-4],
+            height: 0.02,
+        };
+        let b = encode_bed(&bed);
+        let back = decode_bed(&b).unwrap();
+        assert_eq!(back.position, bed.position);
+        assert_eq!(back.radius, bed.radius);
+        assert_eq!(back.height, bed.height);
+        // one flipped bit anywhere: checksum mismatch
+        for i in [16, 30, b.len() / 2, b.len() - 1] {
+            let mut d = b.clone();
+            d[i] ^= 0x08;
+            let e = decode_bed(&d)
+                .err()
+                .unwrap_or_else(|| panic!("bit at {i} accepted"));
+            assert!(e.contains("checksum"), "{i}: {e}");
+        }
+        // truncated, random bytes of the right length, an older format, another file
+        let e = decode_bed(&b[..b.len() - 5]).unwrap_err();
+        assert!(e.contains("truncated"), "{e}");
+        let mut r = b.clone();
+        for (k, x) in r.iter_mut().enumerate().skip(16) {
+            *x = (k as u8).wrapping_mul(151).wrapping_add(7);
+        }
+        assert!(decode_bed(&r).unwrap_err().contains("checksum"));
+        let mut old = b[..b.len() - 8].to_vec();
+        old[..8].copy_from_slice(b"GBBED001");
+        assert!(decode_bed(&old).unwrap_err().contains("older cache format"));
+        assert!(decode_bed(b"PK\x03\x04").unwrap_err().contains("bad magic"));
+        // a missing file is no error (the bed is built), a damaged one is
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bulk-x.bin");
+        assert!(load_bed(&path).unwrap().is_none());
+        std::fs::write(&path, &b[..40]).unwrap();
+        assert!(load_bed(&path).unwrap_err().contains("truncated"));
+    }
 }

@@ -292,7 +292,8 @@ fn blow_up_cfd(e: CfdError) -> SimError {
     }
 }
 
-fn coupling_config(case: &Case) -> CouplingConfig {
+/// The coupling settings of a case (`gas.*`).
+pub fn coupling_config(case: &Case) -> CouplingConfig {
     CouplingConfig {
         gas: Gas {
             density: case.gas.density,
@@ -312,13 +313,15 @@ fn coupling_config(case: &Case) -> CouplingConfig {
     }
 }
 
-fn run_dem_config(case: &Case, threads: Option<usize>) -> granbub_dem::system::DemConfig {
+/// The DEM settings of a cluster run of a case (dt, gravity, contact law, guards).
+pub fn run_dem_config(case: &Case, threads: Option<usize>) -> granbub_dem::system::DemConfig {
     let mut c = prepare::dem_config(case, case.dt(), threads);
     c.max_overlap_ratio = case.guard.max_overlap;
     c
 }
 
-fn set_vibration(case: &Case, dem: &mut DemSystem) {
+/// Vibrates the box of `dem` as the case says, in the box frame (g_eff(t)).
+pub fn set_vibration(case: &Case, dem: &mut DemSystem) {
     if case.vibration.amplitude > 0.0 && case.vibration.frequency > 0.0 {
         dem.container.vibration = Some(Vibration {
             amplitude: case.vibration.amplitude,

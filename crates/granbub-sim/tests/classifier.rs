@@ -2,7 +2,7 @@
 //! regimes of section 5, and on ambiguous histories, through the same metrics as real runs.
 
 use granbub_model::Regime;
-use granbub_sim::analysis::{cluster_metrics, FrameMetrics};
+use granbub_sim::analysis::{cluster_metrics, from_csv, to_csv, FrameMetrics};
 use granbub_sim::classifier::{classify, StopReason, Verdict};
 
 const D: f64 = 1e-3; // cluster particle diameter
@@ -81,6 +81,22 @@ fn check(v: &Verdict, want: Option<Regime>) {
     }
 }
 
+/// Isolated particles (gaps of one diameter, four times the coherence gap) on a lattice of
+/// spacing 2 D, 10 across x around x = 0.1 and 2 deep, filling rows upwards from `y0`: a trail
+/// left behind.
+fn trail(n: usize, y0: f64) -> Vec<[f64; 3]> {
+    (0..n)
+        .map(|k| {
+            let (i, z, row) = (k % 10, (k / 10) % 2, k / 20);
+            [
+                0.1 + (i as f64 - 4.5) * 2.0 * D,
+                y0 + 2.0 * D * row as f64,
+                (0.5 + 2.0 * z as f64) * D,
+            ]
+        })
+        .collect()
+}
+
 #[test]
 fn rising_bubble() {
     let h = history(|f| rect(WC, WC, 0.03 + 3.0 * WC * f));
@@ -95,6 +111,29 @@ fn rising_bubble() {
 }
 
 #[test]
+fn rising_bubble_with_a_trail_is_not_disintegrating() {
+    // The body rises 3 W_c and sheds a quarter of its particles as a trail of single particles
+    // along its path (section 5: "leave behind a trail of particles in the bulk phase").
+    let n = rect(WC, WC, 0.03).len();
+    let n_trail = n / 4;
+    let h = history(|f| {
+        let y = 0.03 + 3.0 * WC * f;
+        let shed = (n_trail as f64 * f).round() as usize;
+        let mut p = rect(WC, WC, y);
+        p.truncate(n - shed);
+        p.extend(trail(shed, 0.03));
+        p
+    });
+    let e = h.last().unwrap();
+    assert!(e.coherence < 0.8 && e.coherence > 0.7, "{e:?}");
+    assert!((e.trail_share - 0.25).abs() < 0.02, "{e:?}");
+    assert_eq!(e.fragment_share, 0.0, "{e:?}");
+    let v = classify(&h, WC, StopReason::EndTime);
+    check(&v, Some(Regime::RisingBubble));
+    assert!(v.reason.contains("trail of 25 %"), "{v:?}");
+}
+
+#[test]
 fn rising_finger() {
     // Narrows to a fifth of its width while its top rises (area kept).
     let h = history(|f| {
@@ -105,6 +144,24 @@ fn rising_finger() {
         &classify(&h, WC, StopReason::EndTime),
         Some(Regime::RisingFinger),
     );
+}
+
+#[test]
+fn rising_finger_out_of_a_wide_remnant() {
+    // A wide remnant stays at the base (W_c wide, 0.7 W_c high) while a 0.2 W_c thin stream
+    // rises out of it to 3 W_c above the start: the all-particle width stays W_c, only the
+    // leading part is thin.
+    let h = history(|f| {
+        let mut p = rect(WC, 0.7 * WC, 0.03);
+        let len = 0.3 * WC / 0.2 * (0.2 + 0.8 * f) * 1.5;
+        p.extend(rect(0.2 * WC, len, 0.03 + 0.7 * WC));
+        p
+    });
+    let e = h.last().unwrap();
+    assert!(e.extent_x > 0.8 * WC, "whole width stays: {e:?}");
+    assert!(e.lead_width < 0.3 * WC, "{e:?}");
+    let v = classify(&h, WC, StopReason::EndTime);
+    check(&v, Some(Regime::RisingFinger));
 }
 
 #[test]
@@ -123,6 +180,31 @@ fn disintegrating_bubble() {
 }
 
 #[test]
+fn bubble_breaking_into_fragments_beside_each_other_disintegrates() {
+    // Rises coherent, then breaks into four side-by-side chunks with gaps (gas pockets).
+    let h = history(|f| {
+        let y = 0.03 + 3.0 * WC * f;
+        if f < 0.6 {
+            rect(WC, WC, y)
+        } else {
+            let mut p = Vec::new();
+            for k in 0..4 {
+                let x0 = 0.1 - 0.9 * WC + k as f64 * 0.45 * WC;
+                p.extend(cloud(x0, x0 + 0.3 * WC, y, y + 0.8 * WC, |_, _| true));
+            }
+            p
+        }
+    });
+    let e = h.last().unwrap();
+    assert_eq!(e.fragments, 4, "{e:?}");
+    assert!(e.fragment_share > 0.7, "{e:?}");
+    check(
+        &classify(&h, WC, StopReason::EndTime),
+        Some(Regime::DisintegratingBubble),
+    );
+}
+
+#[test]
 fn sinking_droplet() {
     let h = history(|f| rect(WC, WC, 0.05 - 1.5 * WC * f));
     check(
@@ -135,6 +217,38 @@ fn sinking_droplet() {
         &classify(&h, WC, StopReason::ReachedBottom),
         Some(Regime::SinkingDroplet),
     );
+}
+
+#[test]
+fn sinking_droplet_that_splits() {
+    // Sinks 1.5 W_c, flattens, and performs a binary split: two halves drifting apart.
+    let h = history(|f| {
+        let y = 0.06 - 1.5 * WC * f;
+        if f < 0.5 {
+            rect(WC, WC, y)
+        } else {
+            let gap = 0.6 * WC * (f - 0.5);
+            let mut p = cloud(
+                0.1 - 0.75 * WC - gap,
+                0.1 - gap,
+                y,
+                y + 0.65 * WC,
+                |_, _| true,
+            );
+            p.extend(cloud(
+                0.1 + gap,
+                0.1 + 0.75 * WC + gap,
+                y,
+                y + 0.65 * WC,
+                |_, _| true,
+            ));
+            p
+        }
+    });
+    assert_eq!(h.last().unwrap().fragments, 2);
+    let v = classify(&h, WC, StopReason::EndTime);
+    check(&v, Some(Regime::SinkingDroplet));
+    assert!(v.reason.contains("split into 2 parts"), "{v:?}");
 }
 
 #[test]
@@ -154,6 +268,46 @@ fn stagnant_cone() {
 }
 
 #[test]
+fn stagnant_cone_with_a_rising_tip() {
+    // Same base W_c, same area: the cone is twice as high, so its top (95 % height) rises by
+    // more than MOVE while the base stays (section 5: particles at the top "rearrange to an
+    // incipient granular finger" and "rest on top of the granular cluster").
+    let h = history(|f| {
+        if f < 0.3 {
+            rect(WC, WC, 0.03)
+        } else {
+            cone(WC, 2.0 * WC, 0.03)
+        }
+    });
+    let (s, e) = (&h[0], h.last().unwrap());
+    assert!((e.y_top - s.y_top) / WC > 0.5, "tip rose: {s:?} {e:?}");
+    let v = classify(&h, WC, StopReason::EndTime);
+    check(&v, Some(Regime::StagnantCone));
+}
+
+#[test]
+fn slowly_sinking_cone_is_not_stagnant() {
+    // A cone that sinks steadily by 0.24 W_c: centroid and base moved less than STAGNANT, but
+    // the late half still drifts (0.11 W_c), so it is not stagnant.
+    let h = history(|f| cone(1.4 * WC, WC / 0.7, 0.05 - 0.24 * WC * f));
+    let v = classify(&h, WC, StopReason::EndTime);
+    check(&v, None);
+    assert!(v.reason.contains("late drift -0.11"), "{v:?}");
+    assert!(v.reason.contains("Δy_bottom = -0.24"), "{v:?}");
+    // Sinking faster (0.4 W_c): neither stagnant nor sunk by MOVE.
+    let h = history(|f| cone(1.4 * WC, WC / 0.7, 0.05 - 0.4 * WC * f));
+    let v = classify(&h, WC, StopReason::EndTime);
+    check(&v, None);
+    assert!(v.reason.contains("neither stagnant"), "{v:?}");
+    // The same cone at rest is a stagnant cone.
+    let h = history(|_| cone(1.4 * WC, WC / 0.7, 0.05));
+    check(
+        &classify(&h, WC, StopReason::EndTime),
+        Some(Regime::StagnantCone),
+    );
+}
+
+#[test]
 fn ambiguous_histories_say_so() {
     // Stagnant but square: no cone.
     let h = history(|_| rect(WC, WC, 0.03));
@@ -164,7 +318,7 @@ fn ambiguous_histories_say_so() {
     let h = history(|f| rect(WC, WC, 0.03 + 0.35 * WC * f));
     let v = classify(&h, WC, StopReason::EndTime);
     check(&v, None);
-    assert!(v.reason.contains("moved between"), "{v:?}");
+    assert!(v.reason.contains("neither stagnant"), "{v:?}");
     // Rose, but scattered from the start: never coherent, so not a disintegrating *bubble*.
     let n = rect(WC, WC, 0.03).len() / 3;
     let h = history(|f| scattered(n, 0.04 + 2.0 * WC * f));
@@ -182,14 +336,50 @@ fn metrics_of_a_square() {
     assert!((m.coherence - 1.0).abs() < 1e-12);
     assert_eq!(m.fragments, 1);
     assert!((m.centroid_y - 0.04).abs() < 1e-9, "{m:?}");
+    assert!((m.body_centroid_y - 0.04).abs() < 1e-9, "{m:?}");
     assert!((m.aspect_ratio - 1.0).abs() < 0.05, "{m:?}");
     assert!((m.extent_x - 0.9 * WC).abs() < 1.5 * D, "{m:?}");
+    assert!((m.lead_width - 0.9 * WC).abs() < 1.5 * D, "{m:?}");
     assert_eq!(m.trail_share, 0.0);
-    // Two far-apart parts, 40 % below 60 %: two fragments, coherence 0.6, the lower part a trail.
+    assert_eq!(m.fragment_share, 0.0);
+    // Two far-apart parts, 40 % below 60 %: two fragments, coherence 0.6; the lower part is a
+    // fragment (a group of fragment size), not a trail.
     let mut two = rect(WC, 0.4 * WC, 0.03);
     two.extend(rect(WC, 0.6 * WC, 0.08));
     let m = metrics(0.0, &two);
     assert!((m.coherence - 0.6).abs() < 1e-12, "{m:?}");
     assert_eq!(m.fragments, 2);
-    assert!((m.trail_share - 0.4).abs() < 1e-12, "{m:?}");
+    assert_eq!(m.trail_share, 0.0, "{m:?}");
+    assert!((m.fragment_share - 0.4).abs() < 1e-12, "{m:?}");
+    // Single particles below the body are a trail.
+    let mut t = rect(WC, WC, 0.05);
+    let n = t.len();
+    t.extend(trail(n / 9, 0.01));
+    let m = metrics(0.0, &t);
+    assert!(
+        (m.trail_share - (n / 9) as f64 / (n + n / 9) as f64).abs() < 1e-12,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn cluster_csv_round_trips_and_reads_older_files() {
+    let h = history(|f| rect(WC, WC, 0.03 + WC * f));
+    let back = from_csv(&to_csv(&h)).unwrap();
+    assert_eq!(back.len(), h.len());
+    for (a, b) in h.iter().zip(&back) {
+        for (x, y) in a.values().iter().zip(b.values()) {
+            assert!(x == &y || (x.is_nan() && y.is_nan()) || ((x - y) / x).abs() < 1e-6);
+        }
+    }
+    // A file of an older granbub (16 columns) reads with the newer metrics NaN.
+    let old = "time,centroid_x,centroid_y,velocity_y,extent_x,extent_y,aspect_ratio,y_top,y_bottom,coherence,fragments,top_width,bottom_width,trail_share,bed_surface,u_c_star\n\
+               0.1,0.1,0.04,0,0.018,0.018,1,0.049,0.031,1,1,0.018,0.018,0,0.06,1.2\n";
+    let f = from_csv(old).unwrap();
+    assert_eq!(f[0].fragments, 1);
+    assert!(f[0].lead_width.is_nan() && f[0].eps_cluster.is_nan());
+    assert_eq!(f[0].u_c_star, 1.2);
+    assert!(from_csv("time,nonsense\n0,1\n")
+        .unwrap_err()
+        .contains("unknown column `nonsense`"));
 }
