@@ -8,6 +8,8 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -41,7 +43,24 @@ def test_case_check_equals_granbub_check(cli):
 def test_python_run_gives_the_cli_state_hash(cli_run, cache, tmp_path):
     seen = []
     case = granbub.Case.builtin("demo").set(**TINY)
-    run = granbub.run(case, out=tmp_path / "py", threads=1, cache=cache, progress=seen.append, log=False, figures=False)
+    # A Python thread keeps running while the simulation runs: the GIL is released.
+    ticks, done = [0], threading.Event()
+
+    def tick():
+        while not done.is_set():
+            ticks[0] += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=tick)
+    t.start()
+    t0 = time.monotonic()
+    try:
+        run = granbub.run(case, out=tmp_path / "py", threads=1, cache=cache, progress=seen.append, log=False, figures=False)
+    finally:
+        done.set()
+        t.join()
+    wall = time.monotonic() - t0
+    assert ticks[0] > 100 * wall, (ticks[0], wall)
     assert isinstance(run, granbub.Run)
     s = run.summary
     cli = summary(cli_run)
