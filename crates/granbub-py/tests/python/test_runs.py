@@ -98,6 +98,14 @@ def test_python_run_gives_the_cli_state_hash(cli_run, cache, tmp_path):
     strips = run.strips()
     assert strips and strips[0].x.shape == strips[0].phase.shape
     assert "state" in repr(run)
+    # granbub.resume extends the finished run from its last checkpoint.
+    assert run.checkpoints
+    longer = granbub.resume(run.dir, end_time=0.025, threads=1, progress=False, log=False, figures=False)
+    s2 = longer.summary
+    assert s2["resumes"] == 1 and s2["simulated_time"] >= 0.025 > s["simulated_time"]
+    assert s2["steps"] > s["steps"] and s2["state_hash"] != s["state_hash"]
+    with pytest.raises(ValueError, match="case.toml"):
+        granbub.resume(tmp_path / "not-a-run", progress=False, log=False)
 
 
 SIGINT_SCRIPT = textwrap.dedent(
