@@ -85,12 +85,19 @@ fn clip_top(points: &[(f64, f64)], ymax: f64) -> Vec<Vec<(f64, f64)>> {
 }
 
 fn params_line(inputs: &ModelInputs) -> String {
-    format!(
-        "Re_b = {:.2},  Ar_b = {:.3}×10⁵,  ε = {}",
-        inputs.re_b(),
-        inputs.ar_b() / 1e5,
-        inputs.eps()
-    )
+    // values far from the paper's (Re_b = 88.75, Ar_b = 3.4×10⁵) in exponent form, not 309 digits
+    let (re, ar) = (inputs.re_b(), inputs.ar_b());
+    let re = if (1e-2..1e6).contains(&re) {
+        format!("{re:.2}")
+    } else {
+        format!("{re:.3e}")
+    };
+    let ar = if (1e-2..1e11).contains(&ar) {
+        format!("{:.3}×10⁵", ar / 1e5)
+    } else {
+        format!("{ar:.3e}")
+    };
+    format!("Re_b = {re},  Ar_b = {ar},  ε = {}", inputs.eps())
 }
 
 fn w_label(w: f64) -> String {
@@ -327,7 +334,7 @@ fn draw_map_legend<DB: DrawingBackend>(
             .map_err(msg)?;
         draw_marker(root, (ox + 36, oy + y + 14), r, 11.0, marker_colour(r))?;
         let label = if r == Regime::StagnantCone && with_cone {
-            "stagnant cone (data)"
+            "stagnant cone (band from simulations)"
         } else {
             r.label()
         };

@@ -25,6 +25,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub const RESULTS_CSV: &str = "results.csv";
+/// The stagnant-cone band estimated from the classified points (`granbub map --cone`).
+pub const CONE_BAND_CSV: &str = "cone_band.csv";
 
 /// The runs of one W*: its value, the classified points, the ambiguous (d*, Δρ*).
 struct MapGroup(f64, Vec<MapPoint>, Vec<(f64, f64)>);
@@ -281,6 +283,15 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         *agreement.entry(an).or_default().entry(sim).or_default() += 1;
     }
     let band = cone_band(&rows);
+    if band.len() >= 2 {
+        let mut text = String::from(
+            "# Upper limit of the stagnant cone regime estimated by `granbub sweep collect` from the\n# highest Δρ* classified stagnant_cone at each d* of this sweep\nd_star,drho_upper\n",
+        );
+        for (d, up) in &band {
+            text.push_str(&format!("{d},{up}\n"));
+        }
+        write_if_changed(&dir.join(CONE_BAND_CSV), &text)?;
+    }
     // Maps, one per W*.
     let inputs = model_inputs(dir, &m);
     let mut groups: BTreeMap<i64, MapGroup> = BTreeMap::new();

@@ -320,6 +320,10 @@ fn collect_tolerates_missing_and_partial_outputs_and_says_which() {
     assert!(table.contains("rising_bubble"), "{table}");
     // Cone band: stagnant cones (d* > 1, 1 ≤ Δρ* ≤ 1.5) at d* = 2 and 2.5, upper bound 1.5.
     assert_eq!(c.cone_band, vec![(2.0, 1.5), (2.5, 1.5)]);
+    // ... written for `granbub map --cone`, which reads it back as the same band.
+    let text = std::fs::read_to_string(dir.join(collect::CONE_BAND_CSV)).unwrap();
+    let band = granbub_plot::parse_cone_csv(&text).unwrap();
+    assert!((band.upper(2.25).unwrap() - 1.5).abs() < 1e-12, "{text}");
 }
 
 #[test]

@@ -28,8 +28,10 @@ pub struct MapArgs {
     #[arg(long)]
     pub points: Option<PathBuf>,
 
-    /// Upper limit of the stagnant cone regime (purple; the paper has no formula for it): CSV with
-    /// header d_star,drho_upper, rows with increasing d* and drho_upper >= 1, linearly interpolated.
+    /// Upper limit of the stagnant cone regime (purple; the paper has no formula for it), as
+    /// estimated from classified simulations: the `cone_band.csv` that `granbub sweep collect`
+    /// writes (header d_star,drho_upper, rows with increasing d* and drho_upper >= 1, linearly
+    /// interpolated). Without it no cone band is drawn.
     #[arg(long)]
     pub cone: Option<PathBuf>,
 
@@ -72,8 +74,14 @@ pub fn run(args: MapArgs) -> CliResult {
             points.len()
         );
     }
+    // the map's borders come from the model: refuse inputs where it gives no finite numbers
+    let gs = resolved.inputs.gas_shift(1.5, args.w_star)?;
+    let nb = resolved.inputs.delta_rho_nb(1.5, args.w_star)?;
+    super::model::check_results(1.5, gs.u_c_star, gs.u_b_star, nb, &resolved.inputs)?;
     let map = RegimeMap::new(resolved.inputs, args.w_star, cone)?;
-    granbub_plot::regime_map(&args.out, &map, &points)?;
+    crate::error::check_out_file(&args.out)?;
+    granbub_plot::regime_map(&args.out, &map, &points)
+        .map_err(|e| super::plot::out_error(&args.out, e.into()))?;
     eprintln!("wrote {}", args.out.display());
     Ok(())
 }
