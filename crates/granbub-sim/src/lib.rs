@@ -12,8 +12,11 @@
 //! - [`analysis`]: cluster metrics per frame and `cluster.csv`;
 //! - [`classifier`]: regime from the metric history, with thresholds and a reason;
 //! - [`run`]: the run loop (gas coupling, vibration, stop conditions);
+//! - [`resources`]: memory and thread bounds of a run, checked before it starts;
 //! - [`restart`]: checkpoints of a run (complete state, bit-exact resume);
+//! - [`lock`]: exclusive locks of run folders and sweep points (flock, holder's PID);
 //! - [`output`]: `case.toml`, VTK series, `cluster.csv`, `summary.json`, snapshots;
+//! - [`rate`]: measured particle-steps per second on this machine (wall-time estimates);
 //! - [`render`]: time strip, centroid height, U* profile, regime map.
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
@@ -24,9 +27,12 @@ pub mod analysis;
 pub mod case;
 pub mod classifier;
 pub mod contacts;
+pub mod lock;
 pub mod output;
 pub mod prepare;
+pub mod rate;
 pub mod render;
+pub mod resources;
 pub mod restart;
 pub mod run;
 

@@ -138,6 +138,8 @@ pub enum Outcome {
     Interrupted,
     Invalid(String),
     AlreadyDone,
+    /// Another process runs the point now (its lock holder, said in the message); not touched.
+    Busy(String),
 }
 
 fn now() -> f64 {
@@ -187,16 +189,17 @@ fn bed_cached(dir: &Path, key: &str) -> bool {
 /// Ctrl-C or Slurm's SIGTERM reach it directly; it then writes a checkpoint and exits), then
 /// sends SIGTERM (same), after 10 s a second SIGTERM (which ends a run still preparing its bed at
 /// once; the cached bed and the last checkpoint are kept), and after 5 s more SIGKILL.
-fn stop_child(child: &mut std::process::Child, grace: Duration) {
+/// Returns the run's exit code (None if a signal ended it).
+fn stop_child(child: &mut std::process::Child, grace: Duration) -> Option<i32> {
     let wait = |child: &mut std::process::Child, d: Duration| {
         let t0 = Instant::now();
         while t0.elapsed() < d {
-            if let Ok(Some(_)) = child.try_wait() {
-                return true;
+            if let Ok(Some(s)) = child.try_wait() {
+                return Some(s.code());
             }
             std::thread::sleep(Duration::from_millis(20));
         }
-        false
+        None
     };
     let term = |child: &std::process::Child| {
         if let Ok(pid) = i32::try_from(child.id()) {
@@ -206,19 +209,19 @@ fn stop_child(child: &mut std::process::Child, grace: Duration) {
             }
         }
     };
-    if wait(child, grace) {
-        return;
+    if let Some(c) = wait(child, grace) {
+        return c;
     }
     term(child);
-    if wait(child, Duration::from_secs(10)) {
-        return;
+    if let Some(c) = wait(child, Duration::from_secs(10)) {
+        return c;
     }
     term(child);
-    if wait(child, Duration::from_secs(5)) {
-        return;
+    if let Some(c) = wait(child, Duration::from_secs(5)) {
+        return c;
     }
     let _ = child.kill();
-    let _ = child.wait();
+    child.wait().ok().and_then(|s| s.code())
 }
 
 struct BedGuard {
@@ -270,16 +273,33 @@ pub fn run_point(
     }
     let run = pdir.join(RUN_DIR);
     let summary = run.join(SUMMARY_JSON);
+    let io = |path: &Path, e: std::io::Error| SweepError(format!("{}: {e}", path.display()));
+    std::fs::create_dir_all(&pdir).map_err(|e| io(&pdir, e))?;
+    // one process per point: a second pool, or a run-one of a point the pool runs, leaves it
+    let _lock = match granbub_sim::lock::lock_dir(&pdir) {
+        Ok(l) => l,
+        Err(e @ granbub_sim::lock::LockError::Busy { .. }) => {
+            return Ok(Outcome::Busy(format!("{}: {e}", pdir.display())))
+        }
+        Err(e) => return Err(SweepError(e.to_string())),
+    };
     if summary.exists() {
         return Ok(Outcome::AlreadyDone);
     }
-    let io = |path: &Path, e: std::io::Error| SweepError(format!("{}: {e}", path.display()));
     let case = pdir.join("case.toml");
     if !case.exists() {
-        return Err(SweepError(format!(
-            "{}: missing (re-plan the sweep)",
-            case.display()
-        )));
+        let prev = Status::load(&pdir).unwrap_or_default();
+        let msg = format!("{}: missing (re-plan the sweep)", case.display());
+        Status {
+            state: "failed".into(),
+            error: Some(msg.clone()),
+            finished: Some(now()),
+            attempts: prev.attempts + 1,
+            host: hostname(),
+            ..Default::default()
+        }
+        .save(&pdir)?;
+        return Ok(Outcome::Failed(msg));
     }
     let guard = bed_guard(dir, p);
     if stop.load(Ordering::SeqCst) {
@@ -363,8 +383,8 @@ pub fn run_point(
         if stop.load(Ordering::SeqCst) {
             // the run writes a checkpoint at the end of its coupling interval and exits 143;
             // the next call resumes it (see stop_child)
-            stop_child(&mut child, Duration::from_secs(2));
-            finish(&mut status, "interrupted", None, None)?;
+            let code = stop_child(&mut child, Duration::from_secs(2));
+            finish(&mut status, "interrupted", None, code)?;
             return Ok(Outcome::Interrupted);
         }
         match child.try_wait() {
@@ -428,6 +448,8 @@ pub struct PoolReport {
     pub failed: Vec<usize>,
     pub invalid: Vec<usize>,
     pub interrupted: Vec<usize>,
+    /// Run by another process at the time (locked): left to it.
+    pub busy: Vec<usize>,
 }
 
 impl PoolReport {
@@ -443,6 +465,7 @@ impl PoolReport {
             ),
             (self.invalid.len(), "invalid"),
             (self.interrupted.len(), "interrupted (a later call resumes)"),
+            (self.busy.len(), "run by another process"),
         ] {
             if n > 0 {
                 parts.push(format!("{n} {what}"));
@@ -560,6 +583,7 @@ pub fn run_pool(
                     Ok(Outcome::Interrupted) => {
                         log(&format!("[{n}/{total}] {}: interrupted", p.name))
                     }
+                    Ok(Outcome::Busy(e)) => log(&format!("[{n}/{total}] {}: skipped: {e}", p.name)),
                     Ok(_) => {}
                     Err(e) => log(&format!("[{n}/{total}] {}: error: {e}", p.name)),
                 }
@@ -585,6 +609,7 @@ pub fn run_pool(
             Ok(Outcome::Failed(_)) => report.failed.push(i),
             Ok(Outcome::Interrupted) => report.interrupted.push(i),
             Ok(Outcome::Invalid(_)) => report.invalid.push(i),
+            Ok(Outcome::Busy(_)) => report.busy.push(i),
             Err(e) => {
                 report.failed.push(i);
                 first_err.get_or_insert(e);

@@ -209,8 +209,65 @@ fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v}")).unwrap_or_default()
 }
 
-/// Plans `sweep_path` into `out` (idempotent: unchanged files are not touched).
+/// Plans `sweep_path` into `out` (idempotent: unchanged files are not touched). A folder that
+/// holds the plan of another sweep file, or points with runs that the new plan would drop, is
+/// refused (see [`plan_with`]).
 pub fn plan(sweep_path: &Path, out: &Path) -> Result<(Manifest, PlanReport), SweepError> {
+    plan_with(sweep_path, out, false)
+}
+
+/// Refuses to re-plan `out` (unless `force`) when its manifest comes from another sweep file or
+/// when points that have a run (finished or not) would leave the manifest.
+fn check_replan(out: &Path, abs: &Path, new: &[PointEntry], force: bool) -> Result<(), SweepError> {
+    if force || !out.join(MANIFEST_JSON).exists() {
+        return Ok(());
+    }
+    let old = Manifest::load(out)?;
+    let keep: HashSet<&str> = new.iter().map(|p| p.name.as_str()).collect();
+    let with_run = |p: &&PointEntry| Manifest::point_dir(out, p).join("run").exists();
+    let dropped: Vec<&PointEntry> = old
+        .points
+        .iter()
+        .filter(|p| !keep.contains(p.name.as_str()))
+        .filter(with_run)
+        .collect();
+    let other_file = old.sweep_file != abs.display().to_string();
+    if other_file || !dropped.is_empty() {
+        let finished = old
+            .points
+            .iter()
+            .filter(|p| {
+                Manifest::point_dir(out, p)
+                    .join("run")
+                    .join(crate::exec::SUMMARY_JSON)
+                    .exists()
+            })
+            .count();
+        return Err(SweepError(format!(
+            "--out {}: holds the sweep planned from {} ({} points, {finished} finished){}; choose another --out, or pass --force to re-plan it (the old points stay on disk but leave the manifest)",
+            out.display(),
+            old.sweep_file,
+            old.points.len(),
+            if dropped.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    ", and {} point(s) with a run would leave the manifest (e.g. {})",
+                    dropped.len(),
+                    dropped[0].name
+                )
+            }
+        )));
+    }
+    Ok(())
+}
+
+/// [`plan`], with `force`: re-plan a folder that holds another sweep's plan.
+pub fn plan_with(
+    sweep_path: &Path,
+    out: &Path,
+    force: bool,
+) -> Result<(Manifest, PlanReport), SweepError> {
     let sweep = Sweep::load(sweep_path)?;
     let abs = std::fs::canonicalize(sweep_path)
         .map_err(|e| SweepError(format!("{}: {e}", sweep_path.display())))?;
@@ -275,6 +332,7 @@ pub fn plan(sweep_path: &Path, out: &Path) -> Result<(Manifest, PlanReport), Swe
         threads: sweep.file.run.threads,
         points: entries,
     };
+    check_replan(out, &abs, &manifest.points, force)?;
     let io = |p: &Path, e: std::io::Error| SweepError(format!("{}: {e}", p.display()));
     std::fs::create_dir_all(out.join(POINTS_DIR)).map_err(|e| io(out, e))?;
     let mut report = PlanReport {

@@ -178,11 +178,30 @@ fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>, SweepErro
     }
 }
 
+/// Largest sweep file read (they are a few kB; `/dev/zero` is refused, not read forever).
+pub const MAX_SWEEP_FILE_BYTES: u64 = 1 << 20;
+
+fn read_capped(path: &Path) -> Result<String, SweepError> {
+    use std::io::Read;
+    let bad = |why: String| SweepError(format!("{}: {why}", path.display()));
+    let f = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+    let mut b = Vec::new();
+    f.take(MAX_SWEEP_FILE_BYTES + 1)
+        .read_to_end(&mut b)
+        .map_err(|e| bad(e.to_string()))?;
+    if b.len() as u64 > MAX_SWEEP_FILE_BYTES {
+        return Err(bad(format!(
+            "larger than {} MiB (a sweep file is a few kB): is it the right file?",
+            MAX_SWEEP_FILE_BYTES >> 20
+        )));
+    }
+    String::from_utf8(b).map_err(|e| bad(format!("not UTF-8 text ({e})")))
+}
+
 impl Sweep {
     /// Reads and expands a sweep file.
     pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SweepError(format!("{}: {e}", path.display())))?;
+        let text = read_capped(path)?;
         Self::parse(&text).map_err(|e| SweepError(format!("{}: {}", path.display(), e.0)))
     }
 
@@ -268,6 +287,19 @@ impl Sweep {
                 (keys, points)
             }
         };
+        // a key the case does not know would make every point invalid: an error of the file
+        let swept = if mode == Mode::Grid {
+            "[axes]"
+        } else {
+            "points"
+        };
+        for (k, what) in keys
+            .iter()
+            .map(|k| (k, swept))
+            .chain(fixed.iter().map(|(k, _)| (k, "[set]")))
+        {
+            granbub_sim::case::check_key(k).map_err(|e| SweepError(format!("{what} {}", e.0)))?;
+        }
         for (k, _) in &fixed {
             if keys.contains(k) {
                 return Err(SweepError(format!(

@@ -22,6 +22,22 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
             a.dir.display()
         )));
     }
+    // the classification is written into summary.json: a run without one (not finished, or the
+    // file damaged) has nothing to update
+    let sp = a.dir.join(granbub_sim::output::SUMMARY_JSON);
+    let text = std::fs::read_to_string(&sp).map_err(|e| {
+        CliError::usage(format!(
+            "{}: {e} (the run has not finished: `granbub resume {}` completes it and writes it)",
+            sp.display(),
+            a.dir.display()
+        ))
+    })?;
+    if let Err(e) = serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&text) {
+        return Err(CliError::usage(format!(
+            "{}: damaged ({e}); rerun the case (`granbub run --force`) to write it again",
+            sp.display()
+        )));
+    }
     let r = granbub_sim::output::analyze_dir(&a.dir).map_err(CliError::usage)?;
     if a.json {
         let v = serde_json::to_value(&r).map_err(|e| CliError::failure(e.to_string()))?;

@@ -149,6 +149,7 @@ fn bed(a: BedArgs) -> CliResult {
             a.particles
         )));
     }
+    check_particles_memory(a.particles)?;
     let dir = match a.out.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -191,7 +192,18 @@ fn resolve_threads(threads: Option<usize>) -> Result<usize, CliError> {
     if threads == 0 {
         return Err(CliError::usage("--threads 0: must be >= 1"));
     }
+    granbub_sim::resources::check_threads("--threads", Some(threads)).map_err(CliError::usage)?;
     Ok(threads)
+}
+
+/// Refuses a bed of `n` particles that would not fit in the available memory.
+fn check_particles_memory(n: usize) -> CliResult {
+    granbub_sim::resources::check_memory(
+        n as f64 * granbub_sim::resources::BYTES_PER_BENCH_PARTICLE,
+        &format!("--particles {n}"),
+        "give fewer particles",
+    )
+    .map_err(CliError::usage)
 }
 
 /// A benchmark system from a LAMMPS/LIGGGHTS data file given by option `flag`.
@@ -273,6 +285,7 @@ fn dem(a: DemBenchArgs) -> CliResult {
                     a.particles
                 )));
             }
+            check_particles_memory(a.particles)?;
             eprintln!(
                 "building and settling {} particles in a {:.1} mm x 10 mm box...",
                 a.particles,

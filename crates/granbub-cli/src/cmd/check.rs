@@ -44,9 +44,14 @@ impl CaseArgs {
                 ))
             }
             (Some(path), None) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| CliError::usage(format!("case file {}: {e}", path.display())))?;
-                Case::from_toml_str(&text, &self.sets)
+                let text = crate::error::read_capped("case file", path)?;
+                // the file's errors name it: "case file PATH: line 3, column 1: ..."
+                return Case::from_toml_str(&text, &self.sets).map_err(|e| {
+                    CliError::usage(match e.0.strip_prefix("case file:") {
+                        Some(rest) => format!("case file {}:{rest}", path.display()),
+                        None => format!("case file {}: {e}", path.display()),
+                    })
+                });
             }
             (None, Some(name)) => Case::builtin_with(name, &self.sets),
         };

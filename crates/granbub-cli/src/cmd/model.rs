@@ -111,22 +111,84 @@ impl PhysicsArgs {
         let ar_b = self.ar_b.unwrap_or_else(|| bed.archimedes());
         let re_b = match (self.re_b, self.u) {
             (Some(re), _) => re,
-            (None, Some(u)) => {
-                ModelInputs::from_dimensional(u, &bed, self.eps)?;
-                bed.reynolds(u)
-            }
+            (None, Some(u)) => bed.reynolds(u),
             (None, None) => fluidization::re_mf(ar_b, self.eps),
         };
-        let inputs = ModelInputs::new(re_b, ar_b, self.eps)?;
+        // A derived group that is out of range is the fault of the inputs it came from.
+        let blame = |e: granbub_model::ModelError| -> CliError {
+            let (flags, how) = match e.param() {
+                granbub_model::Param::ReB if self.re_b.is_none() => match self.u {
+                    Some(_) => ("--u".to_string(), "Re_b = U d_b/ν"),
+                    None => (self.ar_sources(), "Re_b = Re_mf,b(Ar_b) (Eq. 4.2)"),
+                },
+                granbub_model::Param::ArB if self.ar_b.is_none() => {
+                    (self.ar_sources(), "Ar_b = d_b³(ρ_b−ρ_g)g/(ρ_g ν²)")
+                }
+                _ => return e.into(),
+            };
+            CliError::usage(format!("invalid {flags}: gives {how}, and {e}"))
+        };
+        if let Some(u) = self.u {
+            if !(u.is_finite() && u > 0.0) {
+                return Err(CliError::usage(format!(
+                    "invalid --u: U = {u} m/s is out of range: allowed is U > 0"
+                )));
+            }
+        }
+        let inputs = ModelInputs::new(re_b, ar_b, self.eps).map_err(blame)?;
         let u_mf_b = inputs.re_mf_b() * bed.nu / bed.d_b;
+        if !(u_mf_b.is_finite() && u_mf_b > 0.0) {
+            return Err(CliError::usage(format!(
+                "invalid {}: gives U_mf,b = {u_mf_b:e} m/s, not a usable velocity",
+                self.ar_sources()
+            )));
+        }
         Ok(Resolved { inputs, u_mf_b })
     }
+
+    /// The flags that Ar_b was computed from and that differ from the paper's values (all of
+    /// them if none does).
+    fn ar_sources(&self) -> String {
+        if self.ar_b.is_some() {
+            return "--ar-b".into();
+        }
+        let paper = BedProperties::PAPER;
+        let given: Vec<&str> = [
+            ("--d-b", self.d_b, paper.d_b),
+            ("--rho-b", self.rho_b, paper.rho_b),
+            ("--rho-g", self.rho_g, paper.rho_g),
+            ("--nu", self.nu, paper.nu),
+            ("--g", self.g, paper.g),
+        ]
+        .iter()
+        .filter(|(_, v, p)| v != p)
+        .map(|(f, _, _)| *f)
+        .collect();
+        if given.is_empty() {
+            "--d-b/--rho-b/--rho-g/--nu/--g".into()
+        } else {
+            given.join(", ")
+        }
+    }
+}
+
+/// Refuses model results that are not finite (or a vanishing gas velocity): inputs far outside
+/// the range where the model's correlations hold.
+pub fn check_results(d_star: f64, u_c: f64, u_b: f64, nb: f64, inputs: &ModelInputs) -> CliResult {
+    if u_c.is_finite() && u_c > 0.0 && u_b.is_finite() && u_b > 0.0 && nb.is_finite() {
+        return Ok(());
+    }
+    Err(CliError::usage(format!(
+        "invalid inputs: the model gives U_c* = {u_c:.4e}, U_b* = {u_b:.4e}, Δρ*_NB = {nb:.4e} (not finite, or zero) for d* = {d_star:.4e} (--d-star), Re_b = {:.4e} (--re-b or --u), Ar_b = {:.4e} (--ar-b or the bed flags): outside the range of its correlations (the paper's: d* 0.4-2.5, Re_b = 88.75, Ar_b = 3.402e5)",
+        inputs.re_b(),
+        inputs.ar_b()
+    )))
 }
 
 /// Print a warning on stderr when d* is outside the model's most accurate range (section 5).
 pub fn warn_validity(d_star: f64) {
     if let Some(w) = validity_warning(d_star) {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", crate::error::tidy_numbers(&w.to_string()));
     }
 }
 
@@ -220,6 +282,7 @@ pub fn run(args: ModelArgs) -> CliResult {
     warn_validity(d_star);
     let gs = inputs.gas_shift(d_star, args.w_star)?;
     let nb = inputs.delta_rho_nb(d_star, args.w_star)?;
+    check_results(d_star, gs.u_c_star, gs.u_b_star, nb, &inputs)?;
     let regime = match args.drho {
         Some(r) => Some(RegimeMap::new(inputs, args.w_star, None)?.classify(d_star, r)?),
         None => None,
@@ -383,6 +446,7 @@ fn run_curve(args: CurveArgs) -> CliResult {
     for d in ds {
         let gs = inputs.gas_shift(d, args.w_star)?;
         let nb = inputs.delta_rho_nb(d, args.w_star)?;
+        check_results(d, gs.u_c_star, gs.u_b_star, nb, &inputs)?;
         if args.csv {
             let _ = writeln!(out, "{d},{},{},{}", gs.u_c_star, gs.u_b_star, nb);
         } else {

@@ -55,11 +55,20 @@ pub fn run(args: PlotArgs) -> CliResult {
         }
     }
     let resolved = args_inputs(&f.physics)?;
-    draw(&f.out, &resolved, &f.w_stars)?;
+    crate::error::check_out_file(&f.out)?;
+    draw(&f.out, &resolved, &f.w_stars).map_err(|e| out_error(&f.out, e.into()))?;
     eprintln!("wrote {}", f.out.display());
     Ok(())
 }
 
 fn args_inputs(p: &PhysicsArgs) -> CliResult<granbub_model::ModelInputs> {
     Ok(p.resolve()?.inputs)
+}
+
+/// A failure writing the figure is the `--out` path's (exit 2).
+pub fn out_error(out: &std::path::Path, e: CliError) -> CliError {
+    match e {
+        CliError::Failure(m) => CliError::usage(format!("--out {}: {m}", out.display())),
+        e => e,
+    }
 }

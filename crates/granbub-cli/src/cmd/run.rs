@@ -36,12 +36,31 @@ pub struct RunArgs {
     pub cache: Option<PathBuf>,
 }
 
+/// The default out folder `runs/NAME`: the name must be one plain folder name (a name like
+/// `../x`, `/tmp/x` or an empty one would put the run, and `--force`'s deletions, elsewhere).
+fn default_out(name: &str) -> CliResult<PathBuf> {
+    let plain = !name.is_empty()
+        && name.len() <= 200
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || "_-+=.,@ ".contains(c));
+    if !plain {
+        let shown: String = name.chars().take(60).collect();
+        return Err(CliError::usage(format!(
+            "name = {shown:?}: not usable as the folder runs/NAME (use letters, digits and _ - + = . , @, not starting with `.`, at most 200 characters), or give --out DIR"
+        )));
+    }
+    Ok(PathBuf::from("runs").join(name))
+}
+
 pub fn run(a: RunArgs) -> CliResult {
     let case = a.case.load()?;
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&case.name));
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => default_out(&case.name)?,
+    };
+    granbub_sim::resources::check_run_memory(&case).map_err(CliError::usage)?;
     let s = execute(
         Start::Fresh {
             case: &case,
@@ -89,6 +108,7 @@ pub fn execute(
     threads: Option<usize>,
     cache: Option<PathBuf>,
 ) -> CliResult<Summary> {
+    granbub_sim::resources::check_threads("--threads", threads).map_err(CliError::usage)?;
     let tty = std::io::stderr().is_terminal();
     let t0 = Instant::now();
     let bar = if tty {
@@ -155,10 +175,12 @@ pub fn execute(
     let s = r.map_err(|e| match e {
         SimError::Input(m) => CliError::usage(m),
         e @ SimError::BlowUp { .. } => CliError::BlowUp(e.to_string()),
-        SimError::Interrupted { signal, .. } => CliError::Interrupted {
-            message: e.to_string(),
-            signal,
-        },
+        SimError::Interrupted { signal, .. } | SimError::InterruptedPreparing { signal, .. } => {
+            CliError::Interrupted {
+                message: e.to_string(),
+                signal,
+            }
+        }
         e => CliError::failure(e.to_string()),
     })?;
     let figs = granbub_sim::render::render_dir(&out)

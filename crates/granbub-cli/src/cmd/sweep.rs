@@ -8,7 +8,8 @@ use granbub_sweep::exec::{self, Outcome, PoolOptions, Runner};
 use granbub_sweep::plan::Manifest;
 use granbub_sweep::{collect, plan, slurm, SweepError};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -24,6 +25,10 @@ enum SweepCommand {
         sweep: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Re-plan a folder that holds the plan of another sweep file (or whose points with a
+        /// run the new plan would drop).
+        #[arg(long)]
+        force: bool,
     },
     /// Run the unfinished points on this machine (Ctrl-C stops; a later call resumes).
     Run {
@@ -83,7 +88,57 @@ fn fail(e: SweepError) -> CliError {
 }
 
 fn stop_flag() -> &'static AtomicBool {
-    exec::stop_on_signals(&|e| eprintln!("warning: no Ctrl-C handler: {e}"))
+    let f = exec::stop_on_signals(&|e| eprintln!("warning: no Ctrl-C handler: {e}"));
+    let _ = stop_signal();
+    f
+}
+
+/// The number of the signal (SIGINT, SIGTERM) that stopped the sweep, 0 if none (recorded
+/// beside the pool's own handler, which signal-hook chains to).
+fn stop_signal() -> &'static Arc<AtomicUsize> {
+    static SIG: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
+    SIG.get_or_init(|| {
+        let s = Arc::new(AtomicUsize::new(0));
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            let _ = signal_hook::flag::register_usize(sig, s.clone(), sig as usize);
+        }
+        s
+    })
+}
+
+/// The error of a sweep stopped by a signal: exit 128 + the signal (130, 143).
+fn interrupted(message: String) -> CliError {
+    let signal = match stop_signal().load(Ordering::SeqCst) as i32 {
+        0 => signal_hook::consts::SIGINT,
+        s => s,
+    };
+    CliError::Interrupted { message, signal }
+}
+
+/// Holds `DIR/locks/pool.lock` while `sweep run` works on the sweep in DIR: a second pool on the
+/// same sweep is refused naming the first.
+fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
+    if !dir.join(plan::MANIFEST_JSON).exists() {
+        // Manifest::load gives the error with the hint
+        Manifest::load(dir).map_err(fail)?;
+    }
+    let locks = dir.join(exec::LOCK_DIR);
+    std::fs::create_dir_all(&locks)
+        .map_err(|e| CliError::failure(format!("{}: {e}", locks.display())))?;
+    let l = granbub_sim::lock::lock_file(&locks, "pool.lock").map_err(|e| match e {
+        granbub_sim::lock::LockError::Busy { .. } => CliError::usage(format!(
+            "{}: another `granbub sweep run` works on this sweep: {e}",
+            dir.display()
+        )),
+        e => CliError::failure(e.to_string()),
+    })?;
+    if let Some(pid) = l.stale_pid {
+        eprintln!(
+            "warning: {}: taking over the stale pool lock of pid {pid}, which ended without releasing it",
+            dir.display()
+        );
+    }
+    Ok(l)
 }
 
 fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
@@ -103,8 +158,8 @@ fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
 
 pub fn run(a: SweepArgs) -> CliResult {
     match a.command {
-        SweepCommand::Plan { sweep, out } => {
-            let (m, r) = plan::plan(&sweep, &out).map_err(|e| CliError::usage(e.0))?;
+        SweepCommand::Plan { sweep, out, force } => {
+            let (m, r) = plan::plan_with(&sweep, &out, force).map_err(|e| CliError::usage(e.0))?;
             for p in m.points.iter().filter(|p| !p.valid) {
                 eprintln!(
                     "point {} ({}): invalid case: {}",
@@ -120,7 +175,8 @@ pub fn run(a: SweepArgs) -> CliResult {
                 .points
                 .iter()
                 .filter_map(|p| p.estimated_wall_seconds)
-                .sum();
+                .sum::<f64>()
+                + 0.0; // an empty sum is -0
             let beds: std::collections::BTreeSet<_> = m
                 .points
                 .iter()
@@ -150,6 +206,9 @@ pub fn run(a: SweepArgs) -> CliResult {
             if jobs == 0 {
                 return Err(CliError::usage("--jobs 0: must be >= 1"));
             }
+            granbub_sim::resources::check_threads("--threads-per-run", threads_per_run)
+                .map_err(CliError::usage)?;
+            let _lock = lock_pool(&dir)?;
             let runner = runner(&dir, threads_per_run)?;
             let stop = stop_flag();
             let log = |s: &str| eprintln!("{s}");
@@ -163,8 +222,8 @@ pub fn run(a: SweepArgs) -> CliResult {
             .map_err(fail)?;
             println!("{}", r.line());
             if stop.load(Ordering::SeqCst) {
-                return Err(CliError::failure(
-                    "interrupted; run `granbub sweep run` again to resume",
+                return Err(interrupted(
+                    "interrupted; run `granbub sweep run` again to resume".into(),
                 ));
             }
             if !r.failed.is_empty() {
@@ -181,6 +240,8 @@ pub fn run(a: SweepArgs) -> CliResult {
             index,
             threads_per_run,
         } => {
+            granbub_sim::resources::check_threads("--threads-per-run", threads_per_run)
+                .map_err(CliError::usage)?;
             let runner = runner(&dir, threads_per_run)?;
             let (p, o) = exec::run_one(&dir, index, &runner, stop_flag()).map_err(fail)?;
             match o {
@@ -200,10 +261,10 @@ pub fn run(a: SweepArgs) -> CliResult {
                     Ok(())
                 }
                 Outcome::Failed(e) => Err(CliError::failure(format!("{index} {}: {e}", p.name))),
-                Outcome::Interrupted => Err(CliError::failure(format!(
-                    "{index} {}: interrupted",
-                    p.name
-                ))),
+                Outcome::Interrupted => {
+                    Err(interrupted(format!("{index} {}: interrupted", p.name)))
+                }
+                Outcome::Busy(e) => Err(CliError::usage(format!("{index} {}: {e}", p.name))),
                 Outcome::Invalid(e) => Err(CliError::usage(format!(
                     "{index} {}: invalid case: {e}",
                     p.name

@@ -1,0 +1,368 @@
+//! Bad input to every command gives exit code 2 and one `error:` line that names the field or
+//! flag at fault, with no 300-digit numbers and no megabyte-long echo: TOML syntax errors with
+//! file, line and column; type errors (negative integers, unknown enum values) naming the key;
+//! huge or tiny values; derived quantities blamed on the input they came from; results that are
+//! not finite; unwritable `--out` images; resumes without checkpoints; case names that would
+//! leave `runs/`; cases too large for the memory; thread counts beyond the machine; analyses of
+//! unfinished runs; vibration and gas settings that would blow up at the first step.
+//! None of these starts a simulation: the whole file runs in about a second.
+
+use std::path::Path;
+use std::process::Command;
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_granbub")
+}
+
+/// One row: what is run, and the texts the error line must contain (the field first).
+struct Row {
+    what: &'static str,
+    args: Vec<String>,
+    expect: Vec<&'static str>,
+}
+
+fn row(what: &'static str, args: &[&str], expect: &[&'static str]) -> Row {
+    Row {
+        what,
+        args: args.iter().map(|s| s.to_string()).collect(),
+        expect: expect.to_vec(),
+    }
+}
+
+/// Longest run of digits in `s`.
+fn longest_digits(s: &str) -> usize {
+    s.split(|c: char| !c.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
+}
+
+fn check_rows(rows: &[Row], cwd: &Path) {
+    let mut failures = Vec::new();
+    for r in rows {
+        let t0 = std::time::Instant::now();
+        let o = Command::new(exe())
+            .args(&r.args)
+            .current_dir(cwd)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        let line = err
+            .lines()
+            .find(|l| l.starts_with("error: "))
+            .unwrap_or("")
+            .to_string();
+        let mut why = Vec::new();
+        if o.status.code() != Some(2) {
+            why.push(format!("exit {:?}", o.status.code()));
+        }
+        for e in &r.expect {
+            if !line.contains(e) {
+                why.push(format!("`{e}` missing"));
+            }
+        }
+        if line.chars().count() > 1100 {
+            why.push(format!("error line of {} characters", line.len()));
+        }
+        if longest_digits(&err) > 17 {
+            why.push("a number written out with more than 17 digits".into());
+        }
+        if t0.elapsed().as_secs_f64() > 20.0 {
+            why.push(format!("took {:.1} s", t0.elapsed().as_secs_f64()));
+        }
+        if !why.is_empty() {
+            failures.push(format!(
+                "{}: {}\n  granbub {}\n  stderr: {}",
+                r.what,
+                why.join(", "),
+                r.args.join(" "),
+                err.chars().take(600).collect::<String>()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn bad_input_names_its_field_and_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let w = |name: &str, text: &str| {
+        std::fs::write(d.join(name), text).unwrap();
+        d.join(name).display().to_string()
+    };
+    let syntax = w("syntax.toml", "seed = 3\n[cluster\nd_star = 1\n");
+    let seed = w("seed.toml", "seed = -1\n");
+    let shape = w("shape.toml", "[cluster]\nshape = \"circle\"\n");
+    let steps = w("steps.toml", "[gas]\ndem_steps_per_gas_step = -3\n");
+    let too_big = w("too_big.toml", "seed = 99999999999999999999999\n");
+    let huge = w(
+        "huge.toml",
+        &format!("name = \"{}\"\n", "x".repeat(2 << 20)),
+    );
+    let long_name = w(
+        "long_name.toml",
+        &format!(
+            "name = \"{}\"\n[cluster]\nd_star = -1\n",
+            "y".repeat(500_000)
+        ),
+    );
+    // a run folder that crashed before its first checkpoint
+    let crashed = d.join("crashed");
+    std::fs::create_dir_all(&crashed).unwrap();
+    std::fs::write(
+        crashed.join("case.toml"),
+        granbub_sim::Case::demo().to_toml(),
+    )
+    .unwrap();
+    std::fs::create_dir_all(d.join("empty-ckpt/checkpoints")).unwrap();
+    std::fs::copy(crashed.join("case.toml"), d.join("empty-ckpt/case.toml")).unwrap();
+    // analyze: a run folder without summary.json, and one with a damaged one
+    for (name, summary) in [("unfinished", None), ("corrupt", Some("{\"regime\": tru"))] {
+        let r = d.join(name);
+        std::fs::create_dir_all(&r).unwrap();
+        std::fs::copy(crashed.join("case.toml"), r.join("case.toml")).unwrap();
+        std::fs::write(
+            r.join("cluster.csv"),
+            granbub_sim::analysis::to_csv(&[granbub_sim::analysis::FrameMetrics::default()]),
+        )
+        .unwrap();
+        if let Some(s) = summary {
+            std::fs::write(r.join("summary.json"), s).unwrap();
+        }
+    }
+    std::fs::create_dir_all(d.join("d.png")).unwrap();
+    let s = |x: &str| x.to_string();
+    let crashed_s = s(crashed.to_str().unwrap());
+    let empty_s = s(d.join("empty-ckpt").to_str().unwrap());
+    let unfinished = s(d.join("unfinished").to_str().unwrap());
+    let corrupt = s(d.join("corrupt").to_str().unwrap());
+    let dpng = s(d.join("d.png").to_str().unwrap());
+    let big_bed = [
+        "--case",
+        "paper",
+        "--set",
+        "geometry.width=1.5",
+        "--set",
+        "geometry.fill_height=0.65",
+        "--set",
+        "geometry.depth=0.1",
+    ];
+    let run_big: Vec<&str> = ["run"].iter().chain(&big_bed).copied().collect();
+    let mut rows = vec![
+        // 12: syntax with file, line and column; type errors naming the key
+        row(
+            "toml syntax",
+            &["check", &syntax],
+            &["syntax.toml", "line 2, column 9"],
+        ),
+        row("negative seed", &["check", &seed], &["seed = -1"]),
+        row(
+            "enum value",
+            &["check", &shape],
+            &["cluster.shape = \"circle\""],
+        ),
+        row(
+            "negative count",
+            &["check", &steps],
+            &["gas.dem_steps_per_gas_step = -3"],
+        ),
+        row(
+            "integer too large",
+            &["check", &too_big],
+            &["too_big.toml", "line 1"],
+        ),
+        row(
+            "negative count by --set",
+            &[
+                "check",
+                "--case",
+                "demo",
+                "--set",
+                "gas.dem_steps_per_gas_step=-3",
+            ],
+            &["gas.dem_steps_per_gas_step"],
+        ),
+        // 13: endless and huge files, long echoed values
+        row(
+            "/dev/zero",
+            &["check", "/dev/zero"],
+            &["/dev/zero", "larger than 1 MiB"],
+        ),
+        row(
+            "huge case file",
+            &["check", &huge],
+            &["huge.toml", "larger than 1 MiB"],
+        ),
+        row(
+            "long echoed value",
+            &["check", &long_name],
+            &["cluster.d_star = -1"],
+        ),
+        // 14: huge values in exponent form
+        row(
+            "end time 1e308",
+            &["check", "--case", "demo", "--set", "time.end_time=1e308"],
+            &["time.end_time = 1e308"],
+        ),
+        row("d* 1e308", &["model", "--d-star", "1e308"], &["--d-star"]),
+        // 15: the input that was given is named
+        row(
+            "rayleigh fraction 5e-324",
+            &[
+                "check",
+                "--case",
+                "demo",
+                "--set",
+                "time.rayleigh_fraction=5e-324",
+            ],
+            &["time.rayleigh_fraction = 5e-324"],
+        ),
+        row(
+            "--u 1e308",
+            &["model", "--d-star", "1.5", "--u", "1e308"],
+            &["invalid --u"],
+        ),
+        row(
+            "--nu 1e-300",
+            &["map", "--nu", "1e-300", "--out", "m.png"],
+            &["invalid --nu"],
+        ),
+        // 16: results that are not finite
+        row(
+            "--re-b 1e308",
+            &["model", "--d-star", "1.5", "--re-b", "1e308", "--json"],
+            &["--re-b", "not finite"],
+        ),
+        row(
+            "map --re-b 1e308",
+            &["map", "--re-b", "1e308", "--out", "m.png"],
+            &["--re-b"],
+        ),
+        // 17: --out of images
+        row(
+            "map into a missing folder",
+            &["map", "--out", "nodir/m.png"],
+            &["--out nodir/m.png"],
+        ),
+        row(
+            "map onto a folder",
+            &["map", "--out", &dpng],
+            &["--out", "is a folder"],
+        ),
+        row(
+            "plot into a missing folder",
+            &["plot", "gas-shift", "--out", "nodir/p.png"],
+            &["--out nodir/p.png"],
+        ),
+        // 18: resume before the first checkpoint
+        row(
+            "resume, no checkpoints/",
+            &["resume", &crashed_s],
+            &["no valid checkpoint", "checkpoints"],
+        ),
+        row(
+            "resume, empty checkpoints/",
+            &["resume", &empty_s],
+            &["no valid checkpoint"],
+        ),
+        // 3: names that would leave runs/
+        row(
+            "name ../",
+            &[
+                "run",
+                "--case",
+                "demo",
+                "--set",
+                "name=\"../../../escaped\"",
+            ],
+            &["name = \"../../../escaped\"", "--out"],
+        ),
+        row(
+            "absolute name",
+            &["run", "--case", "demo", "--set", "name=\"/tmp/abs\""],
+            &["name = \"/tmp/abs\""],
+        ),
+        row(
+            "empty name",
+            &["run", "--case", "demo", "--set", "name=\"\""],
+            &["name = \"\""],
+        ),
+        // 4: memory
+        row("7e7 particles", &run_big, &["memory", "geometry.width"]),
+        row(
+            "bench 1e9 particles",
+            &["bench", "dem", "--particles", "1000000000"],
+            &["--particles 1000000000", "memory"],
+        ),
+        // 20: threads
+        row(
+            "run --threads 100000",
+            &["run", "--case", "demo", "--threads", "100000", "--out", "t"],
+            &["--threads 100000"],
+        ),
+        row(
+            "resume --threads 100000",
+            &["resume", &crashed_s, "--threads", "100000"],
+            &["--threads 100000"],
+        ),
+        // 22: analyze without a usable summary.json
+        row(
+            "analyze, no summary",
+            &["analyze", &unfinished],
+            &["summary.json", "resume"],
+        ),
+        row(
+            "analyze, damaged summary",
+            &["analyze", &corrupt],
+            &["summary.json", "damaged"],
+        ),
+        // 23: bounds from the physics
+        row(
+            "vibration 1e9 Hz",
+            &[
+                "check",
+                "--case",
+                "demo",
+                "--set",
+                "vibration.frequency=1e9",
+            ],
+            &["vibration.frequency"],
+        ),
+        row(
+            "gas at 1000 m/s",
+            &[
+                "check",
+                "--case",
+                "demo",
+                "--set",
+                "gas.inlet_velocity=1000",
+            ],
+            &["gas.inlet_velocity = 1000", "Courant"],
+        ),
+    ];
+    // the big bed is larger than this machine's memory (the test's premise)
+    let avail = granbub_sim::resources::available_memory().unwrap();
+    let need = granbub_sim::resources::run_memory(
+        &granbub_sim::Case::builtin_with(
+            "paper",
+            &[
+                "geometry.width=1.5".into(),
+                "geometry.fill_height=0.65".into(),
+                "geometry.depth=0.1".into(),
+            ],
+        )
+        .unwrap(),
+    );
+    assert!(
+        need > avail,
+        "the big case ({need:e} B) fits in {avail:e} B"
+    );
+    rows.push(row("check stays possible", &["check"], &["no case"]));
+    check_rows(&rows, d);
+    // nothing was written: no runs/ folder, no escaped folder, no big run
+    for p in ["runs", "escaped", "t", "m.png", "nodir"] {
+        assert!(!d.join(p).exists(), "{p} was created");
+    }
+    assert!(!crashed.join("vtk").exists() && !crashed.join("summary.json").exists());
+}
