@@ -152,3 +152,23 @@ def test_sigint_leaves_a_checkpoint_that_granbub_resume_continues(cli, cli_run, 
     assert s["state_hash"] == summary(cli_run)["state_hash"]
     assert s["resumes"] == 1
     assert granbub.open_run(out).summary["state_hash"] == s["state_hash"]
+
+
+def test_automatic_progress_uses_tqdm_or_stderr_lines(capsys, monkeypatch):
+    from granbub._case import _AutoProgress
+
+    p = granbub.Progress(time=0.0, end_time=0.02, particle_steps_per_second=4e6, eta_seconds=3.0,
+                         centroid_y=0.0101, coherence=1.0)
+    auto = _AutoProgress()
+    assert auto._tqdm is not None, "tqdm is in .ci/python-requirements.txt"
+    auto(p)
+    auto(p._replace(time=0.01))
+    assert auto.bar.n == 0.01 and auto.bar.total == 0.02
+    auto.close()
+    plain = _AutoProgress()
+    plain._tqdm = None
+    plain(p)
+    plain(p._replace(time=0.01))  # within 10 s of the last line: quiet
+    err = capsys.readouterr().err
+    assert "t = 0.000/0.02 s, 4.00e+06 particle-steps/s, centroid 10.1 mm, coherence 1.00" in err
+    assert "t = 0.010" not in err
