@@ -91,6 +91,72 @@ pub fn try_solve(d_star: f64, w_star: f64, re_b: f64, eps: f64) -> Result<GasShi
     Ok(solve(d_star, w_star, re_b, eps))
 }
 
+/// The gas shift with different void fractions in the bulk (ε_b) and the cluster (ε_c): Eq. 3.3
+/// before appendix A sets ε_b = ε_c. Equal Ergun pressure gradients (Eq. 3.2) for both regions,
+/// divided by the bulk's viscous term 150 μ (1 − ε_b)² u_b/(ε_b³ d_b²), read
+///
+/// U_b* + r_b U_b*² = a U_c* + b U_c*², r_b = Re_b/k(ε_b),
+/// a = [(1 − ε_c)²/ε_c³] / [(1 − ε_b)²/ε_b³] / d*², b = r_b [(1 − ε_c)/ε_c³] / [(1 − ε_b)/ε_b³] / d*,
+///
+/// with continuity (Eq. 3.1). The left side falls and the right side rises with U_c* on the
+/// physical interval 0 ≤ U_c* ≤ 1/W* (U_b* ≥ 0), so the root is unique; it is found by bisection
+/// to the last bit. With ε_b = ε_c it is [`solve`]'s U_c*.
+pub fn solve_contrast(d_star: f64, w_star: f64, re_b: f64, eps_b: f64, eps_c: f64) -> GasShift {
+    let r = re_b / ergun::k(eps_b);
+    let fv = |e: f64| (1.0 - e) * (1.0 - e) / (e * e * e);
+    let fi = |e: f64| (1.0 - e) / (e * e * e);
+    let a = fv(eps_c) / fv(eps_b) / (d_star * d_star);
+    let b = r * fi(eps_c) / fi(eps_b) / d_star;
+    let u_b_of = |u_c: f64| {
+        if w_star == 0.0 {
+            1.0
+        } else {
+            ((1.0 - w_star * u_c) / (1.0 - w_star)).max(0.0)
+        }
+    };
+    let f = |u_c: f64| {
+        let u_b = u_b_of(u_c);
+        (u_b + r * u_b * u_b) - (a * u_c + b * u_c * u_c)
+    };
+    let mut hi = if w_star > 0.0 { 1.0 / w_star } else { 1.0 };
+    while w_star == 0.0 && f(hi) > 0.0 {
+        hi *= 2.0;
+    }
+    let mut lo = 0.0f64;
+    for _ in 0..2000 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let u_c = 0.5 * (lo + hi);
+    GasShift {
+        u_c_star: u_c,
+        u_b_star: u_b_of(u_c),
+    }
+}
+
+/// Validating version of [`solve_contrast`]: d* > 0, 0 ≤ W* < 1, Re_b > 0, 0 < ε_b, ε_c < 1.
+pub fn try_solve_contrast(
+    d_star: f64,
+    w_star: f64,
+    re_b: f64,
+    eps_b: f64,
+    eps_c: f64,
+) -> Result<GasShift, ModelError> {
+    check_d_star(d_star)?;
+    check_w_star(w_star)?;
+    positive(Param::ReB, re_b)?;
+    check_eps(eps_b)?;
+    check_eps(eps_c)?;
+    Ok(solve_contrast(d_star, w_star, re_b, eps_b, eps_c))
+}
+
 impl GasShift {
     /// Residuals of Eq. 3.1 (continuity) and Eq. 3.3 (equal Ergun pressure drop) at this solution.
     pub fn residuals(&self, d_star: f64, w_star: f64, re_b: f64, eps: f64) -> Residuals {
@@ -119,6 +185,35 @@ impl GasShift {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn contrast_with_equal_void_fractions_is_the_model() {
+        for &d in &[0.4, 0.5, 0.75, 1.25, 1.5, 2.0, 2.5] {
+            for &w in &[0.0, 0.1, 0.15, 0.33, 0.6] {
+                let a = solve(d, w, 88.75, 0.4);
+                let b = solve_contrast(d, w, 88.75, 0.4, 0.4);
+                assert!(
+                    (a.u_c_star - b.u_c_star).abs() < 1e-12 * a.u_c_star,
+                    "{d} {w}"
+                );
+                assert!((a.u_b_star - b.u_b_star).abs() < 1e-12, "{d} {w}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_looser_cluster_draws_more_gas() {
+        // Same particles, cluster looser than the bulk: the gas prefers the cluster.
+        let g = solve_contrast(1.0, 0.15, 88.75, 0.394, 0.453);
+        assert!(g.u_c_star > 1.3, "{g:?}");
+        let tighter = solve_contrast(1.75, 0.15, 88.75, 0.40, 0.38);
+        let equal = solve(1.75, 0.15, 88.75, 0.40);
+        assert!(tighter.u_c_star < equal.u_c_star);
+        // continuity holds
+        for g in [g, tighter] {
+            assert!((0.85 * g.u_b_star + 0.15 * g.u_c_star - 1.0).abs() < 1e-12);
+        }
+    }
+
     use super::*;
     use crate::fluidization;
 

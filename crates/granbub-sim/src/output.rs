@@ -173,6 +173,10 @@ pub struct Measurements {
     /// over the window (solid fraction = 1 − ε); null without gas.
     pub eps_cluster: Option<f64>,
     pub eps_bulk: Option<f64>,
+    /// The model's U_c* at the measured ε_b and ε_c instead of one ε for both (Eq. 3.3 before
+    /// appendix A equates them; `granbub_model::gas_shift::solve_contrast`): how much of the
+    /// difference to the simulated U_c* the packing contrast explains.
+    pub u_c_star_model_measured_eps: Option<f64>,
     /// Centroid rise speed over the whole run (least-squares slope of ȳ(t)) \[m/s\] and in W_c/s.
     pub rise_speed: Option<f64>,
     pub rise_speed_w_c_per_s: Option<f64>,
@@ -214,13 +218,27 @@ pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
         }
         a / b.max(1e-300)
     });
+    let eps_cluster = window_mean(frames, w, |f| f.eps_cluster);
+    let eps_bulk = window_mean(frames, w, |f| f.eps_bulk);
+    let contrast = eps_bulk.zip(eps_cluster).and_then(|(eb, ec)| {
+        granbub_model::gas_shift::try_solve_contrast(
+            case.d_star(),
+            case.w_star(),
+            case.model.re_b,
+            eb,
+            ec,
+        )
+        .ok()
+        .map(|g| g.u_c_star)
+    });
     Measurements {
         gas_window: [w.0, w.1],
         gas_window_periods: periods,
         gas_window_frames: frames.iter().filter(|f| in_window(f.time, w)).count(),
         u_c_star_line: window_mean(frames, w, |f| f.u_c_star_line),
-        eps_cluster: window_mean(frames, w, |f| f.eps_cluster),
-        eps_bulk: window_mean(frames, w, |f| f.eps_bulk),
+        eps_cluster,
+        eps_bulk,
+        u_c_star_model_measured_eps: contrast,
         rise_speed: slope,
         rise_speed_w_c_per_s: slope.map(|s| s / case.cluster.width),
         observables: (frames.len() >= MIN_FRAMES)

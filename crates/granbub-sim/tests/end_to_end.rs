@@ -90,6 +90,31 @@ fn short_coupled_run_writes_every_output() {
         assert!(v.get(k).is_some(), "summary.json lacks {k}: {v}");
     }
     assert!(v["u_c_star_sim"].as_f64().unwrap() > 0.0, "{v}");
+    // The measurements of sections 3 and 5, physical on a real packed, aerated bed.
+    for k in [
+        "u_c_star_line",
+        "eps_cluster",
+        "eps_bulk",
+        "u_c_star_model_measured_eps",
+        "rise_speed",
+        "rise_speed_w_c_per_s",
+        "observables",
+        "gas_window",
+        "u_over_umf_ergun",
+        "u_over_umf_drag",
+    ] {
+        assert!(!v[k].is_null(), "summary.json lacks {k}: {v}");
+    }
+    for k in ["eps_cluster", "eps_bulk"] {
+        let e = v[k].as_f64().unwrap();
+        assert!(e > 0.3 && e < 0.6, "{k} = {e}");
+    }
+    let line = v["u_c_star_line"].as_f64().unwrap();
+    assert!(line > 0.5 && line < 2.0, "{line}");
+    assert!(frames[1..].iter().all(|f| f.rise_speed.is_finite()));
+    assert!(frames
+        .iter()
+        .all(|f| f.lead_width > 0.0 && f.eps_cluster > 0.3));
     assert!((v["d_star"].as_f64().unwrap() - 1.5).abs() < 1e-9);
     // VTK series and strip snapshots.
     let pvd = std::fs::read_to_string(out.join("vtk/series.pvd")).unwrap();
