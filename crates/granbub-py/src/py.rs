@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 fn f64s(b: &Bound<'_, PyBytes>) -> Vec<f64> {
@@ -265,7 +265,16 @@ fn run(
         Some(t) => Some(crate::parse_case(t).map_err(str_err)?),
         None => None,
     };
-    let stop = AtomicUsize::new(0);
+    let stop = Arc::new(AtomicUsize::new(0));
+    // SIGINT also sets the stop flag directly (as in the CLI), so that a run stops promptly in
+    // parts that call back rarely (the bed preparation); Python's own handler still runs after
+    // it (signal-hook chains to it) and raises the KeyboardInterrupt at the next poll.
+    let hook = signal_hook::flag::register_usize(
+        signal_hook::consts::SIGINT,
+        stop.clone(),
+        SIGINT as usize,
+    )
+    .ok();
     let pending: Mutex<Option<PyErr>> = Mutex::new(None);
     let fail = |e: PyErr| {
         let mut p = pending.lock().unwrap_or_else(|p| p.into_inner());
@@ -328,7 +337,7 @@ fn run(
             force,
             log: &mut log_fn,
             progress: &mut progress_fn,
-            stop: Some(&stop),
+            stop: Some(&*stop),
             after_interval: Some(&mut after),
         };
         let r = match &case {
@@ -341,7 +350,15 @@ fn run(
         };
         (r, figs)
     });
-    let pending = pending.into_inner().unwrap_or_else(|p| p.into_inner());
+    if let Some(id) = hook {
+        signal_hook::low_level::unregister(id);
+    }
+    // A SIGINT that arrived in the last moments is raised now (or at the next bytecode).
+    let late = py.check_signals().err();
+    let pending = pending
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+        .or(late);
     let (r, figs) = r;
     if let Some(e) = pending {
         // A Ctrl-C that stopped the run becomes RunInterrupted on the Python side; any other
