@@ -366,3 +366,95 @@ fn bad_input_names_its_field_and_exits_2() {
     }
     assert!(!crashed.join("vtk").exists() && !crashed.join("summary.json").exists());
 }
+
+fn granbub(args: &[&str], cwd: &Path) -> std::process::Output {
+    Command::new(exe())
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
+}
+
+fn text(o: &std::process::Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Sweep files: a key the case does not know is an error of the file (exit 2, with the nearest
+/// key), not a plan of invalid points; re-planning a folder of another sweep needs --force; a
+/// point whose case.toml went missing gets a failed status.json that `collect` reports.
+#[test]
+fn sweep_files_with_unknown_keys_foreign_folders_and_missing_cases() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let sweep = |name: &str, body: &str| {
+        std::fs::write(d.join(name), format!("base = \"demo\"\n{body}")).unwrap();
+        name.to_string()
+    };
+    let axes = sweep("axes.toml", "[axes]\n\"cluster.d_sta\" = [1.5, 2.0]\n");
+    let set = sweep(
+        "set.toml",
+        "[set]\ntime.end_tme = 0.1\n[axes]\n\"cluster.d_star\" = [1.5]\n",
+    );
+    for (file, key, hint) in [
+        (&axes, "cluster.d_sta", "d_star"),
+        (&set, "time.end_tme", "end_time"),
+    ] {
+        let o = granbub(&["sweep", "plan", file, "--out", "s"], d);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(key) && err.contains(&format!("did you mean `{hint}`")),
+            "{err}"
+        );
+        assert!(!d.join("s/manifest.json").exists());
+    }
+    // a folder planned from one sweep file is not re-planned from another without --force
+    let a = sweep("a.toml", "[axes]\n\"cluster.drho_star\" = [0.5, 0.9]\n");
+    let b = sweep("b.toml", "[axes]\n\"cluster.d_star\" = [1.2]\n");
+    let o = granbub(&["sweep", "plan", &a, "--out", "s"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("estimated"));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("-0 s"));
+    let manifest = std::fs::read_to_string(d.join("s/manifest.json")).unwrap();
+    let o = granbub(&["sweep", "plan", &b, "--out", "s"], d);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--out s") && err.contains("--force"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("s/manifest.json")).unwrap(),
+        manifest
+    );
+    // the same file again is fine (idempotent)
+    let o = granbub(&["sweep", "plan", &a, "--out", "s"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    // a point without its case.toml: failed, with the reason in its status.json
+    let point = d.join("s/points/drho_star=0.5");
+    std::fs::remove_file(point.join("case.toml")).unwrap();
+    std::fs::remove_file(d.join("s/points/drho_star=0.9/case.toml")).unwrap();
+    let o = granbub(&["sweep", "run", "s"], d);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("status.json"));
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(point.join("status.json")).unwrap()).unwrap();
+    assert_eq!(st["state"], "failed", "{st}");
+    assert!(st["error"].as_str().unwrap().contains("case.toml"), "{st}");
+    let o = granbub(&["sweep", "collect", "s", "--json"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        c["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["status"] == "failed"),
+        "{c}"
+    );
+    // --force re-plans it
+    let o = granbub(&["sweep", "plan", &b, "--out", "s", "--force"], d);
+    assert!(o.status.success(), "{}", text(&o));
+}

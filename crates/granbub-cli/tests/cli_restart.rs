@@ -48,6 +48,21 @@ fn run_cmd(out: &Path, threads: usize, extra: &[&str]) -> Command {
     c
 }
 
+/// `run_cmd` with another bed cache.
+fn run_cmd_cache(out: &Path, threads: usize, extra: &[&str], cache: &Path) -> Command {
+    let mut c = Command::new(exe());
+    c.args(["run", "--case", "demo"]);
+    for s in TINY.iter().chain(extra) {
+        c.args(["--set", s]);
+    }
+    c.arg("--out")
+        .arg(out)
+        .args(["--threads", &threads.to_string()])
+        .arg("--cache")
+        .arg(cache);
+    c
+}
+
 fn resume_cmd(dir: &Path, threads: usize) -> Command {
     let mut c = Command::new(exe());
     c.arg("resume")
@@ -178,6 +193,31 @@ fn assert_same_outputs(dir: &Path, r: &Reference) {
         std::fs::read_dir(dir.join("strip")).unwrap().count(),
         r.strips
     );
+    assert_eq!(
+        comparable_summary(dir),
+        comparable_summary(&r.dir),
+        "summary.json apart from wall time, resumes and the cache hit"
+    );
+}
+
+/// summary.json's text without the lines that differ between equal runs: the wall time (and the
+/// rate from it), the resume count, and whether the bed came from the cache.
+fn comparable_summary(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("summary.json"))
+        .unwrap()
+        .lines()
+        .filter(|l| {
+            ![
+                "\"wall_seconds\"",
+                "\"particle_steps_per_second\"",
+                "\"resumes\"",
+                "\"cache_hit\"",
+            ]
+            .iter()
+            .any(|k| l.trim_start().starts_with(k))
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
@@ -508,4 +548,460 @@ fn walk(d: &Path) -> Vec<String> {
         }
     }
     v
+}
+
+/// The bulk-bed cache file of the shared cache (made by the reference run).
+fn cached_bed() -> PathBuf {
+    let _ = reference();
+    std::fs::read_dir(cache())
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("bulk-") && n.ends_with(".bin"))
+        })
+        .expect("the reference run cached its bulk bed")
+}
+
+/// A copy of the shared cache with its bed file changed by `damage`.
+fn damaged_cache(name: &str, damage: impl FnOnce(&mut Vec<u8>)) -> (PathBuf, PathBuf) {
+    let bed = cached_bed();
+    let dir = root().join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut b = std::fs::read(&bed).unwrap();
+    damage(&mut b);
+    let copy = dir.join(bed.file_name().unwrap());
+    std::fs::write(&copy, &b).unwrap();
+    (dir, copy)
+}
+
+/// Collects a child's stderr lines as they come.
+fn stderr_lines(child: &mut Child) -> std::sync::mpsc::Receiver<String> {
+    use std::io::BufRead;
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// Waits for a stderr line containing `what`; returns the lines seen up to it.
+fn wait_for_line(rx: &std::sync::mpsc::Receiver<String>, what: &str) -> Vec<String> {
+    let mut seen = Vec::new();
+    loop {
+        match rx.recv_timeout(Duration::from_secs(300)) {
+            Ok(l) => {
+                let hit = l.contains(what);
+                seen.push(l);
+                if hit {
+                    return seen;
+                }
+            }
+            Err(_) => panic!("no line with `{what}`; seen:\n{}", seen.join("\n")),
+        }
+    }
+}
+
+fn wait_timeout(child: &mut Child, limit: Duration) -> std::process::ExitStatus {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            panic!("still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// One flipped bit in the bed cache: the run warns naming the file, rebuilds the bed and ends in
+/// the reference's state; `--force` over the folder of a longer run leaves none of its frames.
+#[test]
+fn a_damaged_bed_cache_is_named_and_rebuilt_and_force_clears_old_frames() {
+    let r = reference();
+    let (cache, file) = damaged_cache("cache-flipped", |b| {
+        let mid = b.len() / 2;
+        b[mid] ^= 0x10;
+    });
+    // the folder of an earlier, longer run
+    let dir = root().join("force-over-longer");
+    for d in ["vtk", "strip", "checkpoints"] {
+        std::fs::create_dir_all(dir.join(d)).unwrap();
+    }
+    std::fs::copy(r.dir.join("case.toml"), dir.join("case.toml")).unwrap();
+    for f in [
+        "vtk/particles_000099.vtu",
+        "vtk/gas_000099.vti",
+        "strip/strip_099.bin",
+    ] {
+        std::fs::write(dir.join(f), "old").unwrap();
+    }
+    let mut c = run_cmd_cache(&dir, 2, &[], &cache);
+    c.arg("--force");
+    let o = ok(c);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let warning = err
+        .lines()
+        .find(|l| l.contains("warning: bulk-bed cache"))
+        .unwrap_or_else(|| panic!("no warning: {err}"));
+    assert!(
+        warning.contains(file.to_str().unwrap())
+            && warning.contains("checksum")
+            && warning.contains("rebuilding"),
+        "{warning}"
+    );
+    assert!(err.contains("settling the bulk bed"), "{err}");
+    assert_eq!(hash(&dir), r.hash, "the rebuilt bed is the reference's");
+    for f in [
+        "vtk/particles_000099.vtu",
+        "vtk/gas_000099.vti",
+        "strip/strip_099.bin",
+    ] {
+        assert!(!dir.join(f).exists(), "{f} of the older run is still there");
+    }
+    assert_same_outputs(&dir, r);
+    // the rebuilt cache file is whole again
+    assert_eq!(
+        std::fs::read(&file).unwrap(),
+        std::fs::read(cached_bed()).unwrap()
+    );
+}
+
+/// SIGTERM while the bed is prepared (settling a bulk bed, here after a truncated cache file
+/// was reported; then inserting the cluster) stops the run within seconds with exit 143 and
+/// leaves the folder as a fresh run finds it.
+#[test]
+fn sigterm_during_the_bed_preparation_stops_promptly() {
+    let (cache, file) = damaged_cache("cache-truncated", |b| b.truncate(1000));
+    for (name, cache, at) in [
+        ("prep-settling", cache.clone(), "settling the bulk bed"),
+        (
+            "prep-inserting",
+            cache_dir_of_reference(),
+            "inserting the cluster",
+        ),
+    ] {
+        let dir = root().join(name);
+        let mut child = spawn(run_cmd_cache(&dir, 2, &[], &cache));
+        let rx = stderr_lines(&mut child);
+        let seen = wait_for_line(&rx, at);
+        if name == "prep-settling" {
+            let w = seen
+                .iter()
+                .find(|l| l.contains("warning: bulk-bed cache"))
+                .unwrap_or_else(|| panic!("no warning: {seen:?}"));
+            assert!(
+                w.contains(file.to_str().unwrap()) && w.contains("truncated"),
+                "{w}"
+            );
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        let t0 = Instant::now();
+        signal(&child, libc::SIGTERM);
+        let status = wait_timeout(&mut child, Duration::from_secs(30));
+        let stop = t0.elapsed().as_secs_f64();
+        let rest: Vec<String> = rx.try_iter().collect();
+        assert_eq!(status.code(), Some(143), "{rest:?}");
+        assert!(
+            rest.iter()
+                .any(|l| l.contains("during the bed preparation")),
+            "{rest:?}"
+        );
+        eprintln!("{name}: stopped {stop:.2} s after SIGTERM");
+        assert!(stop < 10.0, "took {stop:.1} s to stop");
+        assert!(!dir.join("case.toml").exists() && !dir.join("checkpoints").exists());
+    }
+    // the bed stopped while settling was not cached
+    assert_eq!(std::fs::read(&file).unwrap().len(), 1000);
+}
+
+fn cache_dir_of_reference() -> PathBuf {
+    let _ = reference();
+    cache()
+}
+
+/// Waits until one of two children exits; returns its index and output, the other still runs.
+fn first_to_exit(a: &mut Child, b: &mut Child) -> (usize, std::process::ExitStatus) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = a.try_wait().unwrap() {
+            return (0, s);
+        }
+        if let Some(s) = b.try_wait().unwrap() {
+            return (1, s);
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "neither exited");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn read_stderr(c: &mut Child) -> String {
+    use std::io::Read;
+    let mut s = String::new();
+    c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
+    s
+}
+
+/// Two runs (and two resumes) of one folder started together: one is refused with exit 2
+/// naming the other's PID; after the holder is killed, the next run takes the stale lock over
+/// with a warning. Two `sweep run` of one sweep: the second is refused the same way, and SIGTERM
+/// to the first stops its point (status `interrupted`, the run's exit code 143) and exits 143.
+#[test]
+fn concurrent_runs_resumes_and_sweeps_of_one_folder_are_refused() {
+    let r = reference();
+    let dir = root().join("race");
+    let mut a = spawn(run_cmd(&dir, 1, &[]));
+    let mut b = spawn(run_cmd(&dir, 1, &[]));
+    let (i, status) = first_to_exit(&mut a, &mut b);
+    let (loser, winner) = if i == 0 {
+        (&mut a, &mut b)
+    } else {
+        (&mut b, &mut a)
+    };
+    let err = read_stderr(loser);
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("in use by another granbub process")
+            && err.contains(&format!("pid {}", winner.id())),
+        "{err}"
+    );
+    let holder = winner.id();
+    winner.kill().unwrap();
+    winner.wait().unwrap();
+    // a stale lock of a dead process is taken over with a warning
+    let mut c = run_cmd(&dir, 1, &[]);
+    c.arg("--force");
+    let mut child = spawn(c);
+    let rx = stderr_lines(&mut child);
+    let seen = wait_for_line(&rx, "stale lock");
+    assert!(
+        seen.last().unwrap().contains(&format!("pid {holder}")),
+        "{seen:?}"
+    );
+    signal(&child, libc::SIGTERM);
+    assert_eq!(
+        wait_timeout(&mut child, Duration::from_secs(30)).code(),
+        Some(143)
+    );
+
+    // two resumes of one folder
+    let copy = root().join("race-resume");
+    copy_dir(&r.dir, &copy);
+    let resume = || {
+        let mut c = resume_cmd(&copy, 1);
+        c.args(["--end-time", "0.06"]);
+        spawn(c)
+    };
+    let (mut a, mut b) = (resume(), resume());
+    let (i, status) = first_to_exit(&mut a, &mut b);
+    let (loser, winner) = if i == 0 {
+        (&mut a, &mut b)
+    } else {
+        (&mut b, &mut a)
+    };
+    let err = read_stderr(loser);
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("pid {}", winner.id())), "{err}");
+    winner.kill().unwrap();
+    winner.wait().unwrap();
+
+    // two sweep pools on one sweep
+    let sw = root().join("race-sweep");
+    std::fs::create_dir_all(&sw).unwrap();
+    let mut body = String::from("base = \"demo\"\n[set]\n");
+    for t in TINY
+        .iter()
+        .filter(|t| !t.starts_with("name=") && !t.starts_with("cluster.d_star="))
+    {
+        body.push_str(&format!("{t}\n").replacen('=', " = ", 1));
+    }
+    body.push_str("[axes]\n\"cluster.d_star\" = [1.5]\n[run]\nthreads = 1\n");
+    std::fs::write(sw.join("s.toml"), body).unwrap();
+    let o = Command::new(exe())
+        .args(["sweep", "plan", "s.toml", "--out", "s"])
+        .current_dir(&sw)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let pool = || {
+        let mut c = Command::new(exe());
+        c.args(["sweep", "run", "s"])
+            .current_dir(&sw)
+            .env("GRANBUB_CACHE", cache());
+        spawn(c)
+    };
+    let (mut a, mut b) = (pool(), pool());
+    let (i, status) = first_to_exit(&mut a, &mut b);
+    let (loser, winner) = if i == 0 {
+        (&mut a, &mut b)
+    } else {
+        (&mut b, &mut a)
+    };
+    let err = read_stderr(loser);
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("another `granbub sweep run`")
+            && err.contains(&format!("pid {}", winner.id())),
+        "{err}"
+    );
+    let point = sw.join("s/points/d_star=1.5");
+    let t0 = Instant::now();
+    while !point.join("run/case.toml").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the point never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    signal(winner, libc::SIGTERM);
+    let status = wait_timeout(winner, Duration::from_secs(60));
+    let err = read_stderr(winner);
+    assert_eq!(status.code(), Some(143), "{err}");
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(point.join("status.json")).unwrap()).unwrap();
+    assert_eq!(st["state"], "interrupted", "{st}");
+    assert_eq!(st["exit_code"], 143, "{st}");
+    assert_eq!(st["attempts"], 1, "{st}");
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let p = e.path();
+        let name = e.file_name();
+        if name.to_string_lossy().starts_with(".granbub.lock") {
+            continue;
+        }
+        if p.is_dir() {
+            copy_dir(&p, &to.join(&name));
+        } else {
+            std::fs::copy(&p, to.join(&name)).unwrap();
+        }
+    }
+}
+
+/// SIGKILL while a checkpoint is being written (the temporary file seen in checkpoints/; if no
+/// kill lands inside a write, one is left there as a killed write leaves it): the resume
+/// removes the temporary file and ends bit for bit in the reference's state.
+#[test]
+fn sigkill_during_a_checkpoint_write_then_a_clean_resume() {
+    let r = reference();
+    let dir = root().join("killed-in-write");
+    let mut child = spawn(run_cmd(&dir, 2, &[]));
+    let cdir = dir.join("checkpoints");
+    let temp_in = |d: &Path| -> Vec<PathBuf> {
+        std::fs::read_dir(d)
+            .map(|r| {
+                r.filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.to_string_lossy().contains(".tmp-"))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let mut landed = false;
+    let t0 = Instant::now();
+    loop {
+        if !temp_in(&cdir).is_empty() && checkpoints(&dir).iter().any(|p| step_of(p) > 0) {
+            child.kill().unwrap();
+            landed = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() || t0.elapsed() > Duration::from_secs(300) {
+            break;
+        }
+        if checkpoints(&dir).iter().filter(|p| step_of(p) > 0).count() >= 2 {
+            child.kill().unwrap();
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let _ = child.wait();
+    assert!(
+        !dir.join("summary.json").exists(),
+        "the run ended before the kill"
+    );
+    let mut temps = temp_in(&cdir);
+    eprintln!("kill inside a checkpoint write: {landed}; temporary files {temps:?}");
+    if temps.is_empty() {
+        let newest = checkpoints(&dir).pop().unwrap();
+        let b = std::fs::read(&newest).unwrap();
+        let t = cdir.join(format!(
+            ".{}.tmp-4000000-7",
+            newest.file_name().unwrap().to_str().unwrap()
+        ));
+        std::fs::write(&t, &b[..b.len() / 2]).unwrap();
+        temps.push(t);
+    }
+    let o = ok(resume_cmd(&dir, 2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("temporary file(s) left"), "{err}");
+    let left: Vec<String> = walk(&dir)
+        .into_iter()
+        .filter(|p| p.contains(".tmp-"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+    assert_same_outputs(&dir, r);
+}
+
+/// A checkpoint of another run copied over the newest one is foreign: skipped with a warning
+/// naming it, and the older valid checkpoint continues the run.
+#[test]
+fn a_foreign_newest_checkpoint_falls_back_to_the_older_one() {
+    let r = reference();
+    let dir = root().join("foreign");
+    copy_dir(&r.dir, &dir);
+    std::fs::remove_file(dir.join("summary.json")).unwrap();
+    let ck = checkpoints(&dir);
+    let newest = ck.last().unwrap();
+    // the same checkpoint sealed with another case (another seed): a valid file of another run
+    let bytes = std::fs::read(newest).unwrap();
+    let sections = granbub_dem::checkpoint::unseal("x", &bytes).unwrap();
+    let other: Vec<(String, Vec<u8>)> = sections
+        .into_iter()
+        .map(|(n, d)| {
+            if n == "case" {
+                let t = String::from_utf8(d).unwrap();
+                let t2 = t.replacen("seed = ", "seed = 1", 1);
+                assert_ne!(t, t2);
+                (n, t2.into_bytes())
+            } else {
+                (n, d)
+            }
+        })
+        .collect();
+    let refs: Vec<(&str, &[u8])> = other
+        .iter()
+        .map(|(n, d)| (n.as_str(), d.as_slice()))
+        .collect();
+    std::fs::write(newest, granbub_dem::checkpoint::seal(&refs)).unwrap();
+    let mut c = resume_cmd(&dir, 2);
+    c.args(["--end-time", "0.045"]);
+    let o = ok(c);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let name = newest.file_name().unwrap().to_str().unwrap();
+    assert!(
+        err.lines()
+            .any(|l| l.contains("skipped a foreign checkpoint") && l.contains(name)),
+        "{err}"
+    );
+    let older = ck[ck.len() - 2]
+        .file_name()
+        .unwrap()
+        .to_str()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.lines()
+            .any(|l| l.contains("resuming tiny from") && l.contains(&older)),
+        "{err}"
+    );
+    assert!(summary(&dir)["simulated_time"].as_f64().unwrap() >= 0.045 - 1e-9);
 }

@@ -73,10 +73,16 @@ pub fn lock_file(dir: &Path, name: &str) -> Result<DirLock, LockError> {
     match file.try_lock() {
         Ok(()) => {}
         Err(TryLockError::WouldBlock) => {
-            return Err(LockError::Busy {
-                pid: read_pid(&mut file),
-                path,
-            })
+            // the holder writes its PID right after taking the lock
+            let mut pid = read_pid(&mut file);
+            for _ in 0..20 {
+                if pid.is_some() {
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
+                pid = read_pid(&mut file);
+            }
+            return Err(LockError::Busy { pid, path });
         }
         Err(TryLockError::Error(e)) => return Err(io(e)),
     }
