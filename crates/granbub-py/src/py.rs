@@ -237,7 +237,7 @@ fn read_strip(py: Python<'_>, path: PathBuf) -> PyResult<StripArrays<'_>> {
 }
 
 /// The outcome of a run for the Python side: ("ok" | "input" | "blowup" | "interrupted" |
-/// "failure", message, JSON details).
+/// "stopped" | "failure", message, JSON details).
 type Outcome = (&'static str, String, String);
 
 /// Runs a case (`case_toml`) or resumes the run folder `out` (`case_toml = None`). The GIL is
@@ -363,7 +363,10 @@ fn run(
     if let Some(e) = pending {
         // A Ctrl-C that stopped the run becomes RunInterrupted on the Python side; any other
         // exception (or a Ctrl-C that came too late to stop it) is raised as it is.
-        let stopped = matches!(r, Err(SimError::Interrupted { .. }));
+        let stopped = matches!(
+            r,
+            Err(SimError::Interrupted { .. } | SimError::InterruptedPreparing { .. })
+        );
         if !(stopped && e.is_instance_of::<PyKeyboardInterrupt>(py)) {
             return Err(e);
         }
@@ -399,6 +402,8 @@ fn run(
                     })
                     .to_string(),
                 ),
+                // Stopped in the bed preparation: nothing to resume, the folder left empty.
+                SimError::InterruptedPreparing { .. } => ("stopped", msg, String::new()),
                 _ => ("failure", msg, String::new()),
             }
         }

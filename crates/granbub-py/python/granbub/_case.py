@@ -314,6 +314,8 @@ def _execute(
         raise BlowUpError(message, json.loads(details).get("checkpoint"))
     if kind == "interrupted":
         raise RunInterrupted(message, json.loads(details))
+    if kind == "stopped":
+        raise KeyboardInterrupt(message)
     raise RuntimeError(message)
 
 
@@ -350,7 +352,8 @@ def run(
 
     The simulation runs without the GIL. Ctrl-C (a KeyboardInterrupt, also Jupyter's
     "interrupt kernel") writes a checkpoint and raises :class:`RunInterrupted`; continue with
-    :func:`resume`. Bad input raises ``ValueError``; a guard, :class:`BlowUpError`.
+    :func:`resume`. During the bed preparation it stops at once and raises KeyboardInterrupt
+    (nothing to resume; the folder is left empty). Bad input raises ``ValueError``; a guard, :class:`BlowUpError`.
     """
     if not isinstance(case, Case):
         raise ValueError(f"case: expected a granbub.Case, got {type(case).__name__}")

@@ -53,4 +53,4 @@ def run(
     log: Optional[Callable[[str], object]] = None,
     progress: Optional[Callable[[dict], object]] = None,
 ) -> Tuple[str, str, str]:
-    """("ok" | "input" | "blowup" | "interrupted" | "failure", message, JSON details)."""
+    """("ok" | "input" | "blowup" | "interrupted" | "stopped" | "failure", message, JSON details)."""

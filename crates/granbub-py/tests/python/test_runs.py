@@ -172,3 +172,48 @@ def test_automatic_progress_uses_tqdm_or_stderr_lines(capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "t = 0.000/0.02 s, 4.00e+06 particle-steps/s, centroid 10.1 mm, coherence 1.00" in err
     assert "t = 0.010" not in err
+
+
+PREPARING_SCRIPT = textwrap.dedent(
+    """
+    import json, sys, time
+    import granbub
+    case = granbub.Case.builtin("demo").set(**json.loads(sys.argv[3]))
+    def log(m):
+        print("LOG", m, flush=True)
+    try:
+        granbub.run(case, out=sys.argv[1], threads=1, cache=sys.argv[2], log=log, progress=False, figures=False)
+    except granbub.RunInterrupted:
+        print("CHECKPOINTED", flush=True)
+        sys.exit(3)
+    except KeyboardInterrupt as e:
+        print("STOPPED", e, flush=True)
+        sys.exit(130)
+    print("FINISHED", flush=True)
+    """
+)
+
+
+def test_sigint_during_the_bed_preparation_stops_promptly(tmp_path):
+    out = tmp_path / "prep"
+    p = subprocess.Popen(
+        [sys.executable, "-c", PREPARING_SCRIPT, str(out), str(tmp_path / "fresh-cache"), json.dumps(TINY)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        for line in p.stdout:
+            if line.startswith("LOG settling the bulk bed"):
+                t0 = time.monotonic()
+                p.send_signal(signal.SIGINT)
+                break
+        rest, err = p.communicate(timeout=120)
+        waited = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, (rest, err)
+    assert "STOPPED" in rest and "FINISHED" not in rest
+    # The settling takes many seconds; the stop comes within a few.
+    assert waited < 5.0, waited
+    assert not list(out.glob("checkpoints/*.ckpt")) and not (out / "case.toml").exists()
+    assert not list((tmp_path / "fresh-cache").glob("bulk-*.bin"))
