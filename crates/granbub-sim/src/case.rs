@@ -148,6 +148,16 @@ pub const INLET_FRAMES: [&str; 2] = ["box", "lab"];
 /// Allowed values of `contact.normal_force`.
 pub const NORMAL_FORCES: [&str; 2] = ["liggghts", "clip_attractive"];
 
+fn default_true() -> bool {
+    true
+}
+fn default_decided_after() -> f64 {
+    0.5
+}
+fn default_decided_hold() -> f64 {
+    0.25
+}
+
 fn default_drag() -> String {
     DRAG_LAWS[0].into()
 }
@@ -353,6 +363,17 @@ pub struct StopSpec {
     pub bottom_distance: f64,
     /// No stop before this time \[s\].
     pub min_time: f64,
+    /// Stop when the regime is decided beyond doubt: the classifier's verdict on the frames so
+    /// far has been the same regime with high confidence for `decided_hold` seconds, after
+    /// `decided_after` seconds (never for a stagnant cone); `stop_reason = "decided"`.
+    #[serde(default = "default_true")]
+    pub when_decided: bool,
+    /// Earliest time of a decided stop \[s\].
+    #[serde(default = "default_decided_after")]
+    pub decided_after: f64,
+    /// How long the verdict must have held \[s\].
+    #[serde(default = "default_decided_hold")]
+    pub decided_hold: f64,
 }
 
 /// Inputs of the analytic model (kept apart from the simulation's U, docs/physics.md §1).
@@ -437,6 +458,9 @@ impl Case {
                 at_bottom: true,
                 bottom_distance: 2.0,
                 min_time: 0.2,
+                when_decided: true,
+                decided_after: default_decided_after(),
+                decided_hold: default_decided_hold(),
             },
             model: ModelSpec {
                 re_b: inputs.re_b(),
@@ -746,6 +770,16 @@ impl Case {
         pos("stop.bottom_distance", s.bottom_distance)?;
         if !(s.min_time.is_finite() && s.min_time >= 0.0) {
             return Err(bad("stop.min_time", s.min_time, "must be >= 0 s"));
+        }
+        if !(s.decided_after.is_finite() && s.decided_after >= 0.0) {
+            return Err(bad("stop.decided_after", s.decided_after, "must be >= 0 s"));
+        }
+        if !(s.decided_hold.is_finite() && s.decided_hold >= 0.0) {
+            return Err(bad(
+                "stop.decided_hold",
+                s.decided_hold,
+                "must be >= 0 s (how long the verdict must have held)",
+            ));
         }
         pos("model.re_b", self.model.re_b)?;
         pos("model.ar_b", self.model.ar_b)?;

@@ -74,6 +74,57 @@ pub enum StopReason {
     EndTime,
     ReachedSurface,
     ReachedBottom,
+    /// The regime was decided beyond doubt before the end ([`decided`]).
+    Decided,
+}
+
+/// One entry of the verdict history: the verdict on the frames up to `time`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    pub time: f64,
+    pub regime: Option<Regime>,
+    pub high: bool,
+}
+
+/// The verdict on the frames up to `frames[k]` (the run going on), for one more frame.
+pub fn decision(frames: &[FrameMetrics], w_c: f64) -> Decision {
+    let v = classify(frames, w_c, StopReason::EndTime);
+    Decision {
+        time: frames.last().map_or(0.0, |f| f.time),
+        regime: v.regime,
+        high: v.confidence == "high",
+    }
+}
+
+/// The verdicts on every prefix of a history (rebuilds the history of a resumed run).
+pub fn decisions(frames: &[FrameMetrics], w_c: f64) -> Vec<Decision> {
+    (1..=frames.len())
+        .map(|k| decision(&frames[..k], w_c))
+        .collect()
+}
+
+/// Whether a run has shown its regime beyond doubt: from `after` seconds on, the verdict on the
+/// frames so far has been the same regime with confidence "high" on every frame of the last
+/// `hold` seconds. A stagnant cone is never decided early (it must be shown not to sink slowly
+/// over the whole run), nor is "ambiguous".
+pub fn decided(history: &[Decision], after: f64, hold: f64) -> Option<Regime> {
+    let last = history.last()?;
+    if last.time + 1e-9 < after {
+        return None;
+    }
+    let from = last.time - hold;
+    if history.first()?.time > from + 1e-9 {
+        return None;
+    }
+    let window = history.iter().filter(|d| d.time >= from - 1e-9);
+    let r = last.regime?;
+    if r == Regime::StagnantCone {
+        return None;
+    }
+    window
+        .clone()
+        .all(|d| d.high && d.regime == Some(r))
+        .then_some(r)
 }
 
 /// The classifier's verdict.

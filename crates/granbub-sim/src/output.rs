@@ -277,6 +277,7 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
     {
         Some("reached_surface") => StopReason::ReachedSurface,
         Some("reached_bottom") => StopReason::ReachedBottom,
+        Some("decided") => StopReason::Decided,
         _ => StopReason::EndTime,
     };
     let verdict = classify(&frames, case.cluster.width, stop);

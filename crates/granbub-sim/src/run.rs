@@ -601,10 +601,14 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     }
     if r.state.stopped_early != 0 {
         return Err(SimError::Input(format!(
-            "{}: the run already stopped at t = {:.4} s because the cluster reached the {}; nothing to resume",
+            "{}: the run already stopped at t = {:.4} s because {}; nothing to resume",
             dir.display(),
             r.state.frames.last().map_or(0.0, |f| f.time),
-            if r.state.stopped_early == 1 { "bed surface" } else { "bottom" }
+            match r.state.stopped_early {
+                1 => "the cluster reached the bed surface",
+                2 => "the cluster reached the bottom",
+                _ => "its regime was decided (stop.when_decided)",
+            }
         )));
     }
     let mut dem = DemSystem::restore(
@@ -703,6 +707,7 @@ fn drive(
     ));
     let (t_window0, t_window1) = output::gas_shift_window(case);
     let mut stop = StopReason::EndTime;
+    let mut verdicts = crate::classifier::decisions(&st.frames, case.cluster.width);
     let run0 = Instant::now();
     let steps_before = st.steps_done;
     let mut last_checkpoint = resumed_from;
@@ -763,6 +768,18 @@ fn drive(
                     stop = StopReason::ReachedBottom;
                 }
             }
+            verdicts.push(crate::classifier::decision(&st.frames, case.cluster.width));
+            if stop == StopReason::EndTime
+                && case.stop.when_decided
+                && crate::classifier::decided(
+                    &verdicts,
+                    case.stop.decided_after,
+                    case.stop.decided_hold,
+                )
+                .is_some()
+            {
+                stop = StopReason::Decided;
+            }
         }
         let done = stop != StopReason::EndTime || t + eps >= case.time.end_time;
         if case.output.vtk_interval > 0.0 && (t + eps >= st.next_vtk || done) {
@@ -783,6 +800,7 @@ fn drive(
             StopReason::EndTime => 0,
             StopReason::ReachedSurface => 1,
             StopReason::ReachedBottom => 2,
+            StopReason::Decided => 3,
         };
         let signal = opts.stop.map_or(0, |s| s.load(Ordering::SeqCst)) as i32;
         let due = ck > 0.0 && (t + eps >= st.next_checkpoint || done);

@@ -3,7 +3,7 @@
 
 use granbub_model::Regime;
 use granbub_sim::analysis::{cluster_metrics, from_csv, to_csv, FrameMetrics};
-use granbub_sim::classifier::{classify, StopReason, Verdict};
+use granbub_sim::classifier::{classify, decided, decision, StopReason, Verdict};
 
 const D: f64 = 1e-3; // cluster particle diameter
 const WC: f64 = 0.02; // initial cluster width
@@ -382,4 +382,51 @@ fn cluster_csv_round_trips_and_reads_older_files() {
     assert!(from_csv("time,nonsense\n0,1\n")
         .unwrap_err()
         .contains("unknown column `nonsense`"));
+}
+
+/// The decided stop on a history: the first frame at which `decided` fires (None: never).
+fn first_decided(h: &[FrameMetrics], after: f64, hold: f64) -> Option<(f64, Regime)> {
+    let mut verdicts = Vec::new();
+    for k in 1..=h.len() {
+        verdicts.push(decision(&h[..k], WC));
+        if let Some(r) = decided(&verdicts, after, hold) {
+            return Some((h[k - 1].time, r));
+        }
+    }
+    None
+}
+
+#[test]
+fn decided_stop_fires_once_a_high_verdict_has_held() {
+    // A bubble rising 3 W_c over the run: rising_bubble with high confidence from Δȳ ≥ 0.75 W_c
+    // (a quarter of the run) on; held for 0.2 of the run, after 0.1 of it.
+    let h = history(|f| rect(WC, WC, 0.03 + 3.0 * WC * f));
+    let (t, r) = first_decided(&h, 0.1, 0.2).expect("decided");
+    assert_eq!(r, Regime::RisingBubble);
+    assert!(t > 0.3 && t < 0.6, "{t}");
+    assert_eq!(
+        classify(&h, WC, StopReason::EndTime).regime,
+        Some(Regime::RisingBubble),
+        "the full run gives the same regime"
+    );
+    // Not before `after`, and not before the verdict held for `hold`.
+    assert!(first_decided(&h, 0.9, 0.2).unwrap().0 >= 0.9);
+    let late = first_decided(&h, 0.0, 0.5).unwrap().0;
+    assert!(late >= t + 0.25, "{late} vs {t}");
+    // A sinking droplet too.
+    let h = history(|f| rect(WC, WC, 0.08 - 2.5 * WC * f));
+    assert_eq!(
+        first_decided(&h, 0.1, 0.2).map(|d| d.1),
+        Some(Regime::SinkingDroplet)
+    );
+    // A stagnant cone never stops early (it must be shown not to sink slowly), nor does an
+    // ambiguous history.
+    let h = history(|_| cone(1.4 * WC, WC / 0.7, 0.05));
+    assert_eq!(
+        classify(&h, WC, StopReason::EndTime).regime,
+        Some(Regime::StagnantCone)
+    );
+    assert_eq!(first_decided(&h, 0.0, 0.0), None);
+    let h = history(|f| rect(WC, WC, 0.03 + 0.35 * WC * f));
+    assert_eq!(first_decided(&h, 0.0, 0.0), None);
 }

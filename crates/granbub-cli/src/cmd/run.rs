@@ -34,6 +34,10 @@ pub struct RunArgs {
     /// Cache of settled bulk beds (default $GRANBUB_CACHE or .granbub-cache).
     #[arg(long)]
     pub cache: Option<PathBuf>,
+    /// Run to time.end_time even when the regime is decided early (the same as
+    /// --set stop.when_decided=false).
+    #[arg(long)]
+    pub no_early_stop: bool,
 }
 
 /// The default out folder `runs/NAME`: the name must be one plain folder name (a name like
@@ -55,7 +59,10 @@ fn default_out(name: &str) -> CliResult<PathBuf> {
 }
 
 pub fn run(a: RunArgs) -> CliResult {
-    let case = a.case.load()?;
+    let mut case = a.case.load()?;
+    if a.no_early_stop {
+        case.stop.when_decided = false;
+    }
     let out = match &a.out {
         Some(o) => o.clone(),
         None => default_out(&case.name)?,
