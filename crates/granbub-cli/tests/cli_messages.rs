@@ -317,6 +317,22 @@ fn bad_input_names_its_field_and_exits_2() {
             &["analyze", &corrupt],
             &["summary.json", "damaged"],
         ),
+        // sweep commands on a folder that holds no plan
+        row(
+            "sweep collect, no plan",
+            &["sweep", "collect", "nosweep"],
+            &["nosweep", "sweep plan"],
+        ),
+        row(
+            "sweep run, no plan",
+            &["sweep", "run", "nosweep"],
+            &["nosweep"],
+        ),
+        row(
+            "sweep run-one, no plan",
+            &["sweep", "run-one", "nosweep", "--index", "0"],
+            &["nosweep"],
+        ),
         // 23: bounds from the physics
         row(
             "vibration 1e9 Hz",
@@ -454,6 +470,9 @@ fn sweep_files_with_unknown_keys_foreign_folders_and_missing_cases() {
             .all(|r| r["status"] == "failed"),
         "{c}"
     );
+    let o = granbub(&["sweep", "run-one", "s", "--index", "7"], d);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--index 7"));
     // --force re-plans it
     let o = granbub(&["sweep", "plan", &b, "--out", "s", "--force"], d);
     assert!(o.status.success(), "{}", text(&o));

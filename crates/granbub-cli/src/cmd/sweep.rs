@@ -156,7 +156,27 @@ fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
     Ok(Runner { exe, threads })
 }
 
+/// The sweep folder given as DIR must hold a plan (a usage error otherwise).
+fn planned(dir: &Path) -> CliResult<Manifest> {
+    Manifest::load(dir).map_err(|e| CliError::usage(e.0))
+}
+
 pub fn run(a: SweepArgs) -> CliResult {
+    match &a.command {
+        SweepCommand::Run { dir, .. } | SweepCommand::Collect { dir, .. } => {
+            planned(dir)?;
+        }
+        SweepCommand::RunOne { dir, index, .. } => {
+            let n = planned(dir)?.points.len();
+            if *index >= n {
+                return Err(CliError::usage(format!(
+                    "--index {index}: the sweep has {n} points (0..={})",
+                    n.saturating_sub(1)
+                )));
+            }
+        }
+        _ => {}
+    }
     match a.command {
         SweepCommand::Plan { sweep, out, force } => {
             let (m, r) = plan::plan_with(&sweep, &out, force).map_err(|e| CliError::usage(e.0))?;
