@@ -57,7 +57,7 @@ pub fn record(cache_dir: &Path, case: &str, particles: usize, gas: bool, rate: f
     };
     if std::fs::create_dir_all(cache_dir).is_ok() {
         if let Ok(text) = serde_json::to_string_pretty(&r) {
-            let _ = write_atomic_bytes(&cache_dir.join(RATES_FILE), text.as_bytes());
+            let _ = write_atomic_bytes(cache_dir.join(RATES_FILE), text.as_bytes());
         }
     }
 }
