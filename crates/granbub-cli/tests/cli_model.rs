@@ -377,11 +377,12 @@ fn no_output_file_on_error() {
         "no image, no temp file"
     );
 
-    // A failure that is not the user's input (unwritable place) exits 1, and writes nothing.
+    // An --out in a folder that does not exist is the user's input: exit 2 naming --out, and
+    // nothing written.
     let o = run(&["map", "--out", &s(&dir.path().join("no/such/dir/map.png"))]);
-    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
-        o.stderr.starts_with("error: ") && o.stderr.lines().count() == 1,
+        o.stderr.starts_with("error: --out ") && o.stderr.lines().count() == 1,
         "{}",
         o.stderr
     );
