@@ -306,6 +306,16 @@ fn bad_input_names_its_field_and_exits_2() {
             &["resume", &crashed_s, "--threads", "100000"],
             &["--threads 100000"],
         ),
+        row(
+            "demo --threads 100000",
+            &["demo", "--threads", "100000", "--out", "t"],
+            &["--threads 100000"],
+        ),
+        row(
+            "render before a frame",
+            &["render", &crashed_s],
+            &["cluster.csv"],
+        ),
         // 22: analyze without a usable summary.json
         row(
             "analyze, no summary",

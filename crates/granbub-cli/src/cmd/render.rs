@@ -18,6 +18,15 @@ pub fn run(a: RenderArgs) -> CliResult {
             a.dir.display()
         )));
     }
+    let csv = a.dir.join(granbub_sim::output::CLUSTER_CSV);
+    if !csv.is_file() {
+        return Err(CliError::usage(format!(
+            "DIR {}: no {} yet (the run has written no frame: `granbub resume {}` continues it)",
+            a.dir.display(),
+            granbub_sim::output::CLUSTER_CSV,
+            a.dir.display()
+        )));
+    }
     let figs = granbub_sim::render::render_dir(&a.dir).map_err(CliError::failure)?;
     for f in figs {
         println!("{}", f.display());
