@@ -104,3 +104,30 @@ pub fn probe(threads: Option<usize>) -> Result<Measured, granbub_dem::DemError> 
         ),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_recorded_rate_is_read_back_with_its_source() {
+        let dir = std::env::temp_dir().join(format!("granbub-rate-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(recorded(&dir), None);
+        record(&dir, "demo", 24631, true, 3.5e6);
+        let m = recorded(&dir).unwrap();
+        assert_eq!(m.particle_steps_per_second, 3.5e6);
+        assert!(
+            m.source.contains("`demo`") && m.source.contains("24631"),
+            "{}",
+            m.source
+        );
+        // a newer run replaces it; nonsense is not recorded; a damaged file counts as none
+        record(&dir, "paper", 370000, true, 2.0e6);
+        record(&dir, "x", 1, true, f64::NAN);
+        assert_eq!(recorded(&dir).unwrap().particle_steps_per_second, 2.0e6);
+        std::fs::write(dir.join(RATES_FILE), "{").unwrap();
+        assert_eq!(recorded(&dir), None);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
