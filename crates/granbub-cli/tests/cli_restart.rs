@@ -5,7 +5,11 @@
 //! exit 143/130; a damaged newest checkpoint falls back to the older one; truncated and foreign
 //! checkpoints are refused (exit 2); each guard stops a constructed case with exit 3; hostile
 //! paths (unreadable case, unwritable or full out folder, a folder of another run) exit 2 and
-//! leave earlier files untouched.
+//! leave earlier files untouched. Faults around the runs: a damaged or truncated bed cache is
+//! named and rebuilt; SIGTERM during the bed preparation stops it within seconds; two runs,
+//! resumes or sweep pools of one folder started together, the second refused naming the first;
+//! SIGKILL inside a checkpoint write, then a resume that removes the temporary file; a foreign
+//! checkpoint copied over the newest one.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};

@@ -6,8 +6,11 @@
 //! W_c of the bed surface, or its 5 % height quantile within `stop.bottom_distance` d_c of the
 //! bottom (after `stop.min_time`).
 //!
-//! Reliability: SIGINT/SIGTERM (the `stop` flag of [`RunOptions`]) write a checkpoint and stop
-//! ([`SimError::Interrupted`]); [`resume_case`] continues from the newest valid checkpoint bit for
+//! Reliability: a run or resume holds the lock of its folder ([`crate::lock`]; a second one is
+//! refused naming the holder) and first removes temporary files a killed write left there.
+//! SIGINT/SIGTERM (the `stop` flag of [`RunOptions`]) write a checkpoint and stop
+//! ([`SimError::Interrupted`]; during the bed preparation they stop it at once,
+//! [`SimError::InterruptedPreparing`]); [`resume_case`] continues from the newest valid checkpoint bit for
 //! bit. Guards after every coupling interval stop the run with [`SimError::BlowUp`] (NaN/inf,
 //! overlap above `guard.max_overlap`, a particle outside the box, a gas mass residual above
 //! `guard.max_gas_mass_error`, a diverging pressure solve), keeping the last good checkpoint.
