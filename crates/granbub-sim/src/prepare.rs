@@ -7,7 +7,9 @@
 //!
 //! Settled bulk beds are cached on disk under a key hashed (FNV-1a) from everything they depend on
 //! (geometry, bulk phase, material, gravity, seed, the preparation version), so a sweep over the
-//! cluster prepares each bulk bed once.
+//! cluster prepares each bulk bed once. Each cache file carries an FNV-1a checksum; a damaged,
+//! truncated or older file is reported with a warning naming it and rebuilt. The preparation
+//! looks at the run's stop flag between pieces of work (SIGINT/SIGTERM stop it within a second).
 
 use crate::case::Case;
 use crate::contacts::{overlap_ratios, pairs_within};
