@@ -113,8 +113,9 @@ pub fn tidy_numbers(msg: &str) -> String {
     let mut i = 0;
     let mut last = 0;
     while i < b.len() {
+        // a number, not part of a name or path (`run_123...`, `/tmp/123.../x`)
         let starts = b[i].is_ascii_digit()
-            && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'.'));
+            && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b"._/\\".contains(&b[i - 1])));
         if !starts {
             i += 1;
             continue;
@@ -130,7 +131,8 @@ pub fn tidy_numbers(msg: &str) -> String {
             }
         }
         let digits = b[i..j].iter().filter(|c| c.is_ascii_digit()).count();
-        if digits > MAX_DIGITS {
+        let in_name = j < b.len() && (b[j].is_ascii_alphanumeric() || b"_/\\".contains(&b[j]));
+        if digits > MAX_DIGITS && !in_name {
             if let Ok(v) = msg[i..j].parse::<f64>() {
                 out.push_str(&msg[last..i]);
                 out.push_str(&format!("{v:e}"));
@@ -236,6 +238,8 @@ mod tests {
             tidy_numbers("hash 2465f35ba230bb47"),
             "hash 2465f35ba230bb47"
         );
+        let path = "/tmp/123456789012345678901234/x_123456789012345678901234.toml";
+        assert_eq!(tidy_numbers(path), path);
         let s = shorten(&format!("name = \"{}\": bad", "x".repeat(100_000)));
         assert!(s.chars().count() < MAX_MESSAGE + 60, "{}", s.len());
         assert!(
