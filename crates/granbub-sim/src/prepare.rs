@@ -235,23 +235,43 @@ fn settle_options(p: &Particles) -> SettleOptions {
     }
 }
 
+/// Seconds of wall time between two progress lines while a bed settles.
+pub const SETTLE_PROGRESS_SECONDS: f64 = 10.0;
+
 /// Settles like [`settle`], in pieces of `check_every` steps (the same steps and checks, so the
-/// same bits), looking at `stop` between them: `Ok(None)` when a signal number was stored there.
+/// same bits), looking at `stop` between them (`Ok(None)` when a signal number was stored there)
+/// and logging progress every [`SETTLE_PROGRESS_SECONDS`]: steps, simulated time, the mean
+/// kinetic energy per particle against the threshold, and an ETA from the energy's recent
+/// exponential decay rate.
 fn settle_or_stop(
     sys: &mut DemSystem,
     opts: &SettleOptions,
     stop: Option<&AtomicUsize>,
+    what: &str,
+    log: &mut dyn FnMut(&str),
 ) -> Result<Option<SettleReport>, DemError> {
-    let Some(stop) = stop else {
-        return settle(sys, opts).map(Some);
-    };
+    settle_with_progress(sys, opts, stop, what, log, SETTLE_PROGRESS_SECONDS)
+}
+
+fn settle_with_progress(
+    sys: &mut DemSystem,
+    opts: &SettleOptions,
+    stop: Option<&AtomicUsize>,
+    what: &str,
+    log: &mut dyn FnMut(&str),
+    every: f64,
+) -> Result<Option<SettleReport>, DemError> {
     let piece = SettleOptions {
         max_steps: opts.check_every,
         ..*opts
     };
+    let clock = std::time::Instant::now();
+    let mut last_line = 0.0;
+    // (wall seconds, ln KE) at the previous progress line, for the decay rate
+    let mut previous: Option<(f64, f64)> = None;
     let mut steps = 0;
     loop {
-        if stop.load(Ordering::SeqCst) != 0 {
+        if stop.is_some_and(|s| s.load(Ordering::SeqCst) != 0) {
             return Ok(None);
         }
         match settle(sys, &piece) {
@@ -267,6 +287,25 @@ fn settle_or_stop(
                         ke,
                         threshold,
                     });
+                }
+                let wall = clock.elapsed().as_secs_f64();
+                if wall - last_line >= every {
+                    let now = (wall, ke.max(1e-300).ln());
+                    let eta = previous
+                        .map(|(w0, l0)| (l0 - now.1) / (now.0 - w0))
+                        .filter(|rate| *rate > 0.0)
+                        .map(|rate| (now.1 - threshold.ln()) / rate);
+                    log(&format!(
+                        "settling {what}: {steps} steps (t = {:.3} s), kinetic energy per particle {ke:.2e} J, {:.1}x the threshold {threshold:.2e} J, {}",
+                        sys.time(),
+                        ke / threshold,
+                        match eta {
+                            Some(e) => format!("ETA ~{e:.0} s"),
+                            None => "ETA unknown (energy not falling yet)".into(),
+                        }
+                    ));
+                    previous = Some(now);
+                    last_line = wall;
                 }
             }
             Err(e) => return Err(e),
@@ -332,7 +371,7 @@ pub fn settled_bulk_bed_or_stop(
     let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
     let mut sys = DemSystem::new(p, mats, c, dem_config(case, 0.15 * tr, threads))?;
     let opts = settle_options(&sys.particles);
-    let Some(rep) = settle_or_stop(&mut sys, &opts, stop)? else {
+    let Some(rep) = settle_or_stop(&mut sys, &opts, stop, "the bulk bed", log)? else {
         return Ok(None);
     };
     log(&format!(
@@ -607,7 +646,7 @@ pub fn prepare_or_stop(
         dem_config(case, case.dt(), threads),
     )?;
     let opts = settle_options(&sys.particles);
-    let Some(rep) = settle_or_stop(&mut sys, &opts, stop)? else {
+    let Some(rep) = settle_or_stop(&mut sys, &opts, stop, "the bed with the cluster", log)? else {
         return Ok(None);
     };
     let steps = rep.steps;
@@ -698,5 +737,63 @@ mod tests {
         assert!(load_bed(&path).unwrap().is_none());
         std::fs::write(&path, &b[..40]).unwrap();
         assert!(load_bed(&path).unwrap_err().contains("truncated"));
+    }
+}
+
+#[cfg(test)]
+mod settle_tests {
+    use super::*;
+    use granbub_dem::benchmark::bed_container;
+    use granbub_dem::distribution::SizeDistribution;
+    use granbub_dem::material::Material;
+
+    #[test]
+    fn settling_in_pieces_reports_progress_and_gives_the_same_bits() {
+        let c = bed_container(600, None);
+        let spec = BedSpec {
+            fill: Fill::Count(600),
+            distribution: SizeDistribution::paper(1.16e-3),
+            density: 6000.0,
+            material: 0,
+            phase: BULK,
+            seed: 2,
+            initial_speed: 0.05,
+        };
+        let p = insert_lattice(&spec, &c).unwrap();
+        let mats = MaterialTable::new(vec![Material::paper_bulk()]).unwrap();
+        let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
+        let config = || DemConfig {
+            time_step: TimeStep::Fixed(0.15 * tr),
+            threads: Some(1),
+            ..Default::default()
+        };
+        let mut a = DemSystem::new(p.clone(), mats.clone(), c.clone(), config()).unwrap();
+        let mut b = DemSystem::new(p, mats, c, config()).unwrap();
+        let opts = settle_options(&a.particles);
+        let whole = settle(&mut a, &opts).unwrap();
+        let mut lines = Vec::new();
+        let pieces = settle_with_progress(
+            &mut b,
+            &opts,
+            None,
+            "the test bed",
+            &mut |l| lines.push(l.to_string()),
+            0.0,
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!(whole, pieces);
+        assert_eq!(a.state_hash(), b.state_hash());
+        assert_eq!(lines.len() as u64, whole.steps / opts.check_every - 1);
+        assert!(
+            lines[0].starts_with("settling the test bed: 500 steps"),
+            "{}",
+            lines[0]
+        );
+        assert!(
+            lines.iter().all(|l| l.contains("x the threshold")),
+            "{lines:?}"
+        );
+        assert!(lines.iter().any(|l| l.contains("ETA ~")), "{lines:?}");
     }
 }
