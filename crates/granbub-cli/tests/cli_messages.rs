@@ -458,8 +458,20 @@ fn sweep_files_with_unknown_keys_foreign_folders_and_missing_cases() {
     // the same file again is fine (idempotent)
     let o = granbub(&["sweep", "plan", &a, "--out", "s"], d);
     assert!(o.status.success(), "{}", text(&o));
-    // a point without its case.toml: failed, with the reason in its status.json
+    // a point that another process runs (holds its lock) is left to it: run-one exits 2
     let point = d.join("s/points/drho_star=0.5");
+    let held = granbub_sim::lock::lock_dir(&point).unwrap();
+    let o = granbub(&["sweep", "run-one", "s", "--index", "0"], d);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("in use by another granbub process")
+            && err.contains(&format!("pid {}", std::process::id())),
+        "{err}"
+    );
+    assert!(!point.join("status.json").exists() && !point.join("run").exists());
+    drop(held);
+    // a point without its case.toml: failed, with the reason in its status.json
     std::fs::remove_file(point.join("case.toml")).unwrap();
     std::fs::remove_file(d.join("s/points/drho_star=0.9/case.toml")).unwrap();
     let o = granbub(&["sweep", "run", "s"], d);
