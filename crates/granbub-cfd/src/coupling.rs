@@ -573,7 +573,11 @@ impl CfdDem {
     ) -> Result<CouplingReport, CfdError> {
         self.exchange_coefficients(vbar);
         let t_mid = t0 + 0.5 * self.gas_dt();
-        self.solver.bc.inlet_velocity = self.inlet_velocity(t_mid);
+        if self.config.inlet_frame == InletFrame::Lab {
+            // with the inlet fixed to the box the solver keeps the U it was given (a caller,
+            // e.g. the fluidization validation, may have changed it)
+            self.solver.bc.inlet_velocity = self.inlet_velocity(t_mid);
+        }
         let g_eff = self.gravity(t_mid);
         let rep = self.solver.step(&self.grid, &mut self.fields, g_eff)?;
         for d in 0..3 {
