@@ -45,6 +45,8 @@ enum Command {
     Analyze(cmd::analyze::AnalyzeArgs),
     /// Draw the figures of a run folder.
     Render(cmd::render::RenderArgs),
+    /// Reproduce a figure of the paper (fig5, fig3a, fig2d, fig4) at --scale paper|reduced|tiny.
+    Reproduce(cmd::reproduce::ReproduceArgs),
     /// Run the demo: a reduced bed in which a granular bubble rises (minutes on 2 cores).
     Demo(cmd::demo::DemoArgs),
 }
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => cmd::analyze::run(args),
         Command::Render(args) => cmd::render::run(args),
         Command::Demo(args) => cmd::demo::run(args),
+        Command::Reproduce(args) => cmd::reproduce::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -446,6 +446,29 @@ pub struct Fig3Figure<'a> {
     pub inputs: &'a ModelInputs,
     /// Cluster widths, each in [0, 1] (1 = no gas shift).
     pub w_stars: &'a [f64],
+    /// Simulated values drawn over the curves (empty: the model alone).
+    pub points: &'a [Fig3Point],
+}
+
+/// How a simulated value of Fig. 3 was measured (its marker).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fig3Measure {
+    /// The paper's definition (centre line through the cluster, whole vibration periods): a
+    /// filled triangle, as the paper's Fig. 3a.
+    CentreLine,
+    /// The mean over the cluster's gas cells: an open circle.
+    VolumeMean,
+}
+
+/// A simulated point drawn over Fig. 3's curves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fig3Point {
+    /// d* of the run.
+    pub d_star: f64,
+    /// The simulated value (U_c* for panel a, Δρ* for panel b).
+    pub value: f64,
+    /// How it was measured.
+    pub measure: Fig3Measure,
 }
 
 impl Figure for Fig3Figure<'_> {
@@ -464,6 +487,12 @@ impl Figure for Fig3Figure<'_> {
         let ymax_data = curves
             .iter()
             .flat_map(|(_, c)| c.iter().map(|p| p.1))
+            .chain(
+                self.points
+                    .iter()
+                    .map(|p| p.value)
+                    .filter(|v| v.is_finite()),
+            )
             .fold(1.0f64, f64::max);
         let ymax = ((ymax_data * 1.08) / 0.5).ceil() * 0.5;
         let (y_desc, pos) = match self.kind {
@@ -539,6 +568,40 @@ impl Figure for Fig3Figure<'_> {
                     });
             }
         }
+        let sim = |measure: Fig3Measure| -> Vec<(f64, f64)> {
+            self.points
+                .iter()
+                .filter(|p| p.measure == measure && p.value.is_finite())
+                .filter(|p| (x0..=x1).contains(&p.d_star))
+                .map(|p| (p.d_star, p.value))
+                .collect()
+        };
+        let line = sim(Fig3Measure::CentreLine);
+        if !line.is_empty() {
+            chart
+                .draw_series(line.into_iter().map(|c| {
+                    EmptyElement::at(c)
+                        + Polygon::new(vec![(0, -14), (-14, 11), (14, 11)], BLACK.filled())
+                }))
+                .map_err(msg)?
+                .label("simulation (centre line)")
+                .legend(|(x, y)| {
+                    EmptyElement::at((x + 22, y))
+                        + Polygon::new(vec![(0, -12), (-12, 9), (12, 9)], BLACK.filled())
+                });
+        }
+        let volume = sim(Fig3Measure::VolumeMean);
+        if !volume.is_empty() {
+            chart
+                .draw_series(
+                    volume
+                        .into_iter()
+                        .map(|c| Circle::new(c, 10, BLACK.stroke_width(3))),
+                )
+                .map_err(msg)?
+                .label("simulation (cluster cells)")
+                .legend(|(x, y)| Circle::new((x + 22, y), 9, BLACK.stroke_width(3)));
+        }
         chart
             .draw_series(std::iter::once(Rectangle::new(
                 [(x0, 0.0), (x1, ymax)],
@@ -580,6 +643,17 @@ pub fn gas_shift_figure(
     inputs: &ModelInputs,
     w_stars: &[f64],
 ) -> Result<(), PlotError> {
+    gas_shift_figure_with_points(out, inputs, w_stars, &[])
+}
+
+/// Fig. 3(a) with simulated U_c* drawn over the model's curves (triangles: centre line as the
+/// paper measures it; open circles: mean over the cluster's cells), to `out` atomically.
+pub fn gas_shift_figure_with_points(
+    out: &Path,
+    inputs: &ModelInputs,
+    w_stars: &[f64],
+    points: &[Fig3Point],
+) -> Result<(), PlotError> {
     check_w_stars(w_stars)?;
     render(
         out,
@@ -587,6 +661,7 @@ pub fn gas_shift_figure(
             kind: Fig3::GasShift,
             inputs,
             w_stars,
+            points,
         },
     )
 }
@@ -604,6 +679,7 @@ pub fn neutral_buoyancy_figure(
             kind: Fig3::NeutralBuoyancy,
             inputs,
             w_stars,
+            points: &[],
         },
     )
 }

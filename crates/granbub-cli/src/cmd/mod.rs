@@ -9,6 +9,7 @@ pub mod map;
 pub mod model;
 pub mod plot;
 pub mod render;
+pub mod reproduce;
 pub mod resume;
 pub mod run;
 pub mod sweep;

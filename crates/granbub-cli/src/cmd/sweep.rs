@@ -83,11 +83,11 @@ enum SweepCommand {
     },
 }
 
-fn fail(e: SweepError) -> CliError {
+pub(crate) fn fail(e: SweepError) -> CliError {
     CliError::failure(e.0)
 }
 
-fn stop_flag() -> &'static AtomicBool {
+pub(crate) fn stop_flag() -> &'static AtomicBool {
     let f = exec::stop_on_signals(&|e| eprintln!("warning: no Ctrl-C handler: {e}"));
     let _ = stop_signal();
     f
@@ -107,7 +107,7 @@ fn stop_signal() -> &'static Arc<AtomicUsize> {
 }
 
 /// The error of a sweep stopped by a signal: exit 128 + the signal (130, 143).
-fn interrupted(message: String) -> CliError {
+pub(crate) fn interrupted(message: String) -> CliError {
     let signal = match stop_signal().load(Ordering::SeqCst) as i32 {
         0 => signal_hook::consts::SIGINT,
         s => s,
@@ -117,7 +117,7 @@ fn interrupted(message: String) -> CliError {
 
 /// Holds `DIR/locks/pool.lock` while `sweep run` works on the sweep in DIR: a second pool on the
 /// same sweep is refused naming the first.
-fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
+pub(crate) fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
     if !dir.join(plan::MANIFEST_JSON).exists() {
         // Manifest::load gives the error with the hint
         Manifest::load(dir).map_err(fail)?;
@@ -141,7 +141,7 @@ fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
     Ok(l)
 }
 
-fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
+pub(crate) fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
     // GRANBUB_SWEEP_RUNNER replaces the executable that runs the points (`EXE run CASE --out
     // DIR`): a wrapper (profiler, container) or a stand-in in tests.
     let exe = match std::env::var_os("GRANBUB_SWEEP_RUNNER") {

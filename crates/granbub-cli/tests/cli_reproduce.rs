@@ -1,0 +1,378 @@
+//! `granbub reproduce FIGURE --scale tiny --out DIR` end to end as a child process: the plan, the
+//! runs, the figure and the table; the same command again runs nothing and writes the same
+//! table; fig2d on a fig3a folder uses its runs; bad figure, scale, --out and --jobs exit 2.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn granbub(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_granbub"))
+        .args(args)
+        .env_remove("GRANBUB_CACHE")
+        .env_remove("GRANBUB_SWEEP_RUNNER")
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout:\n{out}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The data rows of a Markdown table (after the header and the rule).
+fn md_rows(md: &str) -> Vec<Vec<String>> {
+    md.lines()
+        .filter(|l| l.starts_with("| "))
+        .skip(1)
+        .map(|l| {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .collect()
+}
+
+/// The fields of a CSV line (quoted fields may hold commas).
+fn csv_line(l: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = l.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                chars.next();
+                out.last_mut().unwrap().push('"');
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(String::new()),
+            c => out.last_mut().unwrap().push(c),
+        }
+    }
+    out
+}
+
+fn summaries(dir: &Path) -> Vec<(String, String)> {
+    let mut v: Vec<(String, String)> = std::fs::read_dir(dir.join("points"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                read(&p.join("run/summary.json")),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+const RUN: [&str; 4] = ["--scale", "tiny", "--threads-per-run", "1"];
+
+fn reproduce(figure: &str, dir: &Path) -> Output {
+    let d = dir.to_str().unwrap();
+    let mut args = vec!["reproduce", figure, "--out", d];
+    args.extend(RUN);
+    granbub(&args)
+}
+
+#[test]
+fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("fig5");
+    let out = ok(&reproduce("fig5", &dir));
+    assert!(out.contains("5 points: 5 done now"), "{out}");
+    // the case and the sweep a user can read
+    let case = read(&dir.join("case.toml"));
+    assert_eq!(
+        case,
+        read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/tiny.toml"))
+    );
+    let sweep = read(&dir.join("sweep.toml"));
+    for p in [
+        "\"cluster.d_star\" = 1.75, \"cluster.drho_star\" = 0.5",
+        "\"cluster.d_star\" = 2.0, \"cluster.drho_star\" = 0.9",
+        "\"cluster.d_star\" = 0.5, \"cluster.drho_star\" = 1.1",
+        "\"cluster.d_star\" = 1.25, \"cluster.drho_star\" = 1.75",
+        "\"cluster.d_star\" = 1.75, \"cluster.drho_star\" = 1.2",
+    ] {
+        assert!(sweep.contains(p), "{p} not in\n{sweep}");
+    }
+    for r in [
+        "rising_bubble",
+        "rising_finger",
+        "disintegrating_bubble",
+        "sinking_droplet",
+        "stagnant_cone",
+    ] {
+        let png = std::fs::read(dir.join("fig5").join(format!("{r}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 1000, "{r}");
+    }
+    let md = read(&dir.join("table.md"));
+    let rows = md_rows(&md);
+    assert_eq!(rows.len(), 5, "{md}");
+    let csv = read(&dir.join("table.csv"));
+    let head = csv_line(csv.lines().next().unwrap());
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let lines: Vec<Vec<String>> = csv.lines().skip(1).map(csv_line).collect();
+    assert_eq!(lines.len(), 5);
+    // the table is the runs' summaries: regime, U_c*, scale, simulated time, stop reason
+    let sums = summaries(&dir);
+    assert_eq!(sums.len(), 5);
+    for l in &lines {
+        let point = &l[col("point (d*, Δρ*)")];
+        let (d, rho) = point
+            .trim_matches(|c| c == '(' || c == ')')
+            .split_once(", ")
+            .unwrap();
+        let name = format!("d_star={d}__drho_star={rho}");
+        let s: serde_json::Value = serde_json::from_str(
+            &sums
+                .iter()
+                .find(|(n, _)| *n == name)
+                .unwrap_or_else(|| panic!("{name}"))
+                .1,
+        )
+        .unwrap();
+        assert_eq!(l[col("ours")], s["regime"].as_str().unwrap());
+        assert_eq!(l[col("scale")], "tiny");
+        assert_eq!(l[col("stop reason")], s["stop_reason"].as_str().unwrap());
+        let t: f64 = l[col("simulated time [s]")].parse().unwrap();
+        assert!((t - 0.03).abs() < 2e-3, "{t}");
+        let uc: f64 = l[col("U_c* ours (centre line)")].parse().unwrap();
+        assert_eq!(uc, s["u_c_star_line"].as_f64().unwrap());
+        let agrees = l[col("agrees")] == "true";
+        assert_eq!(agrees, l[col("paper's regime")] == l[col("ours")]);
+    }
+    // a difference from the paper is said in the table
+    if lines.iter().any(|l| l[col("agrees")] == "false") {
+        assert!(md.contains("Where granbub differs from the paper"), "{md}");
+        assert!(md.contains("**no**"));
+    }
+    // the same command again: nothing run, the same table, the runs untouched
+    let again = ok(&reproduce("fig5", &dir));
+    assert!(again.contains("0 done now, 5 already done"), "{again}");
+    assert_eq!(read(&dir.join("table.md")), md);
+    assert_eq!(read(&dir.join("table.csv")), csv);
+    assert_eq!(summaries(&dir), sums);
+}
+
+#[test]
+fn fig3a_draws_the_simulated_gas_shift_and_fig2d_reuses_its_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("gas");
+    let out = ok(&reproduce("fig3a", &dir));
+    assert!(out.contains("3 points: 3 done now"), "{out}");
+    let png = std::fs::read(dir.join("fig3a.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+    let csv = read(&dir.join("table.csv"));
+    let head = csv_line(csv.lines().next().unwrap());
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let sums = summaries(&dir);
+    let mut ds = Vec::new();
+    for l in csv.lines().skip(1) {
+        let c = csv_line(l);
+        let d = c[0].clone();
+        ds.push(d.clone());
+        let s: serde_json::Value = serde_json::from_str(
+            &sums
+                .iter()
+                .find(|(n, _)| *n == format!("d_star={d}__drho_star=1"))
+                .unwrap()
+                .1,
+        )
+        .unwrap();
+        let line: f64 = c[col("U_c* granbub (centre line)")].parse().unwrap();
+        assert_eq!(line, s["u_c_star_line"].as_f64().unwrap());
+        let vol: f64 = c[col("U_c* granbub (cluster cells)")].parse().unwrap();
+        assert_eq!(vol, s["u_c_star_sim"].as_f64().unwrap());
+        // the model column is the model's gas shift at the run's W*
+        let model: f64 = c[col("U_c* model (this W*)")].parse().unwrap();
+        assert!((model - s["u_c_star_model"].as_f64().unwrap()).abs() < 1e-9);
+        let zero: f64 = c[col("U_c* model (W* → 0)")].parse().unwrap();
+        // a finite cluster shifts less gas than an isolated one (section 3): |U_c* − 1| smaller
+        assert!((model - 1.0).abs() < (zero - 1.0).abs(), "{model} {zero}");
+    }
+    assert_eq!(ds, ["0.5", "1.5", "2.5"]);
+    let table = read(&dir.join("table.md"));
+    // fig2d on the fig3a folder: no new runs, its own figure and table beside fig3a's
+    let out = ok(&reproduce("fig2d", &dir));
+    assert!(out.contains("0 done now, 3 already done"), "{out}");
+    let png = std::fs::read(dir.join("fig2d.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+    let t2 = read(&dir.join("table_fig2d.md"));
+    let rows = md_rows(&t2);
+    assert_eq!(rows.len(), 2, "{t2}");
+    assert_eq!(rows[0][0], "1.5");
+    assert_eq!(rows[1][0], "0.5");
+    assert!(rows.iter().all(|r| r.last().unwrap() == "done"));
+    assert_eq!(read(&dir.join("table.md")), table);
+    assert_eq!(summaries(&dir), sums);
+    // fig2d on its own folder plans its two points (the same names as fig3a's)
+    let own = tmp.path().join("fig2d");
+    let o = granbub(&[
+        "reproduce",
+        "fig2d",
+        "--scale",
+        "tiny",
+        "--out",
+        own.to_str().unwrap(),
+        "--plan-only",
+    ]);
+    ok(&o);
+    let m: serde_json::Value = serde_json::from_str(&read(&own.join("manifest.json"))).unwrap();
+    let names: Vec<&str> = m["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["d_star=1.5__drho_star=1", "d_star=0.5__drho_star=1"]
+    );
+}
+
+#[test]
+fn fig4_draws_the_map_and_the_agreement_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("fig4");
+    let out = ok(&reproduce("fig4", &dir));
+    assert!(out.contains("3 points: 3 done now"), "{out}");
+    assert!(std::fs::read(dir.join("fig4.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
+    let results = read(&dir.join("results.csv"));
+    assert_eq!(results.lines().count(), 4, "{results}");
+    let md = read(&dir.join("table.md"));
+    assert!(md.contains("Agreement"), "{md}");
+    let rows = md_rows(&md);
+    assert_eq!(rows.len(), 3, "{md}");
+    // the model column is the analytic map at the run's W*: (1.5, 0.8) rises, (2, 1.7) sinks
+    assert_eq!(rows[0][0], "(1.5, 0.8)");
+    assert_eq!(rows[0][3], "rising bubble");
+    assert_eq!(rows[2][0], "(2, 1.7)");
+    assert_eq!(rows[2][3], "sinking droplet");
+}
+
+#[test]
+fn plan_only_at_the_reduced_scale_lists_the_map_points_at_w_star_0_15() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("map");
+    let o = granbub(&[
+        "reproduce",
+        "fig4",
+        "--scale",
+        "reduced",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plan-only",
+    ]);
+    let out = ok(&o);
+    assert!(out.contains("planned 14 points"), "{out}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("particles") && err.contains("in all"), "{err}");
+    let m: serde_json::Value = serde_json::from_str(&read(&dir.join("manifest.json"))).unwrap();
+    let pts = m["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 14);
+    for p in pts {
+        assert!((p["w_star"].as_f64().unwrap() - 0.15).abs() < 1e-12);
+        assert!(p["valid"].as_bool().unwrap());
+        let n = p["particles"].as_u64().unwrap();
+        assert!((1.2e5..1.6e5).contains(&(n as f64)), "{n}");
+    }
+    assert!(!dir.join("points").read_dir().unwrap().any(|e| e
+        .unwrap()
+        .path()
+        .join("run")
+        .exists()));
+    // the help teaches the figures, the scales, the cost, resuming and Slurm
+    let help = ok(&granbub(&["reproduce", "--help"]));
+    for s in [
+        "Fig. 5",
+        "Fig. 3a",
+        "Fig. 2d",
+        "Fig. 4",
+        "(1.75, 0.5)",
+        "cases/reduced.toml",
+        "EXPECTED COST",
+        "run the same command again",
+        "granbub sweep slurm DIR",
+    ] {
+        assert!(help.contains(s), "{s} not in\n{help}");
+    }
+}
+
+#[test]
+fn bad_figure_scale_out_and_jobs_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("x");
+    let ds = d.to_str().unwrap();
+    let code = |args: &[&str]| granbub(args).status.code();
+    assert_eq!(
+        code(&["reproduce", "fig6", "--scale", "tiny", "--out", ds]),
+        Some(2)
+    );
+    assert_eq!(
+        code(&["reproduce", "fig5", "--scale", "huge", "--out", ds]),
+        Some(2)
+    );
+    assert_eq!(
+        code(&[
+            "reproduce",
+            "fig5",
+            "--scale",
+            "tiny",
+            "--out",
+            ds,
+            "--jobs",
+            "0"
+        ]),
+        Some(2)
+    );
+    let file = tmp.path().join("file");
+    std::fs::write(&file, "x").unwrap();
+    assert_eq!(
+        code(&[
+            "reproduce",
+            "fig5",
+            "--scale",
+            "tiny",
+            "--out",
+            file.to_str().unwrap()
+        ]),
+        Some(2)
+    );
+    // a folder that holds another figure (or scale) is refused, naming what it holds
+    ok(&granbub(&[
+        "reproduce",
+        "fig4",
+        "--scale",
+        "tiny",
+        "--out",
+        ds,
+        "--plan-only",
+    ]));
+    for args in [
+        ["reproduce", "fig5", "--scale", "tiny", "--out", ds],
+        ["reproduce", "fig4", "--scale", "reduced", "--out", ds],
+    ] {
+        let o = granbub(&args);
+        assert_eq!(o.status.code(), Some(2));
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("holds the reproduction of fig4 at scale tiny"),
+            "{e}"
+        );
+    }
+}
