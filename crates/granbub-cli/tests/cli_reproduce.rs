@@ -66,6 +66,7 @@ fn summaries(dir: &Path) -> Vec<(String, String)> {
     let mut v: Vec<(String, String)> = std::fs::read_dir(dir.join("points"))
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| p.join("run/summary.json").exists())
         .map(|p| {
             (
                 p.file_name().unwrap().to_string_lossy().into_owned(),
@@ -165,6 +166,37 @@ fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
     assert_eq!(read(&dir.join("table.md")), md);
     assert_eq!(read(&dir.join("table.csv")), csv);
     assert_eq!(summaries(&dir), sums);
+    // --points 1 runs the rising bubble only; --compare puts the other folder's rows beside it
+    let one = tmp.path().join("one");
+    let o = granbub(&[
+        "reproduce",
+        "fig5",
+        "--scale",
+        "tiny",
+        "--threads-per-run",
+        "1",
+        "--out",
+        one.to_str().unwrap(),
+        "--points",
+        "1",
+        "--compare",
+        dir.to_str().unwrap(),
+    ]);
+    let out = ok(&o);
+    assert!(out.contains("5 points: 1 done now"), "{out}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--points 1: 4 of the 5 points not run"));
+    assert_eq!(summaries(&one).len(), 1);
+    let t = read(&one.join("table.md"));
+    assert_eq!(md_rows(&t).len(), 10, "{t}");
+    // the same case run twice gives the same run: the same rise speed at both
+    let rise = col("rise speed [W_c/s]");
+    let first = &lines[0][rise];
+    let v: f64 = first.parse().unwrap();
+    let same = format!("rise speed {v:.3} / {v:.3} W_c/s");
+    assert!(
+        t.contains("Rows in pairs") && t.contains(&same),
+        "{same} not in\n{t}"
+    );
 }
 
 #[test]
@@ -172,7 +204,7 @@ fn fig3a_draws_the_simulated_gas_shift_and_fig2d_reuses_its_runs() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("gas");
     let out = ok(&reproduce("fig3a", &dir));
-    assert!(out.contains("3 points: 3 done now"), "{out}");
+    assert!(out.contains("2 points: 2 done now"), "{out}");
     let png = std::fs::read(dir.join("fig3a.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG"));
     let csv = read(&dir.join("table.csv"));
@@ -203,11 +235,11 @@ fn fig3a_draws_the_simulated_gas_shift_and_fig2d_reuses_its_runs() {
         // a finite cluster shifts less gas than an isolated one (section 3): |U_c* − 1| smaller
         assert!((model - 1.0).abs() < (zero - 1.0).abs(), "{model} {zero}");
     }
-    assert_eq!(ds, ["0.5", "1.5", "2.5"]);
+    assert_eq!(ds, ["0.5", "1.5"]);
     let table = read(&dir.join("table.md"));
     // fig2d on the fig3a folder: no new runs, its own figure and table beside fig3a's
     let out = ok(&reproduce("fig2d", &dir));
-    assert!(out.contains("0 done now, 3 already done"), "{out}");
+    assert!(out.contains("0 done now, 2 already done"), "{out}");
     let png = std::fs::read(dir.join("fig2d.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG"));
     let t2 = read(&dir.join("table_fig2d.md"));
@@ -248,21 +280,21 @@ fn fig4_draws_the_map_and_the_agreement_table() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("fig4");
     let out = ok(&reproduce("fig4", &dir));
-    assert!(out.contains("3 points: 3 done now"), "{out}");
+    assert!(out.contains("2 points: 2 done now"), "{out}");
     assert!(std::fs::read(dir.join("fig4.png"))
         .unwrap()
         .starts_with(b"\x89PNG"));
     let results = read(&dir.join("results.csv"));
-    assert_eq!(results.lines().count(), 4, "{results}");
+    assert_eq!(results.lines().count(), 3, "{results}");
     let md = read(&dir.join("table.md"));
     assert!(md.contains("Agreement"), "{md}");
     let rows = md_rows(&md);
-    assert_eq!(rows.len(), 3, "{md}");
+    assert_eq!(rows.len(), 2, "{md}");
     // the model column is the analytic map at the run's W*: (1.5, 0.8) rises, (2, 1.7) sinks
     assert_eq!(rows[0][0], "(1.5, 0.8)");
     assert_eq!(rows[0][3], "rising bubble");
-    assert_eq!(rows[2][0], "(2, 1.7)");
-    assert_eq!(rows[2][3], "sinking droplet");
+    assert_eq!(rows[1][0], "(2, 1.7)");
+    assert_eq!(rows[1][3], "sinking droplet");
 }
 
 #[test]
@@ -363,6 +395,44 @@ fn bad_figure_scale_out_and_jobs_exit_2() {
         ds,
         "--plan-only",
     ]));
+    let e = tmp.path().join("e");
+    let es = e.to_str().unwrap();
+    for args in [
+        &[
+            "reproduce",
+            "fig5",
+            "--scale",
+            "tiny",
+            "--out",
+            es,
+            "--points",
+            "0",
+        ][..],
+        &[
+            "reproduce",
+            "fig5",
+            "--scale",
+            "tiny",
+            "--out",
+            es,
+            "--compare",
+            ds,
+        ],
+        &[
+            "reproduce",
+            "fig4",
+            "--scale",
+            "tiny",
+            "--out",
+            es,
+            "--compare",
+            ds,
+        ],
+    ] {
+        let o = granbub(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(!e.join("points").exists(), "{args:?}");
+    }
     for args in [
         ["reproduce", "fig5", "--scale", "tiny", "--out", ds],
         ["reproduce", "fig4", "--scale", "reduced", "--out", ds],

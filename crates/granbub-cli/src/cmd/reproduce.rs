@@ -178,8 +178,8 @@ pub const FIG5: [FigPoint; 5] = [
 
 /// Fig. 3a's d* (the paper's triangles); Δρ* = 1 (only the gas field matters).
 pub const FIG3A_D: [f64; 6] = [0.5, 0.75, 1.25, 1.5, 2.0, 2.5];
-/// The tiny scale's Fig. 3a points (three, fig2d's two among them, to keep the test short).
-pub const FIG3A_TINY: [f64; 3] = [0.5, 1.5, 2.5];
+/// The tiny scale's Fig. 3a points (fig2d's two, to keep the test short).
+pub const FIG3A_TINY: [f64; 2] = [0.5, 1.5];
 /// Fig. 2d's d*.
 pub const FIG2D_D: [f64; 2] = [1.5, 0.5];
 
@@ -205,8 +205,8 @@ pub const FIG4: [FigPoint; 14] = [
     pt(2.0, 1.7, 8.0, None, "well above Δρ* = 1"),
 ];
 
-/// The tiny scale's Fig. 4 points (three, to keep the test short).
-pub const FIG4_TINY: [usize; 3] = [6, 7, 13];
+/// The tiny scale's Fig. 4 points (two, to keep the test short).
+pub const FIG4_TINY: [usize; 2] = [6, 13];
 
 /// Simulated time of a gas-shift point (Figs. 3a, 2d): the shortest multiple of 0.1 s whose
 /// gas-shift window ([`granbub_sim::output::gas_shift_window`]) holds at least two whole
@@ -354,6 +354,15 @@ pub struct ReproduceArgs {
     /// Also rerun points that failed before.
     #[arg(long)]
     rerun_failed: bool,
+    /// Run only the first N points (fig5: 1 = the rising bubble, the cheapest clear case); the
+    /// plan holds all of them, a later call without --points runs the rest. Failed points among
+    /// the N are rerun.
+    #[arg(long, value_name = "N")]
+    points: Option<usize>,
+    /// fig5: add the rows of another fig5 folder (e.g. the other scale) to the table, point by
+    /// point, to compare the scales (regime and rise speed side by side).
+    #[arg(long, value_name = "DIR")]
+    compare: Option<PathBuf>,
 }
 
 /// The rate for cost estimates: the last run's on this machine, else the benchmark's.
@@ -488,7 +497,7 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "         them), the agreement table, results.csv. (Tiny scale: 3 of the fig3a and fig4 points.)"
+        "         them), the agreement table, results.csv. (Tiny scale: 2 of the fig3a and fig4 points.)"
     );
     let _ = writeln!(s, "\nSCALES (the case is written to DIR/case.toml):");
     let _ = writeln!(
@@ -535,6 +544,19 @@ fn help_text() -> String {
         }
         let _ = writeln!(s, "{}", line.trim_end_matches(';'));
     }
+    let _ = writeln!(
+        s,
+        "\nSCALE CHECK (the reduced scale against the paper's on the cheapest clear case, the rising bubble):"
+    );
+    let _ = writeln!(
+        s,
+        "  granbub reproduce fig5 --scale paper --points 1 --out P     (only the first point, (1.75, 0.5))"
+    );
+    let _ = writeln!(
+        s,
+        "  granbub reproduce fig5 --scale reduced --out R --compare P  (R's table gets P's rows beside its own:"
+    );
+    let _ = writeln!(s, "  regime and rise speed side by side)");
     let _ = writeln!(
         s,
         "\nRESUMING: run the same command again (same FIGURE, --scale and --out). Finished points are"
@@ -600,6 +622,27 @@ pub fn run(a: ReproduceArgs) -> CliResult {
     }
     granbub_sim::resources::check_threads("--threads-per-run", a.threads_per_run)
         .map_err(CliError::usage)?;
+    if a.points == Some(0) {
+        return Err(CliError::usage("--points 0: must be >= 1"));
+    }
+    let compare = match (&a.compare, a.figure) {
+        (None, _) => None,
+        (Some(c), FigureName::Fig5) => match marker(c)? {
+            Some(m) if m.figure == "fig5" => Some((c.clone(), m)),
+            _ => {
+                return Err(CliError::usage(format!(
+                    "--compare {}: not a `granbub reproduce fig5` folder (no {MARKER} of fig5)",
+                    c.display()
+                )))
+            }
+        },
+        (Some(_), f) => {
+            return Err(CliError::usage(format!(
+                "--compare: only for fig5 (the scales compared point by point), not {}",
+                f.name()
+            )))
+        }
+    };
     let dir = a.out.clone();
     if dir.exists() && !dir.is_dir() {
         return Err(CliError::usage(format!(
@@ -683,17 +726,20 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         let runner = sweep::runner(&dir, a.threads_per_run)?;
         let stop = sweep::stop_flag();
         let log = |s: &str| eprintln!("{s}");
-        let r = exec::run_pool(
-            &dir,
-            &runner,
-            &PoolOptions {
-                jobs: a.jobs,
-                rerun_failed: a.rerun_failed,
-            },
-            stop,
-            &log,
-        )
-        .map_err(sweep::fail)?;
+        let r = match a.points {
+            None => exec::run_pool(
+                &dir,
+                &runner,
+                &PoolOptions {
+                    jobs: a.jobs,
+                    rerun_failed: a.rerun_failed,
+                },
+                stop,
+                &log,
+            )
+            .map_err(sweep::fail)?,
+            Some(n) => run_first(&dir, &manifest, n, a.jobs, &runner, stop)?,
+        };
         println!("{}", r.line());
         if stop.load(Ordering::SeqCst) {
             return Err(sweep::interrupted(format!(
@@ -706,7 +752,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         r
     };
     let written = match a.figure {
-        FigureName::Fig5 => draw_fig5(&dir, &manifest, a.scale)?,
+        FigureName::Fig5 => draw_fig5(&dir, &manifest, a.scale, compare.as_ref())?,
         FigureName::Fig3a => draw_fig3a(&dir, &manifest, a.scale)?,
         FigureName::Fig2d => draw_fig2d(&dir, &manifest, a.scale)?,
         FigureName::Fig4 => draw_fig4(&dir, &manifest, a.scale)?,
@@ -723,6 +769,70 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         )));
     }
     Ok(())
+}
+
+/// Runs (or resumes) the first `n` points, `jobs` at a time (`--points N`).
+fn run_first(
+    dir: &Path,
+    m: &Manifest,
+    n: usize,
+    jobs: usize,
+    runner: &exec::Runner,
+    stop: &std::sync::atomic::AtomicBool,
+) -> CliResult<exec::PoolReport> {
+    use exec::Outcome;
+    let n = n.min(m.points.len());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    let mut error = None;
+    std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..jobs.min(n).max(1))
+            .map(|_| {
+                sc.spawn(|| -> Result<(), granbub_sweep::SweepError> {
+                    loop {
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        if i >= n || stop.load(Ordering::SeqCst) {
+                            return Ok(());
+                        }
+                        eprintln!("[{}/{n}] {}: started", i + 1, m.points[i].name);
+                        let (p, o) = exec::run_one(dir, i, runner, stop)?;
+                        eprintln!("[{}/{n}] {}: {o:?}", i + 1, p.name);
+                        results.lock().expect("results").push((i, o));
+                    }
+                })
+            })
+            .collect();
+        for h in handles {
+            if let Ok(Err(e)) = h.join() {
+                error = Some(e);
+            }
+        }
+    });
+    if let Some(e) = error {
+        return Err(sweep::fail(e));
+    }
+    let mut r = exec::PoolReport {
+        points: m.points.len(),
+        ..Default::default()
+    };
+    let mut res = results.into_inner().expect("results");
+    res.sort_by_key(|x| x.0);
+    for (i, o) in res {
+        match o {
+            Outcome::Done { .. } => r.done.push(i),
+            Outcome::AlreadyDone => r.skipped_done.push(i),
+            Outcome::Failed(_) => r.failed.push(i),
+            Outcome::Interrupted => r.interrupted.push(i),
+            Outcome::Invalid(_) => r.invalid.push(i),
+            Outcome::Busy(_) => r.busy.push(i),
+        }
+    }
+    eprintln!(
+        "--points {n}: {} of the {} points not run",
+        m.points.len() - n,
+        m.points.len()
+    );
+    Ok(r)
 }
 
 /// Prints the points with their estimated cost.
@@ -872,7 +982,12 @@ fn scale_note(scale: Scale) -> &'static str {
 }
 
 /// Fig. 5: the time strips and the table of paper vs granbub.
-fn draw_fig5(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> {
+fn draw_fig5(
+    dir: &Path,
+    m: &Manifest,
+    scale: Scale,
+    compare: Option<&(PathBuf, Marker)>,
+) -> CliResult<Vec<PathBuf>> {
     let figdir = dir.join("fig5");
     std::fs::create_dir_all(&figdir).map_err(|e| io_err(&figdir, e))?;
     let mut t = Table::new(vec![
@@ -897,101 +1012,149 @@ fn draw_fig5(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> 
     ]);
     let mut written = Vec::new();
     let mut differ = Vec::new();
+    let mut sources = vec![(dir.to_path_buf(), m.clone(), scale, true)];
+    if let Some((c, mk)) = compare {
+        let cm = Manifest::load(c).map_err(|e| CliError::usage(format!("--compare: {}", e.0)))?;
+        let cs = Scale::from_str(&mk.scale, true).map_err(|_| {
+            CliError::usage(format!(
+                "--compare {}: unknown scale {:?} in {MARKER}",
+                c.display(),
+                mk.scale
+            ))
+        })?;
+        sources.push((c.clone(), cm, cs, false));
+    }
+    // (point, source) → (regime, rise speed) of the finished runs, for the scale comparison
+    let mut finished: Vec<(String, usize, String, Option<f64>)> = Vec::new();
     for fp in points(FigureName::Fig5, scale) {
-        let Some(p) = find(m, fp.d_star, fp.drho_star) else {
-            continue;
-        };
-        let paper = fp.paper_regime.map_or("", |r| r.name());
-        let point = format!("({}, {})", fp.d_star, fp.drho_star);
-        let Some(s) = summary(dir, p) else {
-            let st = state_of(dir, p);
-            let mut md = vec![point.clone(), regime_label(paper), st.clone()];
-            md.extend((0..15).map(|_| "–".to_string()));
-            md[13] = scale.name().into();
-            t.md.push(md);
-            let mut csv = vec![point, paper.into(), st];
-            csv.extend((0..15).map(|_| String::new()));
-            csv[13] = scale.name().into();
-            t.csv.push(csv);
-            continue;
-        };
-        let run = Manifest::point_dir(dir, p).join(exec::RUN_DIR);
-        let strip = run.join("time_strip.png");
-        if !strip.exists() {
-            granbub_sim::render::render_dir(&run).map_err(|e| io_err(&run, e))?;
-        }
-        if strip.exists() {
-            let to = figdir.join(format!("{paper}.png"));
-            let bytes = std::fs::read(&strip).map_err(|e| io_err(&strip, e))?;
-            if std::fs::read(&to).ok().as_deref() != Some(bytes.as_slice()) {
-                granbub_dem::io::write_atomic_bytes(&to, &bytes).map_err(|e| io_err(&to, e))?;
+        for (k, (sdir, sm, sscale, own)) in sources.iter().enumerate() {
+            let (dir, m, scale, own) = (sdir.as_path(), sm, *sscale, *own);
+            let Some(p) = find(m, fp.d_star, fp.drho_star) else {
+                continue;
+            };
+            let paper = fp.paper_regime.map_or("", |r| r.name());
+            let point = format!("({}, {})", fp.d_star, fp.drho_star);
+            let Some(s) = summary(dir, p) else {
+                let st = state_of(dir, p);
+                let mut md = vec![point.clone(), regime_label(paper), st.clone()];
+                md.extend((0..15).map(|_| "–".to_string()));
+                md[13] = scale.name().into();
+                t.md.push(md);
+                let mut csv = vec![point, paper.into(), st];
+                csv.extend((0..15).map(|_| String::new()));
+                csv[13] = scale.name().into();
+                t.csv.push(csv);
+                continue;
+            };
+            let run = Manifest::point_dir(dir, p).join(exec::RUN_DIR);
+            let strip = run.join("time_strip.png");
+            if own && !strip.exists() {
+                granbub_sim::render::render_dir(&run).map_err(|e| io_err(&run, e))?;
             }
-            written.push(to);
-        }
-        let ours = text(&s, "regime").unwrap_or_default();
-        let agrees = ours == paper;
-        if !agrees {
-            differ.push(format!(
-                "- {point}: the paper shows a {}, granbub finds {} — {}",
+            if own && strip.exists() {
+                let to = figdir.join(format!("{paper}.png"));
+                let bytes = std::fs::read(&strip).map_err(|e| io_err(&strip, e))?;
+                if std::fs::read(&to).ok().as_deref() != Some(bytes.as_slice()) {
+                    granbub_dem::io::write_atomic_bytes(&to, &bytes).map_err(|e| io_err(&to, e))?;
+                }
+                written.push(to);
+            }
+            let ours = text(&s, "regime").unwrap_or_default();
+            let agrees = ours == paper;
+            finished.push((
+                point.clone(),
+                k,
+                ours.clone(),
+                num(&s, "rise_speed_w_c_per_s"),
+            ));
+            if !agrees {
+                differ.push(format!(
+                    "- {point}, {} scale: the paper shows a {}, granbub finds {} — {}",
+                    scale.name(),
+                    regime_label(paper),
+                    regime_label(&ours),
+                    text(&s, "reason").unwrap_or_default()
+                ));
+            }
+            let vals = [
+                num(&s, "rise_speed_w_c_per_s"),
+                num(&s, "u_c_star_line"),
+                num(&s, "u_c_star_model"),
+                num(&s, "u_c_star_model_measured_eps"),
+                num(&s, "eps_cluster"),
+                num(&s, "eps_bulk"),
+                num(&s, "u_over_umf_ergun"),
+                num(&s, "u_over_umf_drag"),
+            ];
+            let conf = text(&s, "confidence").unwrap_or_default();
+            let stop = text(&s, "stop_reason").unwrap_or_default();
+            let sim_t = num(&s, "simulated_time");
+            let wall = num(&s, "wall_seconds");
+            let reason = text(&s, "reason").unwrap_or_default();
+            let mut md = vec![
+                point.clone(),
                 regime_label(paper),
                 regime_label(&ours),
-                text(&s, "reason").unwrap_or_default()
-            ));
+                conf.clone(),
+                if agrees {
+                    "yes".into()
+                } else {
+                    "**no**".into()
+                },
+            ];
+            md.extend(vals.iter().map(|v| f3(*v)));
+            md.extend([
+                scale.name().to_string(),
+                f3(sim_t),
+                stop.clone(),
+                wall.map_or("–".into(), |w| format!("{w:.0}")),
+                if agrees {
+                    String::new()
+                } else {
+                    reason.replace('|', "/")
+                },
+            ]);
+            t.md.push(md);
+            let mut csv = vec![point, paper.to_string(), ours, conf, agrees.to_string()];
+            csv.extend(vals.iter().map(|v| raw(*v)));
+            csv.extend([
+                scale.name().to_string(),
+                raw(sim_t),
+                stop,
+                wall.map_or(String::new(), |w| format!("{w:.1}")),
+                reason,
+            ]);
+            t.csv.push(csv);
         }
-        let vals = [
-            num(&s, "rise_speed_w_c_per_s"),
-            num(&s, "u_c_star_line"),
-            num(&s, "u_c_star_model"),
-            num(&s, "u_c_star_model_measured_eps"),
-            num(&s, "eps_cluster"),
-            num(&s, "eps_bulk"),
-            num(&s, "u_over_umf_ergun"),
-            num(&s, "u_over_umf_drag"),
-        ];
-        let conf = text(&s, "confidence").unwrap_or_default();
-        let stop = text(&s, "stop_reason").unwrap_or_default();
-        let sim_t = num(&s, "simulated_time");
-        let wall = num(&s, "wall_seconds");
-        let reason = text(&s, "reason").unwrap_or_default();
-        let mut md = vec![
-            point.clone(),
-            regime_label(paper),
-            regime_label(&ours),
-            conf.clone(),
-            if agrees {
-                "yes".into()
-            } else {
-                "**no**".into()
-            },
-        ];
-        md.extend(vals.iter().map(|v| f3(*v)));
-        md.extend([
-            scale.name().to_string(),
-            f3(sim_t),
-            stop.clone(),
-            wall.map_or("–".into(), |w| format!("{w:.0}")),
-            if agrees {
-                String::new()
-            } else {
-                reason.replace('|', "/")
-            },
-        ]);
-        t.md.push(md);
-        let mut csv = vec![point, paper.to_string(), ours, conf, agrees.to_string()];
-        csv.extend(vals.iter().map(|v| raw(*v)));
-        csv.extend([
-            scale.name().to_string(),
-            raw(sim_t),
-            stop,
-            wall.map_or(String::new(), |w| format!("{w:.1}")),
-            reason,
-        ]);
-        t.csv.push(csv);
     }
     let mut notes = String::from(scale_note(scale));
     notes.push_str(
         "U_c* ours: U* on the cluster's cells of the gas-cell row through the cluster centre, averaged over whole vibration periods (the paper's Fig. 2d/3a definition); model: Eqs. 3.1-3.3 at ε = 0.4, and at the measured ε_b, ε_c. Rise speed: least-squares centroid speed over the run.\n",
     );
+    if let Some((cdir, cs)) = sources.get(1).map(|x| (x.0.clone(), x.2)) {
+        if cs != scale {
+            notes.push_str(scale_note(cs));
+        }
+        notes.push_str(&format!(
+            "\nRows in pairs: this folder ({} scale) first, then {} ({} scale). Finished in both:\n",
+            scale.name(),
+            cdir.display(),
+            cs.name()
+        ));
+        for (pt, _, reg, rise) in finished.iter().filter(|f| f.1 == 0) {
+            let Some((_, _, reg2, rise2)) = finished.iter().find(|f| f.0 == *pt && f.1 == 1) else {
+                continue;
+            };
+            notes.push_str(&format!(
+                "- {pt}: regime {} / {} ({}), rise speed {} / {} W_c/s\n",
+                regime_label(reg),
+                regime_label(reg2),
+                if reg == reg2 { "same" } else { "**differs**" },
+                f3(*rise),
+                f3(*rise2)
+            ));
+        }
+    }
     if differ.is_empty() {
         notes.push_str("\nEvery finished point comes out as the paper's regime.\n");
     } else {
