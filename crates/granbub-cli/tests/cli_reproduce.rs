@@ -295,6 +295,54 @@ fn fig4_draws_the_map_and_the_agreement_table() {
     assert_eq!(rows[0][3], "rising bubble");
     assert_eq!(rows[1][0], "(2, 1.7)");
     assert_eq!(rows[1][3], "sinking droplet");
+    // --export copies the small results only: no new runs, no checkpoints, beds or logs
+    let docs = tmp.path().join("docs");
+    let mut args = vec![
+        "reproduce",
+        "fig4",
+        "--out",
+        dir.to_str().unwrap(),
+        "--export",
+        docs.to_str().unwrap(),
+    ];
+    args.extend(RUN);
+    let out = ok(&granbub(&args));
+    assert!(out.contains("0 done now, 2 already done"), "{out}");
+    let root = docs.join("fig4-tiny");
+    assert_eq!(read(&root.join("table.md")), md);
+    assert!(root.join("fig4.png").is_file() && root.join("case.toml").is_file());
+    let mut files = Vec::new();
+    let mut stack = vec![root.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                files.push(p.strip_prefix(&root).unwrap().display().to_string());
+            }
+        }
+    }
+    files.sort();
+    for f in &files {
+        assert!(
+            !f.contains("checkpoint") && !f.contains("bed-cache") && !f.ends_with(".log"),
+            "{f}"
+        );
+    }
+    let points: Vec<&String> = files
+        .iter()
+        .filter(|f| f.ends_with("summary.json"))
+        .collect();
+    assert_eq!(points.len(), 2, "{files:?}");
+    for p in points {
+        let run = dir.join(p.replace("/summary.json", "/run/summary.json"));
+        assert_eq!(read(&root.join(p)), read(&run));
+    }
+    assert!(
+        files.iter().any(|f| f.ends_with("time_strip.png")),
+        "{files:?}"
+    );
 }
 
 #[test]

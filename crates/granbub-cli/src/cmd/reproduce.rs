@@ -363,6 +363,11 @@ pub struct ReproduceArgs {
     /// point, to compare the scales (regime and rise speed side by side).
     #[arg(long, value_name = "DIR")]
     compare: Option<PathBuf>,
+    /// Copy the small results (tables, figures, case and sweep files, each finished point's
+    /// summary.json, cluster.csv, gas_profile.csv and time strip; no checkpoints, beds or VTK)
+    /// to DEST/FIGURE-SCALE/, e.g. --export docs/reproduction.
+    #[arg(long, value_name = "DEST")]
+    export: Option<PathBuf>,
 }
 
 /// The rate for cost estimates: the last run's on this machine, else the benchmark's.
@@ -571,6 +576,18 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
+        "\nRESULTS: `--export docs/reproduction` copies the small files (tables, figures, case and sweep"
+    );
+    let _ = writeln!(
+        s,
+        "files, each finished point's summary.json, cluster.csv, gas_profile.csv and time strip; no"
+    );
+    let _ = writeln!(
+        s,
+        "checkpoints, beds or VTK) to docs/reproduction/FIGURE-SCALE/, to ship them with the repository."
+    );
+    let _ = writeln!(
+        s,
         "\nSLURM: plan with `granbub reproduce FIGURE --scale S --out DIR --plan-only`, run the points with"
     );
     let _ = writeln!(
@@ -579,11 +596,11 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "point; `granbub sweep slurm DIR --only-failed --submit` resubmits the unfinished), then run the"
+        "point; `granbub sweep slurm DIR --only-failed --submit` resubmits the failed and interrupted ones,"
     );
     let _ = writeln!(
         s,
-        "reproduce command again: it finds the points done and draws the figure and table."
+        "which continue from their checkpoints), then run the reproduce command again: it finds the points\ndone and draws the figure and table."
     );
     s
 }
@@ -760,6 +777,10 @@ pub fn run(a: ReproduceArgs) -> CliResult {
     for w in &written {
         println!("wrote {}", w.display());
     }
+    if let Some(dest) = &a.export {
+        let (root, n) = export(&dir, &manifest, a.figure, a.scale, dest)?;
+        println!("exported {n} file(s) to {}", root.display());
+    }
     if !report.failed.is_empty() || !report.skipped_failed.is_empty() {
         let mut idx = report.failed.clone();
         idx.extend(&report.skipped_failed);
@@ -769,6 +790,86 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         )));
     }
     Ok(())
+}
+
+/// Files of a reproduction folder that [`export`] copies (those that exist).
+const EXPORTED: [&str; 12] = [
+    "case.toml",
+    "sweep.toml",
+    "manifest.csv",
+    "table.md",
+    "table.csv",
+    "table_fig2d.md",
+    "table_fig2d.csv",
+    "results.csv",
+    "cone_band.csv",
+    "fig3a.png",
+    "fig2d.png",
+    "fig4.png",
+];
+
+/// Files of a finished point that [`export`] copies.
+const EXPORTED_RUN: [&str; 4] = [
+    granbub_sim::output::SUMMARY_JSON,
+    granbub_sim::output::CLUSTER_CSV,
+    granbub_sim::output::PROFILE_CSV,
+    "time_strip.png",
+];
+
+/// Copies the small results of the reproduction in `dir` to `dest/FIGURE-SCALE/` (files
+/// unchanged are not rewritten); returns the folder and the number of files.
+fn export(
+    dir: &Path,
+    m: &Manifest,
+    figure: FigureName,
+    scale: Scale,
+    dest: &Path,
+) -> CliResult<(PathBuf, usize)> {
+    let root = dest.join(format!("{}-{}", figure.name(), scale.name()));
+    std::fs::create_dir_all(&root)
+        .map_err(|e| CliError::usage(format!("--export {}: {e}", dest.display())))?;
+    let mut n = 0;
+    let mut copy = |from: &Path, to: &Path| -> CliResult {
+        let bytes = std::fs::read(from).map_err(|e| io_err(from, e))?;
+        if std::fs::read(to).ok().as_deref() != Some(bytes.as_slice()) {
+            if let Some(d) = to.parent() {
+                std::fs::create_dir_all(d).map_err(|e| io_err(d, e))?;
+            }
+            granbub_dem::io::write_atomic_bytes(to, &bytes).map_err(|e| io_err(to, e))?;
+        }
+        n += 1;
+        Ok(())
+    };
+    for f in EXPORTED {
+        if dir.join(f).is_file() {
+            copy(&dir.join(f), &root.join(f))?;
+        }
+    }
+    if let Ok(rd) = std::fs::read_dir(dir.join("fig5")) {
+        let mut pngs: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        pngs.sort();
+        for p in pngs
+            .iter()
+            .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        {
+            copy(p, &root.join("fig5").join(p.file_name().expect("a file")))?;
+        }
+    }
+    for p in &m.points {
+        let run = Manifest::point_dir(dir, p).join(exec::RUN_DIR);
+        if !run.join(exec::SUMMARY_JSON).exists() {
+            continue;
+        }
+        for f in EXPORTED_RUN {
+            if run.join(f).is_file() {
+                copy(
+                    &run.join(f),
+                    &root.join(plan::POINTS_DIR).join(&p.name).join(f),
+                )?;
+            }
+        }
+    }
+    Ok((root, n))
 }
 
 /// Runs (or resumes) the first `n` points, `jobs` at a time (`--points N`).
