@@ -276,11 +276,49 @@ fn fig3a_draws_the_simulated_gas_shift_and_fig2d_reuses_its_runs() {
 }
 
 #[test]
-fn fig4_draws_the_map_and_the_agreement_table() {
+fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("fig4");
+    // SIGTERM to the process group (as Slurm's scancel or a terminal's Ctrl-C) once the first
+    // point runs (its first checkpoint is written): exit 143, the point interrupted
+    use std::os::unix::process::CommandExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_granbub"))
+        .process_group(0)
+        .args(["reproduce", "fig4", "--out", dir.to_str().unwrap()])
+        .args(RUN)
+        .env_remove("GRANBUB_CACHE")
+        .env_remove("GRANBUB_SWEEP_RUNNER")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let first = dir.join("points/d_star=1.5__drho_star=0.8");
+    let t0 = std::time::Instant::now();
+    while !first
+        .join("run/checkpoints")
+        .read_dir()
+        .is_ok_and(|mut d| d.next().is_some())
+    {
+        assert!(t0.elapsed().as_secs() < 120, "no checkpoint in 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: kill(2) on the process group of our own child; no memory is touched.
+    unsafe {
+        libc::kill(-(child.id() as i32), libc::SIGTERM);
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("again to resume"), "{err}");
+    assert!(!first.join("run/summary.json").exists());
+    let st: serde_json::Value = serde_json::from_str(&read(&first.join("status.json"))).unwrap();
+    assert_eq!(st["state"], "interrupted", "{st}");
+    // the same command continues the point from its checkpoint and runs the other
     let out = ok(&reproduce("fig4", &dir));
     assert!(out.contains("2 points: 2 done now"), "{out}");
+    let s: serde_json::Value =
+        serde_json::from_str(&read(&first.join("run/summary.json"))).unwrap();
+    assert_eq!(s["resumes"], 1, "{s}");
     assert!(std::fs::read(dir.join("fig4.png"))
         .unwrap()
         .starts_with(b"\x89PNG"));
