@@ -282,7 +282,7 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     // SIGTERM to the process group (as Slurm's scancel or a terminal's Ctrl-C) once the first
     // point runs (its first checkpoint is written): exit 143, the point interrupted
     use std::os::unix::process::CommandExt;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_granbub"))
+    let child = Command::new(env!("CARGO_BIN_EXE_granbub"))
         .process_group(0)
         .args(["reproduce", "fig4", "--out", dir.to_str().unwrap()])
         .args(RUN)
