@@ -384,6 +384,14 @@ pub fn run_point(
             // the run writes a checkpoint at the end of its coupling interval and exits 143;
             // the next call resumes it (see stop_child)
             let code = stop_child(&mut child, Duration::from_secs(2));
+            if code == Some(0) && summary.exists() {
+                // the run finished within the grace time: it is done, not interrupted
+                finish(&mut status, "done", None, code)?;
+                return Ok(Outcome::Done {
+                    wall_seconds: t0.elapsed().as_secs_f64(),
+                    regime: regime_of(&summary),
+                });
+            }
             finish(&mut status, "interrupted", None, code)?;
             return Ok(Outcome::Interrupted);
         }
