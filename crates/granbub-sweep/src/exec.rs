@@ -654,18 +654,27 @@ pub fn run_one(
     Ok((p, o))
 }
 
-/// The process's stop flag, set by Ctrl-C (SIGINT) or SIGTERM (Slurm's time limit, `scancel`);
-/// the handler is installed on the first call. `warn` gets the error if it cannot be.
+/// The process's stop flag, set by Ctrl-C (SIGINT), SIGTERM (Slurm's time limit, `scancel`) or
+/// SIGHUP; the handler (a signal-hook thread, so it may print) is installed on the first call.
+/// `warn` gets the error if it cannot be.
 pub fn stop_on_signals(warn: &dyn Fn(&str)) -> &'static AtomicBool {
     static STOP: AtomicBool = AtomicBool::new(false);
     static INSTALLED: std::sync::Once = std::sync::Once::new();
     INSTALLED.call_once(|| {
-        if let Err(e) = ctrlc::set_handler(|| {
-            if !STOP.swap(true, Ordering::SeqCst) {
-                eprintln!("stopping: killing the running points (a later call resumes)");
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        match signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) {
+            Ok(mut signals) => {
+                std::thread::spawn(move || {
+                    for _ in signals.forever() {
+                        if !STOP.swap(true, Ordering::SeqCst) {
+                            eprintln!(
+                                "stopping: killing the running points (a later call resumes)"
+                            );
+                        }
+                    }
+                });
             }
-        }) {
-            warn(&e.to_string());
+            Err(e) => warn(&e.to_string()),
         }
     });
     &STOP
