@@ -74,7 +74,7 @@ impl Default for CouplingConfig {
     fn default() -> Self {
         CouplingConfig {
             gas: Gas::paper(),
-            inlet_velocity: 1.13,
+            inlet_velocity: granbub_model::paper::INLET_VELOCITY,
             cell_size: DEFAULT_CELL_SIZE,
             dem_steps_per_gas_step: 30,
             drag: DragModel::KochHill,

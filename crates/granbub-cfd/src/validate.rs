@@ -33,9 +33,9 @@ pub const CASES: [&str; 4] = [
 ];
 
 /// Paper bulk: d_b = 1.16 mm, ρ_b = 6000 kg/m³.
-pub const D_B: f64 = 1.16e-3;
+pub const D_B: f64 = granbub_model::paper::D_B;
 /// Paper bulk density ρ_b \[kg/m³\].
-pub const RHO_B: f64 = 6000.0;
+pub const RHO_B: f64 = granbub_model::paper::RHO_B;
 const G: f64 = 9.81;
 
 /// How big a case is run.

@@ -13,6 +13,7 @@ use crate::material::{Material, MaterialTable};
 use crate::particles::Particles;
 use crate::system::{DemConfig, DemSystem};
 use crate::timestep::TimeStep;
+use granbub_model::paper;
 use std::time::Instant;
 
 /// Benchmark time step: one 10 Hz period is exactly 6500 steps (15.1 % of the smallest T_R).
@@ -45,7 +46,8 @@ pub fn bed_container(n: usize, cell: Option<f64>) -> BoxContainer {
         Some(h) => (width_for(n) / h).round().max(2.0) * h,
         None => width_for(n),
     };
-    let est_h = 1.3 * n as f64 * SizeDistribution::paper(1.16e-3).mean_volume() / (0.6 * w * DEPTH);
+    let est_h =
+        1.3 * n as f64 * SizeDistribution::paper(paper::D_B).mean_volume() / (0.6 * w * DEPTH);
     BoxContainer::open_top(w, round(2.0 * est_h + 0.02), DEPTH, 0)
 }
 
@@ -67,8 +69,8 @@ pub fn build_bed_in(
 ) -> Result<(DemSystem, SettleReport), DemError> {
     let spec = BedSpec {
         fill: Fill::Count(n),
-        distribution: SizeDistribution::paper(1.16e-3),
-        density: 6000.0,
+        distribution: SizeDistribution::paper(paper::D_B),
+        density: paper::RHO_B,
         material: 0,
         phase: 0,
         seed,
@@ -140,7 +142,7 @@ pub fn bed_to_data(sys: &DemSystem) -> LammpsData {
     let c = &sys.container;
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_by_key(|&i| p.id[i]);
-    let d_b = 1.16e-3;
+    let d_b = paper::D_B;
     let size_type = |d: f64| {
         if d < 0.95 * d_b {
             2

@@ -23,7 +23,10 @@ impl SizeDistribution {
     /// The paper's distribution around the mean diameter `d`: 60 % d, 20 % 0.9 d, 20 % 1.1 d by mass.
     pub fn paper(d: f64) -> Self {
         SizeDistribution {
-            classes: vec![(d, 0.6), (0.9 * d, 0.2), (1.1 * d, 0.2)],
+            classes: granbub_model::paper::SIZE_CLASSES
+                .iter()
+                .map(|c| (c[0] * d, c[1]))
+                .collect(),
         }
     }
 

@@ -20,12 +20,13 @@ pub struct Material {
 impl Material {
     /// The paper's bulk material (Table 1).
     pub fn paper_bulk() -> Self {
+        use granbub_model::paper;
         Material {
-            youngs_modulus: 5.0e6,
-            poisson_ratio: 0.45,
-            restitution: 0.3,
-            friction: 0.15,
-            density: 6000.0,
+            youngs_modulus: paper::YOUNGS_MODULUS,
+            poisson_ratio: paper::POISSON_RATIO,
+            restitution: paper::RESTITUTION,
+            friction: paper::FRICTION,
+            density: paper::RHO_B,
         }
     }
 

@@ -38,11 +38,11 @@ impl Default for BedProperties {
 impl BedProperties {
     /// The paper's bulk and gas (section 2): glass-like beads in air.
     pub const PAPER: BedProperties = BedProperties {
-        d_b: 1.16e-3,
-        rho_b: 6000.0,
-        rho_g: 1.2,
-        nu: 1.5e-5,
-        g: 9.81,
+        d_b: crate::paper::D_B,
+        rho_b: crate::paper::RHO_B,
+        rho_g: crate::paper::RHO_G,
+        nu: crate::paper::NU,
+        g: crate::paper::G,
     };
 
     /// Checks all values are finite and positive and ρ_b > ρ_g.

@@ -43,6 +43,7 @@ pub mod fluidization;
 pub mod gas_shift;
 pub mod inputs;
 pub mod neutral_buoyancy;
+pub mod paper;
 pub mod regime;
 
 pub use error::{ModelError, Param};

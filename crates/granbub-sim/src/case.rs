@@ -12,7 +12,7 @@
 use granbub_dem::distribution::SizeDistribution;
 use granbub_dem::material::Material;
 use granbub_dem::timestep::{rayleigh_time, MAX_RAYLEIGH_FRACTION};
-use granbub_model::{BedProperties, ModelInputs, RegimeMap};
+use granbub_model::{paper, BedProperties, ModelInputs, RegimeMap};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -388,7 +388,7 @@ pub struct ModelSpec {
     pub eps: f64,
 }
 
-const PAPER_CLASSES: [[f64; 2]; 3] = [[1.0, 0.6], [0.9, 0.2], [1.1, 0.2]];
+const PAPER_CLASSES: [[f64; 2]; 3] = paper::SIZE_CLASSES;
 
 impl Case {
     /// The paper's section 2 setup; cluster of Fig. 1b (d_c = 1.45 mm, ρ_c = 3000 kg/m³).
@@ -399,20 +399,20 @@ impl Case {
             base: "paper".into(),
             seed: 1,
             geometry: Geometry {
-                width: 0.2,
-                depth: 0.01,
-                fill_height: 0.25,
+                width: paper::WIDTH,
+                depth: paper::DEPTH,
+                fill_height: paper::FILL_HEIGHT,
                 freeboard: 0.05,
             },
             bulk: BulkPhase {
-                diameter: 1.16e-3,
-                density: 6000.0,
+                diameter: paper::D_B,
+                density: paper::RHO_B,
                 size_classes: PAPER_CLASSES.to_vec(),
             },
             cluster: Cluster {
                 shape: ClusterShape::Square,
-                width: 0.03,
-                bottom_offset: 0.03,
+                width: paper::CLUSTER_WIDTH,
+                bottom_offset: paper::CLUSTER_BOTTOM,
                 d_star: None,
                 drho_star: None,
                 diameter: Some(1.45e-3),
@@ -420,26 +420,26 @@ impl Case {
                 size_classes: PAPER_CLASSES.to_vec(),
             },
             material: MaterialSpec {
-                youngs_modulus: 5.0e6,
-                poisson_ratio: 0.45,
-                restitution: 0.3,
-                friction: 0.15,
+                youngs_modulus: paper::YOUNGS_MODULUS,
+                poisson_ratio: paper::POISSON_RATIO,
+                restitution: paper::RESTITUTION,
+                friction: paper::FRICTION,
             },
             gas: GasSpec {
                 enabled: true,
-                inlet_velocity: 1.13,
-                density: 1.2,
-                viscosity: 1.5e-5,
-                gravity: 9.81,
-                cell_size: 0.005,
+                inlet_velocity: paper::INLET_VELOCITY,
+                density: paper::RHO_G,
+                viscosity: paper::NU,
+                gravity: paper::G,
+                cell_size: paper::CELL_SIZE,
                 dem_steps_per_gas_step: 30,
                 drag: default_drag(),
                 void_fraction: default_void_fraction(),
                 inlet_frame: default_inlet_frame(),
             },
             vibration: VibrationSpec {
-                amplitude: 1e-3,
-                frequency: 10.0,
+                amplitude: paper::AMPLITUDE,
+                frequency: paper::FREQUENCY,
             },
             time: TimeSpec {
                 rayleigh_fraction: Some(0.15),

@@ -17,7 +17,7 @@ pub struct CfdDemBenchArgs {
     #[arg(long, default_value_t = 10)]
     warm: u64,
     /// Superficial inlet velocity U [m/s].
-    #[arg(long, default_value_t = 1.13)]
+    #[arg(long, default_value_t = granbub_model::paper::INLET_VELOCITY)]
     u: f64,
     /// Worker threads (default: all cores).
     #[arg(long)]

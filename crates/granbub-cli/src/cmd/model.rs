@@ -44,7 +44,7 @@ pub struct PhysicsArgs {
     /// Bulk particle diameter d_b in m; the default is the paper's.
     #[arg(
         long,
-        default_value_t = 1.16e-3,
+        default_value_t = granbub_model::paper::D_B,
         allow_negative_numbers = true,
         help_heading = "Bed and gas"
     )]
@@ -53,7 +53,7 @@ pub struct PhysicsArgs {
     /// Bulk particle density ρ_b in kg/m³, > ρ_g; the default is the paper's.
     #[arg(
         long,
-        default_value_t = 6000.0,
+        default_value_t = granbub_model::paper::RHO_B,
         allow_negative_numbers = true,
         help_heading = "Bed and gas"
     )]
@@ -62,7 +62,7 @@ pub struct PhysicsArgs {
     /// Gas density ρ_g in kg/m³; the default is the paper's (air).
     #[arg(
         long,
-        default_value_t = 1.2,
+        default_value_t = granbub_model::paper::RHO_G,
         allow_negative_numbers = true,
         help_heading = "Bed and gas"
     )]
@@ -71,7 +71,7 @@ pub struct PhysicsArgs {
     /// Kinematic gas viscosity ν in m²/s; the default is the paper's (air).
     #[arg(
         long,
-        default_value_t = 1.5e-5,
+        default_value_t = granbub_model::paper::NU,
         allow_negative_numbers = true,
         help_heading = "Bed and gas"
     )]
@@ -80,7 +80,7 @@ pub struct PhysicsArgs {
     /// Gravitational acceleration g in m/s².
     #[arg(
         long,
-        default_value_t = 9.81,
+        default_value_t = granbub_model::paper::G,
         allow_negative_numbers = true,
         help_heading = "Bed and gas"
     )]
