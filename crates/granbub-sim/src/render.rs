@@ -74,12 +74,26 @@ pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
             .collect();
         if !rows.is_empty() {
             let path = dir.join("u_star_profile.png");
-            render(
+            let model = case
+                .model_inputs()
+                .and_then(|i| i.gas_shift(case.d_star(), case.w_star()))
+                .ok();
+            let w = case.geometry.width;
+            let profile = granbub_plot::Profile {
+                label: format!("d* = {:.2}", case.d_star()),
+                points: rows.iter().map(|r| (r[0] / w, r[1])).collect(),
+                u_c_model: model.map(|g| g.u_c_star),
+                u_b_model: model.map(|g| g.u_b_star),
+            };
+            granbub_plot::profiles_figure(
                 &path,
-                &ProfileFigure {
-                    rows: &rows,
-                    case: &case,
-                },
+                &[profile],
+                case.w_star(),
+                &format!(
+                    "U* through the cluster centre, d* = {:.2}, W* = {:.2}",
+                    case.d_star(),
+                    case.w_star()
+                ),
             )
             .map_err(msg)?;
             written.push(path);
@@ -277,107 +291,6 @@ impl Figure for HeightFigure<'_> {
             .border_style(BLACK)
             .label_font((FAMILY, 24))
             .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(msg)?;
-        Ok(())
-    }
-}
-
-struct ProfileFigure<'a> {
-    rows: &'a [[f64; 3]],
-    case: &'a Case,
-}
-
-impl Figure for ProfileFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        root.fill(&WHITE).map_err(msg)?;
-        let w = self.case.geometry.width;
-        let umax = self.rows.iter().map(|r| r[1]).fold(1.5, f64::max).min(5.0) * 1.1;
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                format!(
-                    "U* through the cluster centre, d* = {:.2}, W* = {:.2}",
-                    self.case.d_star(),
-                    self.case.w_star()
-                ),
-                (FAMILY, 32),
-            )
-            .margin(30)
-            .x_label_area_size(80)
-            .y_label_area_size(100)
-            .build_cartesian_2d(0.0..1.0, 0.0..umax)
-            .map_err(msg)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x / W")
-            .y_desc("U* = |ε u| / U")
-            .label_style((FAMILY, 24))
-            .axis_desc_style((FAMILY, 28))
-            .draw()
-            .map_err(msg)?;
-        // The cluster's initial extent.
-        let (c0, c1) = (
-            0.5 - 0.5 * self.case.w_star(),
-            0.5 + 0.5 * self.case.w_star(),
-        );
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(c0, 0.0), (c1, umax)],
-                RGBColor(255, 230, 150).mix(0.6).filled(),
-            )))
-            .map_err(msg)?;
-        let pts: Vec<(f64, f64)> = self.rows.iter().map(|r| (r[0] / w, r[1])).collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), BLACK.stroke_width(3)))
-            .map_err(msg)?
-            .label("simulation")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], BLACK.stroke_width(3)));
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 5, BLACK.filled())))
-            .map_err(msg)?;
-        if let Ok(gs) = self
-            .case
-            .model_inputs()
-            .and_then(|i| i.gas_shift(self.case.d_star(), self.case.w_star()))
-        {
-            let red = RGBColor(200, 30, 30);
-            let blue = RGBColor(30, 90, 200);
-            let uc = gs.u_c_star;
-            let ub = gs.u_b_star;
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(c0, uc), (c1, uc)],
-                    red.stroke_width(3),
-                ))
-                .map_err(msg)?
-                .label(format!("model U_c* = {uc:.3}"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 30, y)], red.stroke_width(3))
-                });
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(0.0, ub), (c0, ub)],
-                    blue.stroke_width(3),
-                ))
-                .map_err(msg)?
-                .label(format!("model U_b* = {ub:.3}"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 30, y)], blue.stroke_width(3))
-                });
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(c1, ub), (1.0, ub)],
-                    blue.stroke_width(3),
-                ))
-                .map_err(msg)?;
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FAMILY, 24))
-            .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(msg)?;
         Ok(())
