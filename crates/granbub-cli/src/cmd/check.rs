@@ -235,7 +235,7 @@ struct FluidizationRow {
 }
 
 /// "3.2 h", "12 min", "45 s".
-fn human_seconds(s: f64) -> String {
+pub(crate) fn human_seconds(s: f64) -> String {
     if s >= 7200.0 {
         format!("{:.1} h", s / 3600.0)
     } else if s >= 120.0 {

@@ -401,16 +401,7 @@ fn cost(figure: FigureName, scale: Scale) -> (usize, f64) {
     (particles, steps)
 }
 
-/// "3.2 h", "12 min", "45 s".
-fn human(s: f64) -> String {
-    if s >= 7200.0 {
-        format!("{:.1} h", s / 3600.0)
-    } else if s >= 120.0 {
-        format!("{:.0} min", s / 60.0)
-    } else {
-        format!("{s:.0} s")
-    }
-}
+use super::check::human_seconds as human;
 
 fn point_list(figure: FigureName, scale: Scale) -> String {
     points(figure, scale)
