@@ -32,7 +32,8 @@ impl fmt::Display for SweepError {
 }
 impl std::error::Error for SweepError {}
 
-/// Writes `text` to `path` atomically (temp file + rename) unless the file already holds
+/// Writes `text` to `path` atomically (`granbub_sim::output::write_text`: temp file, fsync,
+/// rename) unless the file already holds
 /// exactly `text`; returns whether it wrote.
 pub fn write_if_changed(path: &Path, text: &str) -> Result<bool, SweepError> {
     if std::fs::read(path).ok().as_deref() == Some(text.as_bytes()) {
@@ -42,12 +43,6 @@ pub fn write_if_changed(path: &Path, text: &str) -> Result<bool, SweepError> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(io)?;
     }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)?;
+    granbub_sim::output::write_text(path, text).map_err(io)?;
     Ok(true)
 }
