@@ -695,17 +695,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         write_text(&dir.join("sweep.toml"), &sweep_text(a.figure, a.scale))?;
         let (m, r) = plan::plan_with(&dir.join("sweep.toml"), &dir, false)
             .map_err(|e| CliError::usage(e.0))?;
-        for p in m.points.iter().filter(|p| !p.valid) {
-            eprintln!(
-                "point {} ({}): invalid case: {}",
-                p.index,
-                p.name,
-                p.error.as_deref().unwrap_or("")
-            );
-        }
-        for s in &r.stale {
-            eprintln!("point {s}: case changed; its previous run moved to run.old");
-        }
+        super::sweep::report_plan(&m, &r);
         let json = serde_json::to_string_pretty(&want).expect("marker serialises") + "\n";
         write_text(&dir.join(MARKER), &json)?;
     } else {

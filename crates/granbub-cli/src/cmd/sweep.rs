@@ -156,6 +156,22 @@ pub(crate) fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
     Ok(Runner { exe, threads })
 }
 
+/// Says on stderr which planned points are invalid and which were re-planned (their earlier run
+/// moved to run.old).
+pub(crate) fn report_plan(m: &Manifest, r: &plan::PlanReport) {
+    for p in m.points.iter().filter(|p| !p.valid) {
+        eprintln!(
+            "point {} ({}): invalid case: {}",
+            p.index,
+            p.name,
+            p.error.as_deref().unwrap_or("")
+        );
+    }
+    for s in &r.stale {
+        eprintln!("point {s}: case changed; its previous run moved to run.old");
+    }
+}
+
 /// The sweep folder given as DIR must hold a plan (a usage error otherwise).
 fn planned(dir: &Path) -> CliResult<Manifest> {
     Manifest::load(dir).map_err(|e| CliError::usage(e.0))
@@ -180,17 +196,7 @@ pub fn run(a: SweepArgs) -> CliResult {
     match a.command {
         SweepCommand::Plan { sweep, out, force } => {
             let (m, r) = plan::plan_with(&sweep, &out, force).map_err(|e| CliError::usage(e.0))?;
-            for p in m.points.iter().filter(|p| !p.valid) {
-                eprintln!(
-                    "point {} ({}): invalid case: {}",
-                    p.index,
-                    p.name,
-                    p.error.as_deref().unwrap_or("")
-                );
-            }
-            for s in &r.stale {
-                eprintln!("point {s}: case changed; its previous run moved to run.old");
-            }
+            report_plan(&m, &r);
             let est: f64 = m
                 .points
                 .iter()
