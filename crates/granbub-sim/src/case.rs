@@ -324,6 +324,11 @@ pub struct OutputSpec {
     /// newest two are kept in `checkpoints/`.
     #[serde(default = "default_checkpoint_interval")]
     pub checkpoint_interval: f64,
+    /// End of the gas-shift window \[s\] ([`crate::output::gas_shift_window`]); absent: the
+    /// first quarter of the run (at least 0.1 s). A gas-shift run (Figs. 2d, 3a) sets it to its
+    /// end time, so it need not run four times longer than its window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gas_window_end: Option<f64>,
 }
 
 fn default_checkpoint_interval() -> f64 {
@@ -451,6 +456,7 @@ impl Case {
                 metrics_interval: 0.01,
                 strip_interval: 0.5,
                 checkpoint_interval: 0.25,
+                gas_window_end: None,
             },
             stop: StopSpec {
                 at_surface: true,
@@ -749,6 +755,16 @@ impl Case {
                 o.checkpoint_interval,
                 "must be >= 0 s (0: checkpoints only on SIGINT/SIGTERM)",
             ));
+        }
+        if let Some(e) = o.gas_window_end {
+            let (t0, _) = crate::output::first_part(t.end_time);
+            if !(e.is_finite() && e > t0) {
+                return Err(bad(
+                    "output.gas_window_end",
+                    e,
+                    &format!("must be > the window's start, {t0} s (remove the key for the first quarter of the run)"),
+                ));
+            }
         }
         let gu = &self.guard;
         if !(gu.max_overlap > 0.0 && gu.max_overlap <= 1.0) {
@@ -1236,6 +1252,7 @@ fn schema() -> toml::Table {
     c.cluster.d_star = Some(1.0);
     c.cluster.drho_star = Some(1.0);
     c.time.dt = Some(1e-5);
+    c.output.gas_window_end = Some(0.25);
     to_table(&c)
 }
 

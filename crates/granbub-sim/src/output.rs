@@ -145,9 +145,11 @@ pub fn in_window(t: f64, (t0, t1): (f64, f64)) -> bool {
 }
 
 /// The gas-shift window: whole vibration periods from the start of [`first_part`], as many as
-/// fit in it (at least one): \[t0, t0 + k/f). Without vibration the first part itself.
+/// fit before its end (`output.gas_window_end` if the case gives it, else the end of the first
+/// part), at least one: \[t0, t0 + k/f). Without vibration \[t0, end).
 pub fn gas_shift_window(case: &Case) -> (f64, f64) {
     let (t0, t1) = first_part(case.time.end_time);
+    let t1 = case.output.gas_window_end.unwrap_or(t1);
     let f = case.vibration.frequency;
     if case.vibration.amplitude > 0.0 && f > 0.0 {
         let k = ((t1 - t0) * f + 1e-9).floor().max(1.0);

@@ -208,20 +208,24 @@ pub const FIG4: [FigPoint; 14] = [
 /// The tiny scale's Fig. 4 points (two, to keep the test short).
 pub const FIG4_TINY: [usize; 2] = [6, 13];
 
-/// Simulated time of a gas-shift point (Figs. 3a, 2d): the shortest multiple of 0.1 s whose
-/// gas-shift window ([`granbub_sim::output::gas_shift_window`]) holds at least two whole
-/// vibration periods (the gas field does not scale with the box lengths).
+/// Simulated time of a gas-shift point (Figs. 3a, 2d) [s]: two whole vibration periods after the
+/// start of the gas-shift window ([`granbub_sim::output::gas_shift_window`]), rounded up to 0.01 s;
+/// the run sets `output.gas_window_end` to it, so the window is the run after its start (the gas
+/// field does not scale with the box lengths, and it settles long before the cluster moves).
 pub fn gas_shift_end_time(case: &Case) -> f64 {
-    let mut c = case.clone();
-    let f = c.vibration.frequency.max(1e-9);
-    for k in 1..=200 {
-        c.time.end_time = 0.1 * k as f64;
-        let (t0, t1) = granbub_sim::output::gas_shift_window(&c);
-        if (t1 - t0) * f >= 2.0 - 1e-9 {
-            return (c.time.end_time * 10.0).round() / 10.0;
-        }
-    }
-    c.time.end_time
+    let f = case.vibration.frequency.max(1e-9);
+    let (t0, _) = granbub_sim::output::first_part(1.0);
+    let t = if case.vibration.amplitude > 0.0 {
+        t0 + 2.0 / f
+    } else {
+        t0 + 0.2
+    };
+    (t * 100.0 - 1e-6).ceil() / 100.0
+}
+
+/// Whether a figure's points measure the gas shift only (Figs. 3a, 2d).
+fn gas_shift_figure(figure: FigureName) -> bool {
+    matches!(figure, FigureName::Fig3a | FigureName::Fig2d)
 }
 
 /// The points of a figure at a scale.
@@ -315,6 +319,13 @@ pub fn sweep_text(figure: FigureName, scale: Scale) -> String {
     if !per_point_end {
         let t = pts.first().map_or(TINY_END, |p| end_time(figure, scale, p));
         let _ = writeln!(s, "\"time.end_time\" = {}", fnum(t));
+        if gas_shift_figure(figure) && scale != Scale::Tiny {
+            let _ = writeln!(
+                s,
+                "\"output.gas_window_end\" = {}  # the gas-shift window is the run after 0.05 s",
+                fnum(t)
+            );
+        }
     }
     let _ = writeln!(
         s,
@@ -1604,13 +1615,27 @@ mod tests {
     #[test]
     fn gas_shift_runs_hold_two_periods_and_times_scale() {
         for s in [Scale::Paper, Scale::Reduced] {
-            let mut c = s.case();
-            c.time.end_time = gas_shift_end_time(&c);
+            // the case a gas-shift point runs: its sweep's [set] over the scale's case
+            let sw = granbub_sweep::spec::Sweep::parse(&sweep_text(FigureName::Fig3a, s)).unwrap();
+            let sets: Vec<String> = sw
+                .file
+                .set
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect();
+            let c = Case::from_toml_str(&s.case_text(), &sets).unwrap();
+            assert_eq!(c.time.end_time, gas_shift_end_time(&c));
+            assert_eq!(c.output.gas_window_end, Some(c.time.end_time));
             let (t0, t1) = granbub_sim::output::gas_shift_window(&c);
             assert!(((t1 - t0) * c.vibration.frequency - 2.0).abs() < 1e-9);
-            let mut shorter = c.clone();
-            shorter.time.end_time -= 0.1;
-            let (a, b) = granbub_sim::output::gas_shift_window(&shorter);
+            assert!(
+                (t1 - c.time.end_time).abs() < 1e-9,
+                "the window is the run after t0"
+            );
+            // without the key the same run would hold less than one period in its first quarter
+            let mut auto = c.clone();
+            auto.output.gas_window_end = None;
+            let (a, b) = granbub_sim::output::gas_shift_window(&auto);
             assert!((b - a) * c.vibration.frequency < 2.0 - 1e-9);
         }
         let rb = FIG5[0];
