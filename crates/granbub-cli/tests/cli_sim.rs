@@ -100,7 +100,13 @@ fn bad_input_is_one_line_naming_the_field_exit_2() {
             "stop.decided_hold = -1: must be >= 0 s",
         ),
         (
-            vec!["check", "--case", "demo", "--set", "output.gas_window_end=0.01"],
+            vec![
+                "check",
+                "--case",
+                "demo",
+                "--set",
+                "output.gas_window_end=0.01",
+            ],
             "output.gas_window_end = 0.01: must be > the window's start, 0.05 s",
         ),
         (
