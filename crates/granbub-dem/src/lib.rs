@@ -11,13 +11,15 @@
 //! - [`material`]: elastic/frictional materials and their pair mixing (E*, G*, β, μ);
 //! - [`particles`]: the structure-of-arrays particle store;
 //! - [`distribution`]: size distributions by mass fraction;
-//! - [`contact`]: the contact law composed of sub-models ([`contact::normal`], [`contact::damping`],
-//!   [`contact::tangential`]) in [`contact::hertz_mindlin()`];
+//! - [`contact`]: the contact law ([`contact::ContactLaw`], [`contact::HertzMindlin`]) composed of
+//!   sub-models ([`contact::normal`], [`contact::damping`], [`contact::tangential`]), each one
+//!   generic function over [`simd::Real`] run by the walls (`f64`) and by the batched pair kernel
+//!   [`contact::contact_batch`] ([`simd::F64x8`]);
 //! - [`container`]: the box of walls and its vibration (lab frame or box frame);
 //! - [`neighbour`]: cell lists, Verlet lists with skin, history carry-over and re-sorting;
 //! - [`timestep`]: Rayleigh and Hertz time scales and the time-step guard;
-//! - [`system`]: the time loop (velocity Verlet, `nve/sphere`); [`simd`]: the run-time choice of
-//!   AVX-512 or AVX2 versions of its hot loops (same bits);
+//! - [`system`]: the time loop (velocity Verlet, `nve/sphere`); [`simd`]: the 8-lane number type
+//!   and the run-time choice of AVX-512 or AVX2 versions of the hot loops (same bits);
 //! - [`bed`]: building and settling a bed; [`benchmark`]: the throughput benchmark bed;
 //! - [`io`]: VTK output and LAMMPS/LIGGGHTS data import; [`checkpoint`]: checkpoints and restart.
 //!

@@ -10,8 +10,11 @@
 //! (4) v += dt/2 F/m, ω += dt/2 T/I.
 
 use crate::checkpoint::{CheckpointError, Decoder, Encoder};
-use crate::contact::hertz_mindlin::{hertz_mindlin_batch, ContactBatch, ParamLanes, LANES};
-use crate::contact::{hertz_mindlin, ContactGeometry, NormalForceMode};
+use crate::contact::batch::LANES;
+use crate::contact::{
+    contact_batch, ContactBatch, ContactGeometry, ContactLaw, ContactParams, HertzMindlin,
+    NormalForceMode, ParamLanes,
+};
 use crate::container::BoxContainer;
 use crate::error::DemError;
 use crate::material::MaterialTable;
@@ -23,6 +26,10 @@ use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
 use std::ops::Range;
 use std::sync::Arc;
+
+/// The contact law of the particle pairs and the walls, fixed at compile time (another law is
+/// another [`ContactLaw`] implementation named here).
+pub type Law = HertzMindlin;
 
 /// Settings of a DEM system.
 #[derive(Debug, Clone, PartialEq)]
@@ -156,13 +163,13 @@ impl Lanes {
         }
         let mp = &self.material_pair;
         if mp.iter().all(|&m| m == mp[0]) {
-            hertz_mindlin_batch(b, mats.pair_by_index(mp[0]), dt, mode);
+            contact_batch::<Law, _>(b, mats.pair_by_index(mp[0]), dt, mode);
         } else {
             let mut p = ParamLanes::default();
             for (l, &m) in mp.iter().enumerate() {
                 p.set(l, mats.pair_by_index(m));
             }
-            hertz_mindlin_batch(b, &p, dt, mode);
+            contact_batch::<Law, _>(b, &p, dt, mode);
         }
         // the running sums stay in registers while their row lasts
         let (mut cur, mut sum_f, mut sum_t) = (self.cur, self.sum_f, self.sum_t);
@@ -349,7 +356,15 @@ impl ParticlePass<'_> {
                 let w_rel = [cri * w[k][0], cri * w[k][1], cri * w[k][2]];
                 let pp = mats.pair(self.material[i], self.wall_material[wall]);
                 let mut h = wh[k][axis];
-                let cf = hertz_mindlin(pp, &g, v_rel, w_rel, &mut h, dt, mode);
+                let cf = Law::contact(
+                    &ContactParams::splat(pp),
+                    &g,
+                    v_rel,
+                    w_rel,
+                    &mut h,
+                    dt,
+                    mode,
+                );
                 if KICK {
                     wh[k][axis] = h;
                     wc[k] |= bit;
