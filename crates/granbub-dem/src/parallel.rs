@@ -21,17 +21,24 @@ pub fn chunk_range(c: usize, n: usize) -> std::ops::Range<usize> {
     a..((a + CHUNK).min(n))
 }
 
-/// A raw pointer to a slice that several threads write through at **disjoint** indices.
+/// A raw pointer to a slice that several threads write through at **disjoint** indices: the one
+/// way the engine shares mutable arrays between threads. Two kinds of work use it:
+/// [`map_chunks`] over disjoint [`chunk_range`]s, and the force pass over the blocks of
+/// [`DataflowBlocks`], whose doc gives the aliasing argument.
 #[derive(Clone, Copy)]
 pub struct SharedMut<T> {
     ptr: *mut T,
     len: usize,
 }
 
+// SAFETY: a SharedMut only hands out sub-slices under the contract of `slice` (no two live ones
+// overlap), so sending or sharing it between threads is sharing `&mut [T]` pieces of disjoint items.
 unsafe impl<T: Send> Send for SharedMut<T> {}
 unsafe impl<T: Send> Sync for SharedMut<T> {}
 
 impl<T> SharedMut<T> {
+    /// Shares `s` (borrowed for as long as the sub-slices are used: the caller keeps it alive and
+    /// does not touch it otherwise meanwhile).
     pub fn new(s: &mut [T]) -> Self {
         SharedMut {
             ptr: s.as_mut_ptr(),
@@ -39,7 +46,7 @@ impl<T> SharedMut<T> {
         }
     }
 
-    /// A mutable sub-slice.
+    /// A mutable sub-slice (bounds-checked against the whole slice).
     ///
     /// # Safety
     /// No two live sub-slices obtained from the same `SharedMut` may overlap, and the source slice
@@ -48,7 +55,8 @@ impl<T> SharedMut<T> {
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn slice(&self, r: std::ops::Range<usize>) -> &mut [T] {
         assert!(r.start <= r.end && r.end <= self.len);
-        std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.end - r.start)
+        // SAFETY: in bounds (asserted); not aliased (the caller's contract).
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.end - r.start) }
     }
 
     /// Writes element `i`.
@@ -58,7 +66,79 @@ impl<T> SharedMut<T> {
     #[inline(always)]
     pub unsafe fn write(&self, i: usize, v: T) {
         debug_assert!(i < self.len);
-        self.ptr.add(i).write(v)
+        // SAFETY: the caller's contract.
+        unsafe { self.ptr.add(i).write(v) }
+    }
+}
+
+/// The blocks of rows that the force pass runs through [`map_blocks_dataflow`], and what the task
+/// of each block may touch: the one statement of why the pass may write the particle and pair
+/// arrays through [`SharedMut`] from several threads at once.
+///
+/// # The aliasing argument
+/// The N particles (rows of the half neighbour list) are cut into blocks of `block` rows,
+/// `block` at least the largest j − i of any pair (`NeighbourList::block`, checked on restore by
+/// `NeighbourList::rows_are_valid`): the partners j of the rows of block b lie in blocks b and
+/// b + 1. The task of block b touches
+/// 1. the pair entries (partner flags, tangential history) of the rows of block b
+///    ([`DataflowBlocks::rows`]): disjoint from those of every other block;
+/// 2. the particles of blocks b and b + 1 ([`DataflowBlocks::span`]): it reads their positions,
+///    velocities and spins and adds to their contact sums;
+/// 3. the per-particle work of the blocks whose contact sums it completes
+///    ([`DataflowBlocks::completed_by`]: blocks o and o + 1 after odd block o, and block 0 after
+///    block 1): block c is in the spans of tasks c − 1 and c only, and both are the task itself
+///    or one it waited for (o − 1, o + 1), so nothing else touches block c meanwhile.
+///
+/// [`map_blocks_dataflow`] never runs two adjacent blocks at once, so the spans of two tasks
+/// running together (blocks b, b′ with |b − b′| ≥ 2) are disjoint and, with 3., no two live
+/// sub-slices overlap. It runs odd block o only after even blocks o − 1 and o + 1 have ended (release/acquire
+/// on their done flags), so each particle receives its writes in one fixed order, and the
+/// per-particle work of blocks o and o + 1 runs after the last task that adds to their sums.
+#[derive(Debug, Clone, Copy)]
+pub struct DataflowBlocks {
+    /// Rows per block.
+    pub block: usize,
+    /// Rows (particles).
+    pub n: usize,
+    /// Blocks: ⌈n / block⌉.
+    pub n_blocks: usize,
+}
+
+impl DataflowBlocks {
+    /// `n` rows in blocks of `block` (> 0) rows.
+    pub fn new(n: usize, block: usize) -> Self {
+        DataflowBlocks {
+            block,
+            n,
+            n_blocks: n.div_ceil(block),
+        }
+    }
+
+    /// The rows (particles) of block `b`.
+    #[inline]
+    pub fn rows(&self, b: usize) -> std::ops::Range<usize> {
+        (b * self.block).min(self.n)..((b + 1) * self.block).min(self.n)
+    }
+
+    /// The particles that the task of block `b` reads and adds to: blocks b and b + 1.
+    #[inline]
+    pub fn span(&self, b: usize) -> std::ops::Range<usize> {
+        let b0 = (b * self.block).min(self.n);
+        b0..(b0 + 2 * self.block).min(self.n)
+    }
+
+    /// The blocks whose contact sums are complete after the task of block `b`: all (the only
+    /// block) for one block, blocks b and b + 1 after odd b (and block 0 after block 1), none after
+    /// even b.
+    #[inline]
+    pub fn completed_by(&self, b: usize) -> std::ops::Range<usize> {
+        if self.n_blocks == 1 {
+            0..1
+        } else if b % 2 == 1 {
+            (if b == 1 { 0 } else { b })..(b + 2).min(self.n_blocks)
+        } else {
+            0..0
+        }
     }
 }
 
@@ -194,6 +274,38 @@ where
 mod tests {
     use super::*;
     use std::sync::Mutex;
+
+    /// Every block is completed once, by a task that runs after every other task touching the
+    /// block (the tasks b − 1 and b, whose spans hold block b): itself or one it waits for.
+    #[test]
+    fn each_block_is_completed_once_after_every_task_touching_it() {
+        for block in [1, 3, 512] {
+            for n in [1, block, block + 1, 5 * block, 8 * block - 1] {
+                let blocks = DataflowBlocks::new(n, block);
+                let nb = blocks.n_blocks;
+                let waits_for =
+                    |b: usize, w: usize| w == b || (b % 2 == 1 && (w + 1 == b || w == b + 1));
+                let mut completed = vec![0; nb];
+                for b in 0..nb {
+                    for c in blocks.completed_by(b) {
+                        completed[c] += 1;
+                        let rows = blocks.rows(c);
+                        for t in 0..nb {
+                            let span = blocks.span(t);
+                            let touches = span.start < rows.end && rows.start < span.end;
+                            assert!(
+                                !touches || waits_for(b, t),
+                                "n {n}: block {c} after {b}, {t}"
+                            );
+                        }
+                    }
+                }
+                assert!(completed.iter().all(|&k| k == 1), "n {n}: {completed:?}");
+                let covered: usize = (0..nb).map(|b| blocks.rows(b).len()).sum();
+                assert_eq!(covered, n);
+            }
+        }
+    }
 
     #[test]
     fn task_order_covers_every_block_once_with_dependencies_first() {
