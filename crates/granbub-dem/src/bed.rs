@@ -23,11 +23,15 @@ pub enum Fill {
 /// What to insert.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BedSpec {
+    /// How many particles, or up to which height.
     pub fill: Fill,
+    /// Size distribution by mass fraction.
     pub distribution: SizeDistribution,
     /// Particle density \[kg/m³\].
     pub density: f64,
+    /// Material index (into the system's [`crate::material::MaterialTable`]).
     pub material: u8,
+    /// Phase tag of the inserted particles (for output).
     pub phase: u8,
     /// Seed of the size shuffle, the lattice jitter and the initial velocities.
     pub seed: u64,
@@ -125,7 +129,9 @@ impl Default for SettleOptions {
 /// Result of settling.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SettleReport {
+    /// Steps run.
     pub steps: u64,
+    /// Mean kinetic energy per particle at the end \[J\].
     pub mean_kinetic_energy: f64,
     /// Packed height above the box bottom \[m\].
     pub packed_height: f64,

@@ -179,19 +179,29 @@ pub fn bed_to_data(sys: &DemSystem) -> LammpsData {
 /// Result of a timed run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BenchReport {
+    /// Particles of the bed.
     pub particles: usize,
+    /// Timed steps.
     pub steps: u64,
+    /// Worker threads.
     pub threads: usize,
+    /// Wall-clock time of the timed steps \[s\].
     pub wall_seconds: f64,
     /// CPU time of the process (all threads, user + system) over the timed steps, where
     /// `/proc/self/stat` exists: on a virtual machine whose host takes CPU time away ("steal"),
     /// `cpu_seconds / threads` below `wall_seconds` shows how much.
     pub cpu_seconds: Option<f64>,
+    /// Throughput: particles × steps / wall seconds.
     pub particle_steps_per_second: f64,
+    /// Mean neighbour-list partners per particle (full count).
     pub neighbours_per_particle: f64,
+    /// Mean contacts per particle (full count) at the end.
     pub contacts_per_particle: f64,
+    /// Memory per particle \[bytes\] ([`crate::system::DemSystem::bytes_per_particle`]).
     pub bytes_per_particle: f64,
+    /// Neighbour-list builds during the timed steps.
     pub neighbour_builds: u64,
+    /// Whether the box was vibrated.
     pub vibrated: bool,
 }
 

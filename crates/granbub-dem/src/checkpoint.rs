@@ -15,27 +15,53 @@ const MAGIC: &[u8; 12] = b"GRANBUB-CKPT";
 /// Version of the container format.
 pub const FORMAT_VERSION: u32 = 2;
 
+/// Why a checkpoint could not be written or read.
 #[derive(Debug, Error)]
 pub enum CheckpointError {
+    /// The file is not a granbub checkpoint.
     #[error("{0}: not a granbub checkpoint (bad magic)")]
     Foreign(String),
     #[error(
         "{path}: checkpoint format version {found}, this granbub reads version {FORMAT_VERSION}"
     )]
-    Version { path: String, found: u32 },
+    /// Written in another format version.
+    Version {
+        /// The file.
+        path: String,
+        /// Its format version.
+        found: u32,
+    },
+    /// The file ends early.
     #[error("{0}: checkpoint truncated")]
     Truncated(String),
+    /// The checksum does not match the contents.
     #[error("{0}: checkpoint damaged (checksum mismatch)")]
     Checksum(String),
+    /// A section the reader needs is not there.
     #[error("checkpoint section `{0}` missing")]
     MissingSection(String),
     #[error("checkpoint section `{section}`: {what}")]
-    Mismatch { section: String, what: String },
+    /// A section does not fit the case it is restored into.
+    Mismatch {
+        /// The section.
+        section: String,
+        /// What does not fit.
+        what: String,
+    },
     #[error("no valid checkpoint in {dir}{}", .skipped.iter().map(|s| format!("; {s}")).collect::<String>())]
-    NoneValid { dir: String, skipped: Vec<String> },
+    /// No checkpoint of a folder could be read.
+    NoneValid {
+        /// The folder.
+        dir: String,
+        /// Each checkpoint tried, with the reason it was skipped.
+        skipped: Vec<String>,
+    },
+    /// Reading or writing the file failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: String,
+        /// The error of the file system.
         #[source]
         source: std::io::Error,
     },
@@ -56,18 +82,22 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 pub struct Encoder(pub Vec<u8>);
 
 impl Encoder {
+    /// Appends a u64.
     pub fn u64(&mut self, v: u64) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
+    /// Appends an f64 (its bits).
     pub fn f64(&mut self, v: f64) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
+    /// Appends a length-prefixed f64 array.
     pub fn f64s(&mut self, v: &[f64]) {
         self.u64(v.len() as u64);
         for x in v {
             self.f64(*x);
         }
     }
+    /// Appends a length-prefixed array of 3-vectors.
     pub fn vec3s(&mut self, v: &[Vec3]) {
         self.u64(v.len() as u64);
         for a in v {
@@ -76,12 +106,14 @@ impl Encoder {
             }
         }
     }
+    /// Appends a length-prefixed u32 array.
     pub fn u32s(&mut self, v: &[u32]) {
         self.u64(v.len() as u64);
         for x in v {
             self.0.extend_from_slice(&x.to_le_bytes());
         }
     }
+    /// Appends a length-prefixed byte array.
     pub fn u8s(&mut self, v: &[u8]) {
         self.u64(v.len() as u64);
         self.0.extend_from_slice(v);
@@ -95,6 +127,7 @@ pub struct Decoder<'a> {
 }
 
 impl<'a> Decoder<'a> {
+    /// A decoder of the bytes `buf` of section `section` (named in errors).
     pub fn new(section: &str, buf: &'a [u8]) -> Self {
         Decoder {
             buf,
@@ -112,9 +145,11 @@ impl<'a> Decoder<'a> {
         self.buf = b;
         Ok(a)
     }
+    /// Reads a u64.
     pub fn u64(&mut self) -> Result<u64, CheckpointError> {
         Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
     }
+    /// Reads an f64.
     pub fn f64(&mut self) -> Result<f64, CheckpointError> {
         Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
     }
@@ -128,16 +163,19 @@ impl<'a> Decoder<'a> {
         }
         Ok(n)
     }
+    /// Reads a length-prefixed f64 array.
     pub fn f64s(&mut self) -> Result<Vec<f64>, CheckpointError> {
         let n = self.len(8)?;
         (0..n).map(|_| self.f64()).collect()
     }
+    /// Reads a length-prefixed array of 3-vectors.
     pub fn vec3s(&mut self) -> Result<Vec<Vec3>, CheckpointError> {
         let n = self.len(24)?;
         (0..n)
             .map(|_| Ok([self.f64()?, self.f64()?, self.f64()?]))
             .collect()
     }
+    /// Reads a length-prefixed u32 array.
     pub fn u32s(&mut self) -> Result<Vec<u32>, CheckpointError> {
         let n = self.len(4)?;
         Ok(self
@@ -146,6 +184,7 @@ impl<'a> Decoder<'a> {
             .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
             .collect())
     }
+    /// Reads a length-prefixed byte array.
     pub fn u8s(&mut self) -> Result<Vec<u8>, CheckpointError> {
         let n = self.len(1)?;
         Ok(self.take(n)?.to_vec())
@@ -287,7 +326,9 @@ pub fn save_rotating(
 /// A checkpoint read back.
 #[derive(Debug)]
 pub struct Loaded {
+    /// The checkpoint file read.
     pub path: PathBuf,
+    /// Its sections: name and bytes.
     pub sections: Vec<(String, Vec<u8>)>,
     /// Newer checkpoints that were damaged and skipped, with the reason.
     pub skipped: Vec<String>,

@@ -79,6 +79,7 @@ pub struct BoxContainer {
     pub wall_material: [u8; 6],
     /// Vertical vibration of the whole box, if any.
     pub vibration: Option<Vibration>,
+    /// The frame the vibration is applied in (moving walls, or g_eff(t) in the box frame).
     pub frame: VibrationFrame,
 }
 
@@ -95,6 +96,8 @@ impl BoxContainer {
         }
     }
 
+    /// Checks the box: finite, ordered bounds wider than `max_diameter` on each axis, and a valid
+    /// vibration.
     pub fn validate(&self, max_diameter: f64) -> Result<(), DemError> {
         for (k, axis) in ["x (width)", "y (height)", "z (depth)"].iter().enumerate() {
             let ext = self.hi[k] - self.lo[k];

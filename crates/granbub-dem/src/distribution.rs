@@ -30,6 +30,7 @@ impl SizeDistribution {
         }
     }
 
+    /// A distribution of classes (diameter \[m\], mass fraction), the fractions summing to 1.
     pub fn new(classes: Vec<(f64, f64)>) -> Result<Self, DemError> {
         if classes.is_empty() {
             return Err(DemError::invalid(
@@ -82,6 +83,7 @@ impl SizeDistribution {
             .sum()
     }
 
+    /// The smallest class diameter \[m\].
     pub fn min_diameter(&self) -> f64 {
         self.classes
             .iter()
@@ -89,6 +91,7 @@ impl SizeDistribution {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The largest class diameter \[m\].
     pub fn max_diameter(&self) -> f64 {
         self.classes.iter().map(|c| c.0).fold(0.0, f64::max)
     }

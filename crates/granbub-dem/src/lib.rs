@@ -25,6 +25,8 @@
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
+#![warn(missing_docs)]
+
 pub mod bed;
 pub mod benchmark;
 pub mod checkpoint;

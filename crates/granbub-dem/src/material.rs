@@ -35,6 +35,7 @@ impl Material {
         self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
     }
 
+    /// Checks every property's range; errors name `name`.field.
     pub fn validate(&self, name: &str) -> Result<(), DemError> {
         let f = |k: &str| format!("{name}.{k}");
         if !(self.youngs_modulus.is_finite() && self.youngs_modulus > 0.0) {
@@ -119,12 +120,14 @@ impl PairParams {
 /// Pair constants for every (material, material) and (material, wall material) combination.
 #[derive(Debug, Clone)]
 pub struct MaterialTable {
+    /// The materials, by index.
     pub materials: Vec<Material>,
     n: usize,
     pairs: Vec<PairParams>,
 }
 
 impl MaterialTable {
+    /// The table of the materials (1 to 255), each validated, with every pair mixed.
     pub fn new(materials: Vec<Material>) -> Result<Self, DemError> {
         if materials.is_empty() || materials.len() > 255 {
             return Err(DemError::invalid(
@@ -150,6 +153,7 @@ impl MaterialTable {
         })
     }
 
+    /// The pair constants of materials `a` and `b`.
     #[inline(always)]
     pub fn pair(&self, a: u8, b: u8) -> &PairParams {
         self.pair_by_index(self.pair_index(a, b))
@@ -162,14 +166,17 @@ impl MaterialTable {
     }
 
     #[inline(always)]
+    /// The pair constants of pair index `k` ([`MaterialTable::pair_index`]).
     pub fn pair_by_index(&self, k: u16) -> &PairParams {
         &self.pairs[k as usize]
     }
 
+    /// Number of materials.
     pub fn len(&self) -> usize {
         self.n
     }
 
+    /// Whether there is no material.
     pub fn is_empty(&self) -> bool {
         self.n == 0
     }

@@ -114,6 +114,7 @@ impl Grid {
 }
 
 impl NeighbourList {
+    /// An empty list with Verlet skin `skin` \[m\] (built on the first [`NeighbourList::build`]).
     pub fn new(skin: f64) -> Self {
         NeighbourList {
             skin,

@@ -43,14 +43,17 @@ pub struct Particles {
 }
 
 impl Particles {
+    /// No particles.
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// Number of particles.
     pub fn len(&self) -> usize {
         self.position.len()
     }
 
+    /// Whether there are no particles.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
     }

@@ -1,23 +1,29 @@
 //! Small fixed-size vector helpers on `[f64; 3]` (kept inline-able for the contact kernels).
 
+/// A 3-vector (x, y, z).
 pub type Vec3 = [f64; 3];
 
+/// a + b.
 #[inline(always)]
 pub fn add(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
+/// a − b.
 #[inline(always)]
 pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
+/// s a.
 #[inline(always)]
 pub fn scale(a: Vec3, s: f64) -> Vec3 {
     [a[0] * s, a[1] * s, a[2] * s]
 }
+/// a · b (summed x, y, z in order).
 #[inline(always)]
 pub fn dot(a: Vec3, b: Vec3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
+/// a × b.
 #[inline(always)]
 pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
     [
@@ -26,10 +32,12 @@ pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
         a[0] * b[1] - a[1] * b[0],
     ]
 }
+/// |a|².
 #[inline(always)]
 pub fn norm2(a: Vec3) -> f64 {
     dot(a, a)
 }
+/// |a|.
 #[inline(always)]
 pub fn norm(a: Vec3) -> f64 {
     dot(a, a).sqrt()

@@ -87,14 +87,19 @@ pub struct StepStats {
 
 /// A DEM system: particles, materials, container and the state of the time loop.
 pub struct DemSystem {
+    /// The particles.
     pub particles: Particles,
+    /// Materials and their pair constants.
     pub materials: MaterialTable,
+    /// The box and its vibration.
     pub container: BoxContainer,
+    /// Settings.
     pub config: DemConfig,
     /// Time step \[s\].
     pub dt: f64,
     /// Steps done; the time is `step as f64 * dt` (no accumulated round-off).
     pub step: u64,
+    /// Verlet half list with the contact history.
     pub neighbours: NeighbourList,
     /// Tangential history of the wall contacts, one slot per axis (x, y, z): a particle touches at
     /// most one wall of each axis.
@@ -105,6 +110,7 @@ pub struct DemSystem {
     /// Force the particles exert on each wall at the last force evaluation (see
     /// [`crate::container::WALL_NAMES`]); the bottom's y component is −(weight carried).
     pub wall_load: [Vec3; 6],
+    /// Diagnostics of the last force evaluation.
     pub stats: StepStats,
     /// Contact sums of the pair pass, per particle (zero between force evaluations).
     contact_sum: Vec<ContactSum>,
