@@ -26,13 +26,14 @@ pub fn force_baseline(on: bool) {
     FORCE_BASELINE.store(on, Ordering::Relaxed);
 }
 
-/// Lanes of the SIMD type [`F64x8`]: 8 f64, two AVX2 vectors or one AVX-512 vector.
+/// Lanes of a contact batch and of the SIMD type [`F64x8`]: 8 f64, two AVX2 vectors or one
+/// AVX-512 vector.
 pub const LANES: usize = 8;
 
 /// A number type the contact sub-models are written over: `f64` for one contact (the walls), and
-/// [`F64x8`] for eight contacts at once (the particle pairs). Every operation is the correctly
-/// rounded IEEE operation lane by lane (no fused multiply-add), so a contact gives the same bits
-/// whichever type computes it.
+/// [`F64xN`] for N contacts at once (the particle pairs). Every operation is the correctly rounded
+/// IEEE operation lane by lane (no fused multiply-add), so a contact gives the same bits whichever
+/// type computes it.
 pub trait Real:
     Copy
     + std::ops::Add<Output = Self>
@@ -41,8 +42,6 @@ pub trait Real:
     + std::ops::Div<Output = Self>
     + std::ops::Neg<Output = Self>
 {
-    /// A comparison result, one truth value per lane.
-    type Mask: Copy;
     /// The value `x` in every lane.
     fn splat(x: f64) -> Self;
     /// Square root (IEEE, correctly rounded).
@@ -53,14 +52,13 @@ pub trait Real:
     fn max(self, other: Self) -> Self;
     /// The smaller of two values, lane by lane ([`f64::min`]).
     fn min(self, other: Self) -> Self;
-    /// `self > other`, lane by lane (false where either is NaN).
-    fn gt(self, other: Self) -> Self::Mask;
-    /// `a` where `m` holds, else `b`, lane by lane.
-    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// `then` where `self > other`, else `otherwise`, lane by lane (`otherwise` where either is
+    /// NaN). The comparison and the choice in one operation, so that a vector version keeps its
+    /// mask in a register.
+    fn if_gt(self, other: Self, then: Self, otherwise: Self) -> Self;
 }
 
 impl Real for f64 {
-    type Mask = bool;
     #[inline(always)]
     fn splat(x: f64) -> Self {
         x
@@ -82,45 +80,67 @@ impl Real for f64 {
         f64::min(self, other)
     }
     #[inline(always)]
-    fn gt(self, other: Self) -> bool {
-        self > other
-    }
-    #[inline(always)]
-    fn select(m: bool, a: Self, b: Self) -> Self {
-        if m {
-            a
+    fn if_gt(self, other: Self, then: Self, otherwise: Self) -> Self {
+        if self > other {
+            then
         } else {
-            b
+            otherwise
         }
     }
 }
 
-/// Eight f64 lanes operated on together: plain arrays whose lane-wise loops the compiler turns
-/// into vector instructions (AVX2 or AVX-512, [`avx512`]), with the IEEE result of each lane.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// N f64 lanes operated on together: plain arrays whose lane-wise loops the compiler turns into
+/// vector instructions, with the IEEE result of each lane. [`F64x8`] is one AVX-512 vector;
+/// [`F64x4`] one AVX2 vector (the batch kernel runs its eight lanes as two of them on AVX2, which
+/// keeps the kernel's values in the 16 vector registers instead of spilling them).
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(transparent)]
-pub struct F64x8(pub [f64; LANES]);
+pub struct F64xN<const N: usize>(pub [f64; N]);
 
-impl F64x8 {
+/// Eight lanes: a whole contact batch.
+pub type F64x8 = F64xN<LANES>;
+
+/// Four lanes: half a contact batch, one AVX2 vector.
+pub type F64x4 = F64xN<4>;
+
+impl<const N: usize> Default for F64xN<N> {
+    fn default() -> Self {
+        F64xN([0.0; N])
+    }
+}
+
+impl<const N: usize> F64xN<N> {
     /// Applies `f` lane by lane.
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        F64x8(std::array::from_fn(|l| f(self.0[l])))
+        F64xN(std::array::from_fn(|l| f(self.0[l])))
     }
 
     /// Combines two vectors lane by lane with `f`.
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        F64x8(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+        F64xN(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+
+    /// Lanes `start .. start + N` of `a`.
+    #[inline(always)]
+    pub fn load(a: &[f64], start: usize) -> Self {
+        F64xN(std::array::from_fn(|l| a[start + l]))
+    }
+
+    /// Writes the lanes to `a[start .. start + N]`.
+    #[inline(always)]
+    pub fn store(self, a: &mut [f64], start: usize) {
+        a[start..start + N].copy_from_slice(&self.0);
     }
 }
 
 macro_rules! lane_op {
     ($tr:ident, $m:ident, $op:tt) => {
-        impl std::ops::$tr for F64x8 {
-            type Output = F64x8;
+        impl<const N: usize> std::ops::$tr for F64xN<N> {
+            type Output = F64xN<N>;
             #[inline(always)]
-            fn $m(self, o: F64x8) -> F64x8 {
+            fn $m(self, o: F64xN<N>) -> F64xN<N> {
                 self.zip(o, |a, b| a $op b)
             }
         }
@@ -131,19 +151,18 @@ lane_op!(Sub, sub, -);
 lane_op!(Mul, mul, *);
 lane_op!(Div, div, /);
 
-impl std::ops::Neg for F64x8 {
-    type Output = F64x8;
+impl<const N: usize> std::ops::Neg for F64xN<N> {
+    type Output = F64xN<N>;
     #[inline(always)]
-    fn neg(self) -> F64x8 {
+    fn neg(self) -> F64xN<N> {
         self.map(|a| -a)
     }
 }
 
-impl Real for F64x8 {
-    type Mask = [bool; LANES];
+impl<const N: usize> Real for F64xN<N> {
     #[inline(always)]
     fn splat(x: f64) -> Self {
-        F64x8([x; LANES])
+        F64xN([x; N])
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -162,11 +181,13 @@ impl Real for F64x8 {
         self.zip(other, f64::min)
     }
     #[inline(always)]
-    fn gt(self, other: Self) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] > other.0[l])
-    }
-    #[inline(always)]
-    fn select(m: [bool; LANES], a: Self, b: Self) -> Self {
-        F64x8(std::array::from_fn(|l| if m[l] { a.0[l] } else { b.0[l] }))
+    fn if_gt(self, other: Self, then: Self, otherwise: Self) -> Self {
+        F64xN(std::array::from_fn(|l| {
+            if self.0[l] > other.0[l] {
+                then.0[l]
+            } else {
+                otherwise.0[l]
+            }
+        }))
     }
 }

@@ -3,7 +3,7 @@
 
 use super::{ContactGeometry, ContactLaw, ContactParams, NormalForceMode, Vec3T};
 use crate::material::PairParams;
-use crate::simd::{F64x8, Real};
+use crate::simd::{F64x8, F64xN, Real};
 
 pub use crate::simd::LANES;
 
@@ -132,13 +132,15 @@ pub fn pair_contact<L: ContactLaw, T: Real>(
 }
 
 /// The law `L` for a batch of touching particle pairs (every lane must have overlap > 0):
-/// [`pair_contact`] over [`F64x8`], branch-free so that it vectorises. The same IEEE operations on
-/// the same values whichever [`LaneParams`] supplies the constants, and the same as
-/// [`pair_contact`] over `f64` lane by lane, so all give identical bits (unit tests check it).
+/// [`pair_contact`] over lane vectors, branch-free so that it vectorises. The same IEEE operations
+/// on the same values whichever [`LaneParams`] supplies the constants, whichever vector width runs
+/// it, and the same as [`pair_contact`] over `f64` lane by lane, so all give identical bits (unit
+/// tests check it).
 ///
-/// On a CPU with AVX-512 the batch runs as one 8-lane vector (chosen at run time,
-/// [`crate::simd`]), else as two 4-lane AVX2 vectors: the same correctly rounded operations lane by
-/// lane (no fused multiply-add either way), so the results are the same bits on both.
+/// On a CPU with AVX-512 the batch runs as one [`F64x8`] (chosen at run time, [`crate::simd`]),
+/// else as two [`crate::simd::F64x4`] halves, one AVX2 vector each: the same correctly rounded
+/// operations lane by lane (no fused multiply-add either way), so the results are the same bits
+/// on both.
 #[inline(never)]
 pub fn contact_batch<L: ContactLaw, P: LaneParams>(
     b: &mut ContactBatch,
@@ -152,10 +154,10 @@ pub fn contact_batch<L: ContactLaw, P: LaneParams>(
         unsafe { batch_avx512::<L, P>(b, p, dt, mode) };
         return;
     }
-    batch_lanes::<L, P>(b, p, dt, mode)
+    batch_lanes::<L, P, 4>(b, p, dt, mode)
 }
 
-/// [`batch_lanes`] compiled for AVX-512F.
+/// [`batch_lanes`] compiled for AVX-512F, eight lanes at once.
 ///
 /// # Safety
 /// The CPU must support AVX-512F.
@@ -167,37 +169,49 @@ unsafe fn batch_avx512<L: ContactLaw, P: LaneParams>(
     dt: f64,
     mode: NormalForceMode,
 ) {
-    batch_lanes::<L, P>(b, p, dt, mode)
+    batch_lanes::<L, P, LANES>(b, p, dt, mode)
 }
 
-/// The kernel of [`contact_batch`], inlined into each instruction-set version.
+/// The kernel of [`contact_batch`], inlined into each instruction-set version: the batch's lanes
+/// in parts of `W` lanes (`W` divides [`LANES`]), each through [`pair_contact`] over
+/// [`F64xN<W>`](F64xN).
 #[inline(always)]
-fn batch_lanes<L: ContactLaw, P: LaneParams>(
+fn batch_lanes<L: ContactLaw, P: LaneParams, const W: usize>(
     b: &mut ContactBatch,
     p: &P,
     dt: f64,
     mode: NormalForceMode,
 ) {
-    let v3 = |a: &[[f64; LANES]; 3]| [F64x8(a[0]), F64x8(a[1]), F64x8(a[2])];
-    let mut history = v3(&b.history);
-    let c = pair_contact::<L, F64x8>(
-        &p.lanes(),
-        v3(&b.d),
-        (F64x8(b.r_i), F64x8(b.r_j)),
-        (F64x8(b.m_i), F64x8(b.m_j)),
-        v3(&b.v_rel),
-        (v3(&b.w_i), v3(&b.w_j)),
-        &mut history,
-        F64x8::splat(dt),
-        mode,
-    );
-    for (k, h) in history.iter().enumerate() {
-        b.history[k] = h.0;
-        b.force[k] = c.force[k].0;
-        b.torque_i[k] = c.torque_i[k].0;
-        b.torque_j[k] = c.torque_j[k].0;
+    let params = p.lanes();
+    for start in (0..LANES).step_by(W) {
+        let v3 = |a: &[[f64; LANES]; 3]| {
+            [
+                F64xN::<W>::load(&a[0], start),
+                F64xN::load(&a[1], start),
+                F64xN::load(&a[2], start),
+            ]
+        };
+        let s1 = |a: &[f64; LANES]| F64xN::<W>::load(a, start);
+        let mut history = v3(&b.history);
+        let c = pair_contact::<L, F64xN<W>>(
+            &params.part::<W>(start),
+            v3(&b.d),
+            (s1(&b.r_i), s1(&b.r_j)),
+            (s1(&b.m_i), s1(&b.m_j)),
+            v3(&b.v_rel),
+            (v3(&b.w_i), v3(&b.w_j)),
+            &mut history,
+            F64xN::splat(dt),
+            mode,
+        );
+        for (k, h) in history.iter().enumerate() {
+            h.store(&mut b.history[k], start);
+            c.force[k].store(&mut b.force[k], start);
+            c.torque_i[k].store(&mut b.torque_i[k], start);
+            c.torque_j[k].store(&mut b.torque_j[k], start);
+        }
+        c.overlap_ratio.store(&mut b.overlap_ratio, start);
     }
-    b.overlap_ratio = c.overlap_ratio.0;
 }
 
 #[cfg(test)]
@@ -327,16 +341,20 @@ mod tests {
                 }
                 let scalar = scalar_lanes(&b, &p, 1.5e-5, mode);
                 let mut uniform = b;
-                let mut portable = b;
+                let mut halves = b;
+                let mut whole = b;
                 contact_batch::<HertzMindlin, _>(&mut b, &lanes, 1.5e-5, mode);
-                // the dispatched version (AVX-512 where the CPU has it) = the AVX2 one, bit for bit
-                batch_lanes::<HertzMindlin, _>(&mut portable, &lanes, 1.5e-5, mode);
-                assert_same_bits(&b, &portable, "AVX-512 vs AVX2");
+                // the dispatched version (AVX-512 where the CPU has it) = two 4-lane halves =
+                // eight lanes at once, bit for bit
+                batch_lanes::<HertzMindlin, _, 4>(&mut halves, &lanes, 1.5e-5, mode);
+                assert_same_bits(&b, &halves, "dispatched vs 2 x F64x4");
+                batch_lanes::<HertzMindlin, _, 8>(&mut whole, &lanes, 1.5e-5, mode);
+                assert_same_bits(&b, &whole, "dispatched vs F64x8");
                 // one PairParams for all lanes gives the same bits as the lanes filled with it
                 contact_batch::<HertzMindlin, _>(&mut uniform, &p, 1.5e-5, mode);
                 assert_same_bits(&b, &uniform, "lanes vs one PairParams");
                 // eight lanes at once = each lane alone through the same definition over f64
-                assert_same_bits(&b, &scalar, "F64x8 vs f64");
+                assert_same_bits(&b, &scalar, "lanes vs f64");
                 for (l, (f, ti, tj, h)) in want.iter().enumerate() {
                     let close = |a: f64, b: f64, s: f64| (a - b).abs() <= 1e-11 * s;
                     let fs = crate::vec3::norm(*f).max(1e-12);

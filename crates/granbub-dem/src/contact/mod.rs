@@ -19,7 +19,7 @@ pub use batch::{contact_batch, ContactBatch, LaneParams, ParamLanes};
 pub use hertz_mindlin::{hertz_mindlin, HertzMindlin};
 
 use crate::material::PairParams;
-use crate::simd::{F64x8, Real, LANES};
+use crate::simd::{F64x8, F64xN, Real, LANES};
 
 /// A 3-vector of a [`Real`] type (three lanes' worth of x, y, z for [`F64x8`]).
 pub type Vec3T<T> = [T; 3];
@@ -106,6 +106,18 @@ impl<T: Real> ContactParams<T> {
 }
 
 impl ContactParams<F64x8> {
+    /// Lanes `start .. start + W` of the constants.
+    #[inline(always)]
+    pub fn part<const W: usize>(&self, start: usize) -> ContactParams<F64xN<W>> {
+        ContactParams {
+            e_star: F64xN::load(&self.e_star.0, start),
+            g_star: F64xN::load(&self.g_star.0, start),
+            damping_factor: F64xN::load(&self.damping_factor.0, start),
+            tangential_damping_ratio: F64xN::load(&self.tangential_damping_ratio.0, start),
+            friction: F64xN::load(&self.friction.0, start),
+        }
+    }
+
     /// Fills lane `l` with the pair constants `p`.
     #[inline(always)]
     pub fn set(&mut self, l: usize, p: &PairParams) {

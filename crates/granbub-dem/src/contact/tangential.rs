@@ -43,15 +43,15 @@ pub fn history<T: Real>(
     let s2 = dot(s, s);
     let ft_friction = friction * f_n_abs;
     // k_t|ξ| > μ|F_n|, compared squared (no square root in the test)
-    let slide = (k_t * k_t * s2).gt(ft_friction * ft_friction);
+    let (kts2, ff2) = (k_t * k_t * s2, ft_friction * ft_friction);
     // sliding implies s2 > 0 (k_t > 0, μ|F_n| ≥ 0); the max() only keeps sticking lanes finite.
     // Scaling F_t to μ|F_n|: ξ = −F_t/k_t is ξ scaled by the same ratio.
     let ratio = ft_friction / (k_t * s2.max(T::splat(f64::MIN_POSITIVE)).sqrt());
     let mut ft = s;
     for k in 0..3 {
-        let sk = T::select(slide, s[k] * ratio, s[k]);
+        let sk = kts2.if_gt(ff2, s[k] * ratio, s[k]);
         let spring = -k_t * sk;
-        ft[k] = T::select(slide, spring, spring - gamma_t * v_t[k]);
+        ft[k] = kts2.if_gt(ff2, spring, spring - gamma_t * v_t[k]);
         xi[k] = sk;
     }
     ft
