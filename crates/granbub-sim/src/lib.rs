@@ -11,7 +11,11 @@
 //! - [`contacts`]: sphere pairs within a gap, overlaps, connected groups;
 //! - [`analysis`]: cluster metrics per frame and `cluster.csv`;
 //! - [`classifier`]: regime from the metric history, with thresholds and a reason;
-//! - [`run`]: the run loop (gas coupling, vibration, stop conditions);
+//! - [`run`]: the run loop (gas coupling, vibration, stop conditions): a driver over the
+//!   observers of the module `observe` (metrics, gas profiles, stop rules, VTK, strips,
+//!   checkpoints);
+//! - [`engine`]: the physical state of a run (DEM alone or coupled to the gas), its interval
+//!   step and guards;
 //! - [`resources`]: memory and thread bounds of a run, checked before it starts;
 //! - [`restart`]: checkpoints of a run (complete state, bit-exact resume);
 //! - [`lock`]: exclusive locks of run folders and sweep points (flock, holder's PID);
@@ -27,7 +31,9 @@ pub mod analysis;
 pub mod case;
 pub mod classifier;
 pub mod contacts;
+pub mod engine;
 pub mod lock;
+mod observe;
 pub mod output;
 pub mod prepare;
 pub mod rate;

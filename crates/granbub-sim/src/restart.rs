@@ -4,9 +4,9 @@
 //! - `run`: the run loop (metric frames, gas-profile sums, output counters and next output times,
 //!   next checkpoint time, steps done, wall time so far, resumes);
 //! - `prepare`: the preparation report (JSON);
-//! - `dem`: particles, contact history, neighbour lists ([`DemSystem::save_state`]);
+//! - `dem`: particles, contact history, neighbour lists ([`granbub_dem::system::DemSystem::save_state`]);
 //! - `gas` (coupled runs): ε, ε of the previous coupling, u, p, K_sl, sources, pending drag
-//!   correction, momentum ledger ([`CfdDem::save_state`]).
+//!   correction, momentum ledger ([`granbub_cfd::coupling::CfdDem::save_state`]).
 //!
 //! The time is `step × dt` and the vibration phase follows from it; the run uses no random numbers
 //! after the preparation (whose seed is in the case), so this is the complete state: a resumed run
@@ -14,10 +14,9 @@
 
 use crate::analysis::{FrameMetrics, N_COLUMNS};
 use crate::case::Case;
+use crate::engine::Engine;
 use crate::prepare::PrepareReport;
-use granbub_cfd::coupling::CfdDem;
 use granbub_dem::checkpoint::{self, CheckpointError, Decoder, Encoder};
-use granbub_dem::system::DemSystem;
 use std::path::{Path, PathBuf};
 
 /// Folder of the checkpoints inside a run folder.
@@ -168,35 +167,6 @@ impl LoopState {
 impl Default for LoopState {
     fn default() -> Self {
         Self::new()
-    }
-}
-
-/// The physical state of a run: the DEM alone or coupled to the gas.
-pub enum Engine {
-    Coupled(Box<CfdDem>),
-    /// The DEM alone (gas off) and its steps per interval.
-    DemOnly(Box<DemSystem>, u64),
-}
-
-impl Engine {
-    pub fn dem(&self) -> &DemSystem {
-        match self {
-            Engine::Coupled(c) => &c.dem,
-            Engine::DemOnly(d, _) => d,
-        }
-    }
-
-    /// Hash of the complete physical state (DEM state hash, then the gas state's bytes).
-    pub fn state_hash(&self) -> u64 {
-        let h = self.dem().state_hash();
-        match self {
-            Engine::Coupled(c) => {
-                let mut b = h.to_le_bytes().to_vec();
-                b.extend_from_slice(&c.gas_state_hash().to_le_bytes());
-                checkpoint::fnv1a(&b)
-            }
-            Engine::DemOnly(..) => h,
-        }
     }
 }
 

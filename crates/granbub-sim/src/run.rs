@@ -18,18 +18,21 @@
 //! With `gas.enabled = false` the DEM runs alone with the drag left at zero; summary.json then
 //! says `"gas": false`.
 
-use crate::analysis::{cluster_metrics, to_csv, FrameMetrics};
 use crate::case::Case;
 use crate::classifier::{classify, StopReason};
-use crate::output::{self, Snapshot, Summary};
-use crate::prepare::{self, PrepareReport, CLUSTER};
-use crate::restart::{self, Engine, LoopState};
+use crate::engine::Engine;
+use crate::observe::{
+    Checkpoints, ClusterMetrics, Cx, Frame, GasProfiles, Observer, StopRules, TimeStrips,
+    VtkOutput, EPS,
+};
+use crate::output::{self, Summary};
+use crate::prepare::{self, PrepareReport};
+use crate::restart::{self, LoopState};
 use granbub_cfd::coupling::{CfdDem, CouplingConfig, InletFrame};
 use granbub_cfd::{CfdError, Gas};
-use granbub_dem::bed::packed_height;
 use granbub_dem::checkpoint::CheckpointError;
 use granbub_dem::container::{Vibration, VibrationFrame};
-use granbub_dem::io::vtk::{write_vtu, PvdCollection};
+use granbub_dem::io::vtk::PvdCollection;
 use granbub_dem::system::DemSystem;
 use granbub_dem::DemError;
 use std::path::{Path, PathBuf};
@@ -85,7 +88,7 @@ fn signal_name(s: i32) -> String {
     }
 }
 
-fn io_err(path: &Path, e: std::io::Error) -> SimError {
+pub(crate) fn io_err(path: &Path, e: std::io::Error) -> SimError {
     if e.kind() == std::io::ErrorKind::StorageFull {
         return SimError::Input(format!(
             "{}: no space left on the device: free space (or choose another --out), then start again or `granbub resume` the run folder",
@@ -105,7 +108,7 @@ fn out_err(path: &Path, e: std::io::Error) -> SimError {
     }
 }
 
-fn ckpt_err(e: CheckpointError) -> SimError {
+pub(crate) fn ckpt_err(e: CheckpointError) -> SimError {
     match e {
         CheckpointError::Io { path, source } => io_err(Path::new(&path), source),
         e => SimError::Input(e.to_string()),
@@ -216,85 +219,6 @@ fn report_stale_temps(dir: &Path, log: &mut dyn FnMut(&str)) {
     }
 }
 
-impl Engine {
-    fn dem_mut(&mut self) -> &mut DemSystem {
-        match self {
-            Engine::Coupled(c) => &mut c.dem,
-            Engine::DemOnly(d, _) => d,
-        }
-    }
-
-    /// One coupling interval (N DEM steps and a gas step); returns the DEM steps done.
-    fn advance(&mut self) -> Result<u64, SimError> {
-        match self {
-            Engine::Coupled(c) => {
-                c.step().map_err(blow_up_cfd)?;
-                Ok(c.config.dem_steps_per_gas_step)
-            }
-            Engine::DemOnly(d, n) => {
-                d.run(*n).map_err(blow_up_dem)?;
-                Ok(*n)
-            }
-        }
-    }
-
-    /// The guards after an interval: every particle finite and inside the box, the gas finite
-    /// and its mass residual below the limit.
-    fn check(&self, case: &Case) -> Result<(), SimError> {
-        let d = self.dem();
-        d.check_finite().map_err(blow_up_dem)?;
-        d.check_inside().map_err(blow_up_dem)?;
-        if let Engine::Coupled(c) = self {
-            let t = d.time();
-            if let Some(cell) = c.fields.p.iter().position(|p| !p.is_finite()) {
-                let g = &c.grid;
-                let ijk = [
-                    cell % g.n[0],
-                    (cell / g.n[0]) % g.n[1],
-                    cell / (g.n[0] * g.n[1]),
-                ];
-                return Err(blow_up(format!(
-                    "non-finite gas pressure {} in cell {ijk:?} at t = {t:.6e} s (DEM step {}, gas step {})",
-                    c.fields.p[cell], d.step, c.solver.step
-                )));
-            }
-            let m = c.last.gas.mass_error;
-            if m > case.guard.max_gas_mass_error || m.is_nan() && c.last.gas.inflow > 0.0 {
-                return Err(blow_up(format!(
-                    "gas mass residual {m:.3e} exceeds guard.max_gas_mass_error = {:.1e} at t = {t:.6e} s (DEM step {}, gas step {}; {} pressure iterations): the gas solve diverges",
-                    case.guard.max_gas_mass_error, d.step, c.solver.step, c.last.gas.cg_iterations
-                )));
-            }
-        }
-        Ok(())
-    }
-}
-
-fn blow_up(what: String) -> SimError {
-    SimError::BlowUp {
-        what,
-        checkpoint: None,
-    }
-}
-
-fn blow_up_dem(e: DemError) -> SimError {
-    match e {
-        DemError::BlowUp { step, time, what } => {
-            blow_up(format!("{what} at t = {time:.6e} s (DEM step {step})"))
-        }
-        e => SimError::Dem(e),
-    }
-}
-
-fn blow_up_cfd(e: CfdError) -> SimError {
-    match e {
-        CfdError::Dem(d) => blow_up_dem(d),
-        CfdError::Unstable { step, what } => blow_up(format!("gas: {what} (gas step {step})")),
-        e @ CfdError::NotConverged { .. } => blow_up(format!("gas: {e} (the gas solve diverges)")),
-        e => SimError::Cfd(e),
-    }
-}
-
 /// The coupling settings of a case (`gas.*`).
 pub fn coupling_config(case: &Case) -> CouplingConfig {
     CouplingConfig {
@@ -332,152 +256,6 @@ pub fn set_vibration(case: &Case, dem: &mut DemSystem) {
         });
         dem.container.frame = VibrationFrame::Box;
     }
-}
-
-/// What the gas grid shows around the cluster at one frame.
-struct GasAroundCluster {
-    /// Mean U* over the cluster cells (volume mean).
-    u_c_star_volume: f64,
-    /// Mean U* over the cluster's cells of the centre line (Fig. 2d, 3a).
-    u_c_star_line: f64,
-    /// Mean ε of the cluster cells (ε_c) and of the bulk cells beside the cluster (ε_b).
-    eps_cluster: f64,
-    eps_bulk: f64,
-    /// U* along x on the gas-cell row through the cluster centroid, averaged over depth.
-    profile: Vec<f64>,
-    /// Cluster share of the solid per column on that row.
-    share: Vec<f64>,
-}
-
-fn mean(v: impl Iterator<Item = f64>) -> f64 {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    if n > 0 {
-        s / n as f64
-    } else {
-        f64::NAN
-    }
-}
-
-/// The gas around the cluster. Cluster cells: solid (by particle centre) ≥ 20 % of the cell and
-/// ≥ 50 % of it cluster. Bulk cells beside it: no cluster solid, solid ≥ 20 % of the cell, in the
-/// rows that hold cluster cells, within one W_c of the cluster's x-extent. The centre line is the
-/// gas-cell row through the cluster centroid; its cluster cells are the columns whose solid is
-/// ≥ 50 % cluster (over the depth).
-fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluster {
-    let g = &c.grid;
-    let p = &c.dem.particles;
-    let n = g.n_cells();
-    let mut solid = vec![0.0; n];
-    let mut clus = vec![0.0; n];
-    for i in 0..p.len() {
-        let ijk = g.locate(p.position[i]);
-        let cell = g.cell(ijk[0], ijk[1], ijk[2]);
-        let v = 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3);
-        solid[cell] += v;
-        if p.phase[i] == CLUSTER {
-            clus[cell] += v;
-        }
-    }
-    let u_in = c.config.inlet_velocity.max(1e-12);
-    let ustar = c.fields.u_star(g, u_in);
-    let vol = g.cell_volume();
-    let in_cluster = |cell: usize| solid[cell] > 0.2 * vol && clus[cell] >= 0.5 * solid[cell];
-    let cluster_cells: Vec<usize> = (0..n).filter(|&cell| in_cluster(cell)).collect();
-    let rows: std::collections::BTreeSet<usize> = cluster_cells
-        .iter()
-        .map(|&cell| (cell / g.n[0]) % g.n[1])
-        .collect();
-    let half = 0.5 * m.extent_x + w_c;
-    let bulk_cells = (0..n).filter(|&cell| {
-        let (i, j) = (cell % g.n[0], (cell / g.n[0]) % g.n[1]);
-        let x = g.origin[0] + (i as f64 + 0.5) * g.h;
-        rows.contains(&j)
-            && clus[cell] == 0.0
-            && solid[cell] > 0.2 * vol
-            && (x - m.centroid_x).abs() <= half
-    });
-    let eps_bulk = mean(bulk_cells.map(|cell| c.fields.eps[cell]));
-    let j = (((m.centroid_y - g.origin[1]) / g.h).floor().max(0.0) as usize).min(g.n[1] - 1);
-    let mut profile = vec![0.0; g.n[0]];
-    let mut share = vec![0.0; g.n[0]];
-    for i in 0..g.n[0] {
-        let (mut s, mut sc, mut ss) = (0.0, 0.0, 0.0);
-        for k in 0..g.n[2] {
-            let cell = g.cell(i, j, k);
-            s += ustar[cell];
-            sc += clus[cell];
-            ss += solid[cell];
-        }
-        profile[i] = s / g.n[2] as f64;
-        share[i] = if ss > 0.0 { sc / ss } else { 0.0 };
-    }
-    GasAroundCluster {
-        u_c_star_volume: mean(cluster_cells.iter().map(|&cell| ustar[cell])),
-        u_c_star_line: mean((0..g.n[0]).filter(|&i| share[i] >= 0.5).map(|i| profile[i])),
-        eps_cluster: mean(cluster_cells.iter().map(|&cell| c.fields.eps[cell])),
-        eps_bulk,
-        profile,
-        share,
-    }
-}
-
-/// Centroid rise speed at frame `m` over the last vibration period (1/f; 0.1 s without
-/// vibration), or since the first frame if the run is younger.
-fn rise_speed(frames: &[FrameMetrics], m: &FrameMetrics, case: &Case) -> f64 {
-    let f = case.vibration.frequency;
-    let window = if case.vibration.amplitude > 0.0 && f > 0.0 {
-        1.0 / f
-    } else {
-        0.1
-    };
-    let earlier = frames
-        .iter()
-        .rev()
-        .find(|p| p.time <= m.time - window + 1e-9)
-        .or(frames.first());
-    match earlier {
-        Some(p) if m.time > p.time => (m.centroid_y - p.centroid_y) / (m.time - p.time),
-        _ => f64::NAN,
-    }
-}
-
-/// Superficial gas velocity ε u / U at the cell centres, averaged over depth: (x, y) per (i, j),
-/// row-major with i fastest.
-fn gas_map(c: &CfdDem) -> Vec<[f64; 2]> {
-    let g = &c.grid;
-    let u_in = c.config.inlet_velocity.max(1e-12);
-    let mut out = vec![[0.0; 2]; g.n[0] * g.n[1]];
-    for j in 0..g.n[1] {
-        for i in 0..g.n[0] {
-            let mut a = [0.0; 2];
-            for k in 0..g.n[2] {
-                let s = c.fields.superficial_centre(g, g.cell(i, j, k));
-                a[0] += s[0];
-                a[1] += s[1];
-            }
-            let nz = g.n[2] as f64 * u_in;
-            out[i + g.n[0] * j] = [a[0] / nz, a[1] / nz];
-        }
-    }
-    out
-}
-
-fn snapshot(d: &DemSystem, width: f64, time: f64) -> Snapshot {
-    let p = &d.particles;
-    let half = 0.5 * output::STRIP_FRACTION * width;
-    let mid = 0.5 * width;
-    let particles = (0..p.len())
-        .filter(|&i| (p.position[i][0] - mid).abs() <= half + p.radius[i])
-        .map(|i| {
-            (
-                p.position[i][0] as f32,
-                p.position[i][1] as f32,
-                p.radius[i] as f32,
-                p.phase[i],
-            )
-        })
-        .collect();
-    Snapshot { time, particles }
 }
 
 /// Runs a case into `opts.out`; returns the summary (also written to summary.json).
@@ -682,22 +460,32 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     )
 }
 
-/// The time loop from the engine's current time to the end; writes the outputs and summary.
+/// The time loop from the engine's current time to the end: advances the engine by coupling
+/// intervals and calls the observers of the run ([`crate::observe`]) around each; then writes
+/// the summary.
 #[allow(clippy::too_many_arguments)]
 fn drive(
     case: &Case,
     mut engine: Engine,
-    mut st: LoopState,
+    st: LoopState,
     prep: PrepareReport,
-    mut pvd: PvdCollection,
+    pvd: PvdCollection,
     opts: &mut RunOptions,
     wall0: Instant,
     resumed_from: Option<PathBuf>,
 ) -> Result<Summary, SimError> {
-    let out = opts.out.clone();
+    let RunOptions {
+        out,
+        cache_dir,
+        log,
+        progress,
+        stop,
+        after_interval,
+        ..
+    } = opts;
     let n = engine.dem().particles.len();
     let n_c = prep.cluster_particles;
-    (opts.log)(&format!(
+    log(&format!(
         "running {}: {n} particles ({n_c} cluster), dt = {:.3e} s, gas {}, to t = {} s",
         case.name,
         engine.dem().dt,
@@ -708,145 +496,69 @@ fn drive(
         },
         case.time.end_time
     ));
-    let (t_window0, t_window1) = output::gas_shift_window(case);
-    let mut stop = StopReason::EndTime;
-    let mut verdicts = crate::classifier::decisions(&st.frames, case.cluster.width);
-    let run0 = Instant::now();
-    let steps_before = st.steps_done;
-    let mut last_checkpoint = resumed_from;
-    let eps = 1e-9;
-    let ck = case.output.checkpoint_interval;
+    let mut observers: Vec<Box<dyn Observer + '_>> = vec![
+        Box::new(ClusterMetrics {
+            particles: n,
+            progress: &mut **progress,
+        }),
+        Box::new(GasProfiles {
+            window: output::gas_shift_window(case),
+        }),
+        Box::new(StopRules {
+            verdicts: crate::classifier::decisions(&st.frames, case.cluster.width),
+            signal: *stop,
+        }),
+        Box::new(VtkOutput { pvd }),
+        Box::new(TimeStrips),
+        Box::new(Checkpoints { prepare: &prep }),
+    ];
+    let mut cx = Cx {
+        case,
+        out: out.as_path(),
+        steps_before: st.steps_done,
+        st,
+        t: 0.0,
+        stop: StopReason::EndTime,
+        done: false,
+        signal: 0,
+        wall0,
+        run0: Instant::now(),
+        last_checkpoint: resumed_from,
+        interrupted: None,
+    };
     let mut result: Result<(), SimError> = Ok(());
     loop {
-        let t = engine.dem().time();
-        if t + eps >= st.next_metrics {
-            let d = engine.dem();
-            let p = &d.particles;
-            let mut m = cluster_metrics(t, &p.position, &p.radius, &p.phase, Some(&p.velocity));
-            m.bed_surface = packed_height(p, &d.container).0;
-            m.rise_speed = rise_speed(&st.frames, &m, case);
-            if let Engine::Coupled(c) = &engine {
-                let gas = gas_around_cluster(c, &m, case.cluster.width);
-                m.u_c_star = gas.u_c_star_volume;
-                m.u_c_star_line = gas.u_c_star_line;
-                m.eps_cluster = gas.eps_cluster;
-                m.eps_bulk = gas.eps_bulk;
-                let (prof, share) = (gas.profile, gas.share);
-                if output::in_window(t, (t_window0, t_window1)) {
-                    if st.profile_sum.is_empty() {
-                        st.profile_sum = vec![0.0; prof.len()];
-                        st.share_sum = vec![0.0; prof.len()];
-                    }
-                    for i in 0..prof.len() {
-                        st.profile_sum[i] += prof[i];
-                        st.share_sum[i] += share[i];
-                    }
-                    st.profile_frames += 1;
-                    let gm = gas_map(c);
-                    if st.map_sum.is_empty() {
-                        st.map_sum = vec![[0.0; 2]; gm.len()];
-                    }
-                    for (a, b) in st.map_sum.iter_mut().zip(&gm) {
-                        a[0] += b[0];
-                        a[1] += b[1];
-                    }
-                }
-            }
-            st.frames.push(m);
-            st.next_metrics += case.output.metrics_interval;
-            let wall = run0.elapsed().as_secs_f64().max(1e-9);
-            let rate = ((st.steps_done - steps_before) as f64 * n as f64) / wall;
-            let remaining = (case.time.end_time - t).max(0.0) / d.dt * n as f64;
-            (opts.progress)(&output_progress(t, case, rate, remaining, &m));
-            if t >= case.stop.min_time {
-                if case.stop.at_surface
-                    && m.centroid_y
-                        >= m.bed_surface - case.stop.surface_distance * case.cluster.width
-                {
-                    stop = StopReason::ReachedSurface;
-                }
-                if case.stop.at_bottom
-                    && m.y_bottom <= case.stop.bottom_distance * case.cluster_diameter()
-                {
-                    stop = StopReason::ReachedBottom;
-                }
-            }
-            verdicts.push(crate::classifier::decision(&st.frames, case.cluster.width));
-            if stop == StopReason::EndTime
-                && case.stop.when_decided
-                && crate::classifier::decided(
-                    &verdicts,
-                    case.stop.decided_after,
-                    case.stop.decided_hold,
-                )
-                .is_some()
-            {
-                stop = StopReason::Decided;
+        cx.t = engine.dem().time();
+        if cx.t + EPS >= cx.st.next_metrics {
+            let frame = Frame::measure(&engine, &cx.st.frames, case);
+            for o in observers.iter_mut() {
+                o.at_frame(&mut cx, &engine, &frame)?;
             }
         }
-        let done = stop != StopReason::EndTime || t + eps >= case.time.end_time;
-        if case.output.vtk_interval > 0.0 && (t + eps >= st.next_vtk || done) {
-            write_vtk(&engine, &out, &mut pvd, st.vtk_index as usize)?;
-            st.vtk_index += 1;
-            st.next_vtk += case.output.vtk_interval;
+        cx.done = cx.stop != StopReason::EndTime || cx.t + EPS >= case.time.end_time;
+        for o in observers.iter_mut() {
+            o.on_step(&mut cx, &engine)?;
         }
-        if t + eps >= st.next_strip || done {
-            let s = snapshot(engine.dem(), case.geometry.width, t);
-            let path = out
-                .join(output::STRIP_DIR)
-                .join(format!("strip_{:03}.bin", st.strip_index));
-            output::write_snapshot(&path, &s).map_err(|e| io_err(&path, e))?;
-            st.strip_index += 1;
-            st.next_strip += case.output.strip_interval;
+        if let Some(e) = cx.interrupted.take() {
+            result = Err(e);
+            break;
         }
-        st.stopped_early = match stop {
-            StopReason::EndTime => 0,
-            StopReason::ReachedSurface => 1,
-            StopReason::ReachedBottom => 2,
-            StopReason::Decided => 3,
-        };
-        let signal = opts.stop.map_or(0, |s| s.load(Ordering::SeqCst)) as i32;
-        let due = ck > 0.0 && (t + eps >= st.next_checkpoint || done);
-        if due || signal != 0 {
-            if due {
-                while st.next_checkpoint <= t + eps {
-                    st.next_checkpoint += ck;
-                }
-            }
-            // the checkpoint counts the wall time of this segment into the earlier ones
-            let mut saved = st.clone();
-            saved.wall_before += wall0.elapsed().as_secs_f64();
-            saved.run_wall_before += run0.elapsed().as_secs_f64();
-            let path = restart::save(&out, case, &engine, &saved, &prep).map_err(ckpt_err)?;
-            last_checkpoint = Some(path);
-            if signal != 0 && !done {
-                let d = engine.dem();
-                result = Err(SimError::Interrupted {
-                    signal,
-                    time: t,
-                    step: d.step,
-                    checkpoint: last_checkpoint.clone().unwrap(),
-                    dir: out.clone(),
-                });
-                break;
-            }
-        }
-        if done {
+        if cx.done {
             break;
         }
         let step = engine.advance().and_then(|s| {
-            if let Some(f) = opts.after_interval.as_mut() {
+            if let Some(f) = after_interval.as_mut() {
                 f(engine.dem_mut());
             }
             engine.check(case)?;
             Ok(s)
         });
         match step {
-            Ok(s) => st.steps_done += s,
+            Ok(s) => cx.st.steps_done += s,
             Err(SimError::BlowUp { what, .. }) => {
                 result = Err(SimError::BlowUp {
                     what,
-                    checkpoint: last_checkpoint.clone(),
+                    checkpoint: cx.last_checkpoint.clone(),
                 });
                 break;
             }
@@ -856,46 +568,40 @@ fn drive(
             }
         }
     }
-    let sim_time = engine.dem().time();
-    let wall_run = st.run_wall_before + run0.elapsed().as_secs_f64();
-    let steps_done = st.steps_done;
-    output::write_text(&out.join(output::CLUSTER_CSV), &to_csv(&st.frames))
-        .map_err(|e| io_err(&out, e))?;
-    result?;
-    (opts.log)(&format!(
-        "run ended at t = {sim_time:.4} s ({stop:?}): {steps_done} steps in {wall_run:.1} s, {:.3e} particle-steps/s",
-        steps_done as f64 * n as f64 / wall_run.max(1e-9)
-    ));
-    if st.profile_frames > 0 {
-        let h = case.gas.cell_size;
-        let pf = st.profile_frames as f64;
-        let mut s = String::from("x,u_star,cluster_share\n");
-        for i in 0..st.profile_sum.len() {
-            s.push_str(&format!(
-                "{:.6e},{:.6e},{:.6e}\n",
-                (i as f64 + 0.5) * h,
-                st.profile_sum[i] / pf,
-                st.share_sum[i] / pf
-            ));
-        }
-        output::write_text(&out.join(output::PROFILE_CSV), &s).map_err(|e| io_err(&out, e))?;
-        let nx = st.profile_sum.len();
-        let mut s = String::from("x,y,ux_star,uy_star\n");
-        for (c, v) in st.map_sum.iter().enumerate() {
-            let (i, j) = (c % nx, c / nx);
-            s.push_str(&format!(
-                "{:.6e},{:.6e},{:.6e},{:.6e}\n",
-                (i as f64 + 0.5) * h,
-                (j as f64 + 0.5) * h,
-                v[0] / pf,
-                v[1] / pf
-            ));
-        }
-        output::write_text(&out.join(output::GAS_MAP_CSV), &s).map_err(|e| io_err(&out, e))?;
+    let wall_run = cx.st.run_wall_before + cx.run0.elapsed().as_secs_f64();
+    for o in observers.iter_mut() {
+        o.finish(&mut cx, &engine, result.is_ok())?;
     }
-    let verdict = classify(&st.frames, case.cluster.width, stop);
+    drop(observers);
+    result?;
+    let summary = summarize(&cx, &engine, prep, wall_run);
+    log(&format!(
+        "run ended at t = {:.4} s ({:?}): {} steps in {wall_run:.1} s, {:.3e} particle-steps/s",
+        summary.simulated_time,
+        summary.stop_reason,
+        cx.st.steps_done,
+        summary.particle_steps_per_second
+    ));
+    crate::rate::record(
+        cache_dir,
+        &case.name,
+        n,
+        case.gas.enabled,
+        summary.particle_steps_per_second,
+    );
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    output::write_text(&out.join(output::SUMMARY_JSON), &json).map_err(|e| io_err(out, e))?;
+    Ok(summary)
+}
+
+/// The summary of a run that ended well (`wall_run`: wall seconds of its time loops).
+fn summarize(cx: &Cx, engine: &Engine, prep: PrepareReport, wall_run: f64) -> Summary {
+    let (case, st) = (cx.case, &cx.st);
+    let n = engine.dem().particles.len();
+    let n_c = prep.cluster_particles;
+    let verdict = classify(&st.frames, case.cluster.width, cx.stop);
     let d = case.derived();
-    let summary = Summary {
+    Summary {
         case: case.name.clone(),
         gas: case.gas.enabled,
         regime: verdict.name().to_string(),
@@ -915,59 +621,14 @@ fn drive(
         particles_bulk: n - n_c,
         particles_cluster: n_c,
         dt: engine.dem().dt,
-        simulated_time: sim_time,
+        simulated_time: engine.dem().time(),
         steps: engine.dem().step,
-        wall_seconds: st.wall_before + wall0.elapsed().as_secs_f64(),
-        particle_steps_per_second: steps_done as f64 * n as f64 / wall_run.max(1e-9),
-        stop_reason: stop,
+        wall_seconds: st.wall_before + cx.wall0.elapsed().as_secs_f64(),
+        particle_steps_per_second: st.steps_done as f64 * n as f64 / wall_run.max(1e-9),
+        stop_reason: cx.stop,
         frames: st.frames.len(),
         state_hash: format!("{:016x}", engine.state_hash()),
         resumes: st.resumes,
         prepare: prep,
-    };
-    crate::rate::record(
-        &opts.cache_dir,
-        &case.name,
-        n,
-        case.gas.enabled,
-        summary.particle_steps_per_second,
-    );
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    output::write_text(&out.join(output::SUMMARY_JSON), &json).map_err(|e| io_err(&out, e))?;
-    Ok(summary)
-}
-
-fn output_progress(t: f64, case: &Case, rate: f64, remaining: f64, m: &FrameMetrics) -> Progress {
-    Progress {
-        time: t,
-        end_time: case.time.end_time,
-        particle_steps_per_second: rate,
-        eta_seconds: if rate > 0.0 {
-            remaining / rate
-        } else {
-            f64::NAN
-        },
-        centroid_y: m.centroid_y,
-        coherence: m.coherence,
-    }
-}
-
-fn write_vtk(
-    engine: &Engine,
-    out: &Path,
-    pvd: &mut PvdCollection,
-    index: usize,
-) -> Result<(), SimError> {
-    let dir = out.join(output::VTK_DIR);
-    match engine {
-        Engine::Coupled(c) => {
-            granbub_cfd::output::write_frame(&dir, pvd, c, index).map_err(|e| io_err(&dir, e))
-        }
-        Engine::DemOnly(d, _) => {
-            let pf = d.particle_fields();
-            let name = format!("particles_{index:06}.vtu");
-            write_vtu(dir.join(&name), &pf, d.time()).map_err(|e| io_err(&dir, e))?;
-            pvd.add(d.time(), &name, 0).map_err(|e| io_err(&dir, e))
-        }
     }
 }
