@@ -1370,6 +1370,71 @@ fn coerce(v: toml::Value, path: &str) -> toml::Value {
     }
 }
 
+/// Why a dotted key path does not name a value of the case schema ([`walk_schema`]).
+enum KeyPathError {
+    /// No key `at` (the path up to the unknown part) in the table `here` (empty: the top);
+    /// `hint` is the nearest valid name ([`suggest`]), `names` the valid keys there.
+    Unknown {
+        at: String,
+        hint: String,
+        here: String,
+        names: String,
+    },
+    /// The whole path names a table, whose first key is `first`.
+    Table { first: String },
+    /// The part `at` (the path up to it) is a value, yet more parts follow.
+    NotTable { at: String },
+}
+
+impl KeyPathError {
+    /// "unknown ... key `at` (did you mean ...); valid keys in here: names", `what` naming
+    /// the key ("key", "case key").
+    fn unknown_text(what: &str, at: &str, hint: &str, here: &str, names: &str) -> String {
+        format!(
+            "unknown {what} `{at}`{hint}; valid keys{}: {names}",
+            if here.is_empty() {
+                String::new()
+            } else {
+                format!(" in {here}")
+            }
+        )
+    }
+}
+
+/// Walks the dotted key path `path` (`cluster.d_star`) down the case schema; returns the
+/// schema's value (its default) at the end of the path.
+fn walk_schema<'s>(sch: &'s toml::Table, path: &str) -> Result<&'s toml::Value, KeyPathError> {
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut s = sch;
+    for (i, part) in parts.iter().enumerate() {
+        let here = parts[..i].join(".");
+        let Some(v) = s.get(*part) else {
+            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
+            return Err(KeyPathError::Unknown {
+                at: join(&here, part),
+                hint: suggest(part, &names),
+                here,
+                names: names.join(", "),
+            });
+        };
+        match v {
+            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
+            toml::Value::Table(t) => {
+                return Err(KeyPathError::Table {
+                    first: t.keys().next().map_or("key", |s| s.as_str()).to_string(),
+                })
+            }
+            _ if i + 1 < parts.len() => {
+                return Err(KeyPathError::NotTable {
+                    at: join(&here, part),
+                })
+            }
+            _ => return Ok(v),
+        }
+    }
+    unreachable!("a split yields at least one part")
+}
+
 /// Applies one `--set key.path=value` override.
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
     let (path, raw) = set.split_once('=').ok_or_else(|| {
@@ -1380,56 +1445,33 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
     let path = path.trim();
     let raw = raw.trim();
     let sch = schema();
-    let parts: Vec<&str> = path.split('.').collect();
-    let mut s = &sch;
-    for (i, part) in parts.iter().enumerate() {
-        let here = parts[..i].join(".");
-        let Some(v) = s.get(*part) else {
-            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
-            return Err(CaseError(format!(
-                "--set {path}: unknown key `{}`{}; valid keys{}: {}",
-                join(&here, part),
-                suggest(part, &names),
-                if here.is_empty() {
-                    String::new()
-                } else {
-                    format!(" in {here}")
-                },
-                names.join(", ")
-            )));
-        };
-        match v {
-            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
-            toml::Value::Table(_) => {
-                return Err(CaseError(format!(
-                    "--set {path}: `{path}` is a table; set one of its keys, e.g. {path}.{}",
-                    v.as_table()
-                        .and_then(|t| t.keys().next())
-                        .map(|s| s.as_str())
-                        .unwrap_or("key")
-                )))
+    let leaf = walk_schema(&sch, path).map_err(|e| {
+        CaseError(match e {
+            KeyPathError::Unknown {
+                at,
+                hint,
+                here,
+                names,
+            } => format!(
+                "--set {path}: {}",
+                KeyPathError::unknown_text("key", &at, &hint, &here, &names)
+            ),
+            KeyPathError::Table { first } => format!(
+                "--set {path}: `{path}` is a table; set one of its keys, e.g. {path}.{first}"
+            ),
+            KeyPathError::NotTable { at } => {
+                format!("--set {path}: `{at}` is a value, not a table")
             }
-            _ if i + 1 < parts.len() => {
-                return Err(CaseError(format!(
-                    "--set {path}: `{}` is a value, not a table",
-                    join(&here, part)
-                )))
-            }
-            _ => {}
-        }
-    }
+        })
+    })?;
     let value = match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
         Err(_) => toml::Value::String(raw.into()),
     };
-    let mut leaf_schema = &sch;
-    for part in &parts[..parts.len() - 1] {
-        leaf_schema = leaf_schema[*part].as_table().expect("checked above");
-    }
-    let last = parts[parts.len() - 1];
-    check_type(path, &leaf_schema[last], &value)
-        .map_err(|e| CaseError(format!("--set {}: {}", set, e.0)))?;
+    check_type(path, leaf, &value).map_err(|e| CaseError(format!("--set {}: {}", set, e.0)))?;
     // Build a nested table and merge it.
+    let parts: Vec<&str> = path.split('.').collect();
+    let last = parts[parts.len() - 1];
     let mut nested = toml::Table::new();
     nested.insert(last.to_string(), value);
     for part in parts[..parts.len() - 1].iter().rev() {
@@ -1444,42 +1486,23 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
 /// Checks that `path` (`cluster.d_star`) names a value of the case schema; the error names the
 /// first unknown part with the nearest valid name (sweep files use it for their keys).
 pub fn check_key(path: &str) -> Result<(), CaseError> {
-    let sch = schema();
-    let parts: Vec<&str> = path.split('.').collect();
-    let mut s = &sch;
-    for (i, part) in parts.iter().enumerate() {
-        let here = parts[..i].join(".");
-        let Some(v) = s.get(*part) else {
-            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
-            return Err(CaseError(format!(
-                "{path}: unknown case key `{}`{}; valid keys{}: {}",
-                join(&here, part),
-                suggest(part, &names),
-                if here.is_empty() {
-                    String::new()
-                } else {
-                    format!(" in {here}")
-                },
-                names.join(", ")
-            )));
-        };
-        match v {
-            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
-            toml::Value::Table(_) => {
-                return Err(CaseError(format!(
-                    "{path}: is a table of the case; give one of its keys"
-                )))
+    walk_schema(&schema(), path).map(|_| ()).map_err(|e| {
+        CaseError(match e {
+            KeyPathError::Unknown {
+                at,
+                hint,
+                here,
+                names,
+            } => format!(
+                "{path}: {}",
+                KeyPathError::unknown_text("case key", &at, &hint, &here, &names)
+            ),
+            KeyPathError::Table { .. } => {
+                format!("{path}: is a table of the case; give one of its keys")
             }
-            _ if i + 1 < parts.len() => {
-                return Err(CaseError(format!(
-                    "{path}: `{}` is a value, not a table",
-                    join(&here, part)
-                )))
-            }
-            _ => {}
-        }
-    }
-    Ok(())
+            KeyPathError::NotTable { at } => format!("{path}: `{at}` is a value, not a table"),
+        })
+    })
 }
 
 /// " (did you mean `x`?)" for the nearest name: a name that starts with the word (or the word
