@@ -43,7 +43,7 @@
 
 use crate::analysis::FrameMetrics;
 use granbub_model::Regime;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Minimum number of frames to classify.
 pub const MIN_FRAMES: usize = 5;
@@ -68,9 +68,10 @@ pub const FINGER_LEAD_WIDTH: f64 = 0.5;
 pub const CONE_RATIO: f64 = 0.6;
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
+    #[default]
     EndTime,
     ReachedSurface,
     ReachedBottom,
@@ -198,20 +199,32 @@ fn drift(frames: &[FrameMetrics], y: impl Fn(&FrameMetrics) -> f64) -> f64 {
 }
 
 /// The measured quantities the rules use (see the module table).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Observables {
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub dy: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub dy_body: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub dtop: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub dbottom: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub drift_late: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub c_early: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub c_end: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub trail_end: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub fragment_end: f64,
     pub fragments_end: usize,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub length_end: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub lead_end: f64,
+    #[serde(deserialize_with = "crate::output::f64_or_nan")]
     pub cone_ratio_end: f64,
 }
 

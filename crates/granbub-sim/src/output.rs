@@ -13,7 +13,7 @@ use crate::analysis::{from_csv, FrameMetrics};
 use crate::case::Case;
 use crate::classifier::{classify, Observables, StopReason, Verdict, MIN_FRAMES};
 use granbub_dem::io::write_atomic_bytes;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
 
 /// File names.
@@ -29,8 +29,13 @@ pub const PVD_FILE: &str = "series.pvd";
 /// Width of the time strip's central cut-out as a fraction of W (Figs. 1b, 5).
 pub const STRIP_FRACTION: f64 = 0.375;
 
-/// `summary.json`.
-#[derive(Debug, Clone, Serialize)]
+/// `summary.json`, written by a run and read back by the sweep ([`Summary::read`]).
+///
+/// Reading is lenient, so that the files of older versions still read: a missing field takes
+/// its value of [`Summary::default`] (NaN for numbers, empty texts, zero counts, `gas = true`),
+/// and a number written as `null` (serde_json writes NaN and ±inf so) reads as NaN.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Summary {
     pub case: String,
     /// Whether the gas was coupled (false: DEM only, drag zero).
@@ -38,8 +43,11 @@ pub struct Summary {
     pub regime: String,
     pub confidence: String,
     pub reason: String,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub d_star: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub drho_star: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub w_star: f64,
     /// Mean U* over the cluster's gas cells (volume mean) in the gas-shift window (null
     /// without gas).
@@ -48,7 +56,9 @@ pub struct Summary {
     #[serde(flatten)]
     pub measured: Measurements,
     /// U/U_mf,b of the bulk at the model's ε: Ergun (Eq. 4.2) and the case's drag law.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub u_over_umf_ergun: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub u_over_umf_drag: f64,
     /// The gas-particle drag law of the run (`gas.drag`).
     pub drag: String,
@@ -57,11 +67,15 @@ pub struct Summary {
     pub particles: usize,
     pub particles_bulk: usize,
     pub particles_cluster: usize,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub dt: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub simulated_time: f64,
     /// DEM steps from t = 0.
     pub steps: u64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub wall_seconds: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub particle_steps_per_second: f64,
     pub stop_reason: StopReason,
     pub frames: usize,
@@ -71,6 +85,77 @@ pub struct Summary {
     /// How many times the run was resumed from a checkpoint.
     pub resumes: u64,
     pub prepare: crate::prepare::PrepareReport,
+}
+
+impl Default for Summary {
+    /// The values of the fields a summary.json lacks.
+    fn default() -> Self {
+        let nan = f64::NAN;
+        Summary {
+            case: String::new(),
+            gas: true,
+            regime: String::new(),
+            confidence: String::new(),
+            reason: String::new(),
+            d_star: nan,
+            drho_star: nan,
+            w_star: nan,
+            u_c_star_sim: None,
+            measured: Measurements::default(),
+            u_over_umf_ergun: nan,
+            u_over_umf_drag: nan,
+            drag: String::new(),
+            u_c_star_model: None,
+            analytic_regime: None,
+            particles: 0,
+            particles_bulk: 0,
+            particles_cluster: 0,
+            dt: nan,
+            simulated_time: nan,
+            steps: 0,
+            wall_seconds: nan,
+            particle_steps_per_second: nan,
+            stop_reason: StopReason::EndTime,
+            frames: 0,
+            state_hash: String::new(),
+            resumes: 0,
+            prepare: crate::prepare::PrepareReport::default(),
+        }
+    }
+}
+
+/// A summary.json read back: the summary and the keys of [`Summary::REQUIRED`] the file lacks
+/// (none for the summary of a finished run).
+#[derive(Debug, Clone)]
+pub struct ReadSummary {
+    /// The summary, the missing fields at their defaults.
+    pub summary: Summary,
+    /// The required keys the file lacks.
+    pub lacks: Vec<&'static str>,
+}
+
+impl Summary {
+    /// Keys a summary.json must have to count as the summary of a finished run.
+    pub const REQUIRED: [&'static str; 4] = ["regime", "d_star", "drho_star", "w_star"];
+
+    /// Reads a summary.json; the error (the file cannot be read, is not JSON, or a field has
+    /// the wrong type) is the reader's message, without the path.
+    pub fn read(path: &Path) -> Result<ReadSummary, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let lacks = Self::REQUIRED
+            .iter()
+            .copied()
+            .filter(|k| v.get(k).is_none())
+            .collect();
+        let summary = Summary::deserialize(v).map_err(|e| e.to_string())?;
+        Ok(ReadSummary { summary, lacks })
+    }
+}
+
+/// Reads a number that may be written as `null` (NaN, ±inf) as NaN.
+pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
 }
 
 /// Writes a text file atomically.
@@ -160,11 +245,13 @@ pub fn gas_shift_window(case: &Case) -> (f64, f64) {
 }
 
 /// What a run measured beside its regime (summary.json).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Measurements {
     /// The gas-shift window \[t0, t1) \[s\] ([`gas_shift_window`]).
     pub gas_window: [f64; 2],
     /// Whole vibration periods in it (0 without vibration).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub gas_window_periods: f64,
     /// Frames averaged (fewer than the window holds if the run ended inside it).
     pub gas_window_frames: usize,
@@ -184,6 +271,24 @@ pub struct Measurements {
     pub rise_speed_w_c_per_s: Option<f64>,
     /// The quantities the classifier decided on (null with fewer frames than it needs).
     pub observables: Option<Observables>,
+}
+
+impl Default for Measurements {
+    /// The values of the fields an older summary.json lacks.
+    fn default() -> Self {
+        Measurements {
+            gas_window: [f64::NAN; 2],
+            gas_window_periods: f64::NAN,
+            gas_window_frames: 0,
+            u_c_star_line: None,
+            eps_cluster: None,
+            eps_bulk: None,
+            u_c_star_model_measured_eps: None,
+            rise_speed: None,
+            rise_speed_w_c_per_s: None,
+            observables: None,
+        }
+    }
 }
 
 fn window_mean(
@@ -308,4 +413,60 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
         write_text(&summary_path, &text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
     }
     Ok(a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_reads_back_what_a_run_writes() {
+        let mut s = Summary {
+            case: "tiny".into(),
+            regime: "rising_bubble".into(),
+            d_star: 1.75,
+            drho_star: 0.5,
+            w_star: 1.0 / 3.0,
+            u_c_star_sim: Some(1.0),
+            u_over_umf_drag: f64::NAN,
+            stop_reason: StopReason::ReachedSurface,
+            frames: 201,
+            ..Default::default()
+        };
+        s.measured.gas_window = [0.05, 1.95];
+        s.prepare.cache_key = "e84ec436cf5b1dd3".into();
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(SUMMARY_JSON);
+        let json = serde_json::to_string_pretty(&s).unwrap();
+        write_text(&p, &json).unwrap();
+        let r = Summary::read(&p).unwrap();
+        assert!(r.lacks.is_empty());
+        // NaN is written as null and reads back as NaN; the rest is the same
+        assert!(r.summary.u_over_umf_drag.is_nan());
+        assert_eq!(serde_json::to_string_pretty(&r.summary).unwrap(), json);
+        assert_eq!(r.summary.stop_reason, StopReason::ReachedSurface);
+    }
+
+    #[test]
+    fn an_older_summary_reads_with_defaults_and_names_what_it_lacks() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(SUMMARY_JSON);
+        write_text(
+            &p,
+            r#"{"d_star": 1.5, "drho_star": 1.5, "wall_seconds": null}"#,
+        )
+        .unwrap();
+        let r = Summary::read(&p).unwrap();
+        assert_eq!(r.lacks, ["regime", "w_star"]);
+        assert_eq!(r.summary.d_star, 1.5);
+        assert!(r.summary.w_star.is_nan() && r.summary.wall_seconds.is_nan());
+        assert!(r.summary.gas && r.summary.regime.is_empty());
+        assert_eq!(r.summary.stop_reason, StopReason::EndTime);
+        assert!(r.summary.measured.observables.is_none());
+        // not JSON, or a field of the wrong type: an error
+        write_text(&p, r#"{"regime": "#).unwrap();
+        assert!(Summary::read(&p).is_err());
+        write_text(&p, r#"{"regime": 5}"#).unwrap();
+        assert!(Summary::read(&p).is_err());
+    }
 }

@@ -39,8 +39,9 @@ pub const OVERLAP_TOLERANCE: f64 = 1.0;
 pub const MIN_OVERLAP_TARGET: f64 = 0.005;
 const CACHE_VERSION: &str = "granbub-sim bulk bed v1";
 
-/// What the preparation did.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+/// What the preparation did (fields missing in an older summary.json read as zero/false).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct PrepareReport {
     pub cache_key: String,
     pub cache_hit: bool,

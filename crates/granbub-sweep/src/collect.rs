@@ -20,6 +20,7 @@ use crate::plan::{Manifest, PointEntry};
 use crate::{write_if_changed, SweepError};
 use granbub_model::{ConeBand, Regime, RegimeMap};
 use granbub_plot::{MapPoint, Source};
+use granbub_sim::output::{ReadSummary, Summary};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -71,15 +72,18 @@ impl Collected {
     }
 }
 
-fn f(v: &serde_json::Value, k: &str) -> Option<f64> {
-    v.get(k)?.as_f64()
-}
-fn s(v: &serde_json::Value, k: &str) -> Option<String> {
-    v.get(k)?.as_str().map(str::to_string)
+/// Keys summary.json must have for a row to count as done.
+pub const REQUIRED_KEYS: [&str; 4] = Summary::REQUIRED;
+
+/// A number of a summary, `None` where it is missing or not finite.
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
 }
 
-/// Keys summary.json must have for a row to count as done.
-pub const REQUIRED_KEYS: [&str; 4] = ["regime", "d_star", "drho_star", "w_star"];
+/// A text of a summary, `None` where it is missing (empty).
+fn text(s: &str) -> Option<String> {
+    (!s.is_empty()).then(|| s.to_string())
+}
 
 fn row(dir: &Path, p: &PointEntry) -> Row {
     let pdir = Manifest::point_dir(dir, p);
@@ -102,30 +106,22 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
     let summary_path = pdir.join(RUN_DIR).join(SUMMARY_JSON);
     let state = point_state(dir, p);
     if summary_path.exists() {
-        let parsed = std::fs::read_to_string(&summary_path)
-            .map_err(|e| e.to_string())
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()));
-        match parsed {
-            Ok(v) => {
-                let missing: Vec<&str> = REQUIRED_KEYS
-                    .iter()
-                    .copied()
-                    .filter(|k| v.get(k).is_none())
-                    .collect();
-                r.regime = s(&v, "regime");
-                r.confidence = s(&v, "confidence");
-                r.d_star = f(&v, "d_star").or(r.d_star);
-                r.drho_star = f(&v, "drho_star").or(r.drho_star);
-                r.w_star = f(&v, "w_star").or(r.w_star);
-                r.u_c_star_sim = f(&v, "u_c_star_sim");
-                r.u_c_star_model = f(&v, "u_c_star_model").or(r.u_c_star_model);
-                r.analytic_regime = s(&v, "analytic_regime").or(r.analytic_regime);
-                r.wall_seconds = f(&v, "wall_seconds");
-                if missing.is_empty() {
+        match Summary::read(&summary_path) {
+            Ok(ReadSummary { summary: v, lacks }) => {
+                r.regime = text(&v.regime);
+                r.confidence = text(&v.confidence);
+                r.d_star = finite(v.d_star).or(r.d_star);
+                r.drho_star = finite(v.drho_star).or(r.drho_star);
+                r.w_star = finite(v.w_star).or(r.w_star);
+                r.u_c_star_sim = v.u_c_star_sim;
+                r.u_c_star_model = v.u_c_star_model.or(r.u_c_star_model);
+                r.analytic_regime = v.analytic_regime.or(r.analytic_regime);
+                r.wall_seconds = finite(v.wall_seconds);
+                if lacks.is_empty() {
                     r.status = "done".into();
                 } else {
                     r.status = "partial".into();
-                    r.note = Some(format!("summary.json lacks {}", missing.join(", ")));
+                    r.note = Some(format!("summary.json lacks {}", lacks.join(", ")));
                 }
             }
             Err(e) => {

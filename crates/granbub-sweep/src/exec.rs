@@ -171,9 +171,8 @@ fn error_from_log(log: &Path) -> String {
 }
 
 fn regime_of(summary: &Path) -> Option<String> {
-    let t = std::fs::read_to_string(summary).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&t).ok()?;
-    v.get("regime")?.as_str().map(str::to_string)
+    let r = granbub_sim::output::Summary::read(summary).ok()?;
+    (!r.lacks.contains(&"regime")).then_some(r.summary.regime)
 }
 
 /// Holds `DIR/locks/bulk-KEY.lock` while the first run of a bulk bed prepares it.
