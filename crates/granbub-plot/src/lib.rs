@@ -8,8 +8,9 @@
 //! * [`neutral_buoyancy_figure`] — Fig. 3(b), Δρ*_NB vs d*;
 //! * [`profiles_figure`] — Fig. 2(d), simulated U* profiles across the bed with the model's levels.
 //!
-//! The format follows the file extension (`.png`, 1200×900 px, or `.svg`); files are written
-//! atomically (temp file + rename), so an error never leaves a partial image.
+//! The format follows the file extension (`.png`, 1200×900 px, or `.svg`); files are drawn in
+//! memory and written atomically with `granbub_dem::io::write_atomic_bytes` (temp file, fsync,
+//! rename), so an error never leaves a partial image.
 
 #![warn(missing_docs)]
 

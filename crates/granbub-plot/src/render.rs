@@ -1,4 +1,5 @@
-//! Output format from the file extension and atomic writing (temp file + rename).
+//! Output format from the file extension and atomic writing (drawn in memory, then written with
+//! `granbub_dem::io::write_atomic_bytes`: temp file, fsync, rename).
 
 use std::path::{Path, PathBuf};
 
@@ -81,71 +82,63 @@ pub(crate) fn msg<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
-/// Renders `fig` to `out` atomically: the image is written to a hidden temp file in the same
-/// directory and renamed over `out` only when complete, so on any error no (partial) `out`
-/// exists (and an existing `out` is left untouched).
+/// Renders `fig` to `out` atomically: the image is drawn in memory and written with
+/// [`granbub_dem::io::write_atomic_bytes`] (a temporary file in the same directory, fsynced and
+/// renamed over `out`), so on any error no (partial) `out` exists (and an existing `out` is
+/// left untouched).
 pub fn render<F: Figure>(out: &Path, fig: &F) -> Result<(), PlotError> {
     let format = ImageFormat::from_path(out)?;
     crate::font::register();
-    let dir = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .ok_or_else(|| PlotError::UnsupportedFormat(out.to_path_buf()))?;
-    let ext = if format == ImageFormat::Png {
-        "png"
-    } else {
-        "svg"
-    };
-    let tmp = dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id()));
-    let result = write_to(&tmp, out, format, fig).and_then(|()| {
-        std::fs::rename(&tmp, out).map_err(|source| PlotError::Io {
-            path: out.to_path_buf(),
-            source,
-        })
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    if out.file_name().is_none() {
+        return Err(PlotError::UnsupportedFormat(out.to_path_buf()));
     }
-    result
-}
-
-fn write_to<F: Figure>(
-    tmp: &Path,
-    out: &Path,
-    format: ImageFormat,
-    fig: &F,
-) -> Result<(), PlotError> {
-    let draw_err = |message: String| PlotError::Draw {
-        path: out.to_path_buf(),
-        message,
-    };
-    let io_err = |source: std::io::Error| PlotError::Io {
-        path: out.to_path_buf(),
-        source,
-    };
     match format {
-        ImageFormat::Png => {
-            // Fail early with a clear I/O error if the directory is not writable.
-            std::fs::File::create(tmp).map_err(io_err)?;
-            let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
-            fig.draw(&root).map_err(draw_err)?;
-            root.present().map_err(|e| draw_err(e.to_string()))?;
-        }
+        ImageFormat::Png => write_png(out, SIZE, |root| fig.draw(root)),
         ImageFormat::Svg => {
             let mut svg = String::new();
             {
                 let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-                fig.draw(&root).map_err(draw_err)?;
-                root.present().map_err(|e| draw_err(e.to_string()))?;
+                fig.draw(&root).map_err(|m| draw_err(out, m))?;
+                root.present().map_err(|e| draw_err(out, e.to_string()))?;
             }
-            std::fs::write(tmp, svg).map_err(io_err)?;
+            granbub_dem::io::write_atomic_bytes(out, svg.as_bytes()).map_err(|e| io_err(out, e))
         }
     }
-    Ok(())
+}
+
+/// Draws a PNG of `size` pixels with `draw` in memory (RGB, starting black) and writes it to
+/// `out` atomically with [`granbub_dem::io::write_atomic_bytes`]; the bytes are those of
+/// plotters' `BitMapBackend` writing to a file (`image`'s PNG encoder at its defaults).
+pub fn write_png<F>(out: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+{
+    use image::ImageEncoder;
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw(&root).map_err(|m| draw_err(out, m))?;
+        root.present().map_err(|e| draw_err(out, e.to_string()))?;
+    }
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&rgb, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| draw_err(out, e.to_string()))?;
+    granbub_dem::io::write_atomic_bytes(out, &png).map_err(|e| io_err(out, e))
+}
+
+fn draw_err(out: &Path, message: String) -> PlotError {
+    PlotError::Draw {
+        path: out.to_path_buf(),
+        message,
+    }
+}
+
+fn io_err(out: &Path, source: std::io::Error) -> PlotError {
+    PlotError::Io {
+        path: out.to_path_buf(),
+        source,
+    }
 }
 
 #[cfg(test)]

@@ -178,9 +178,7 @@ fn time_strip(path: &Path, case: &Case, snaps: &[&Snapshot]) -> Result<(), Strin
     let gap = 16u32;
     let n = snaps.len() as u32;
     let size = (n * panel_w + (n + 1) * gap, panel_h + label_h + 2 * gap);
-    let tmp = path.with_extension(format!("tmp.{}.png", std::process::id()));
-    {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+    granbub_plot::render::write_png(path, size, |root| {
         root.fill(&WHITE).map_err(msg)?;
         for (k, s) in snaps.iter().enumerate() {
             let ox = gap + k as u32 * (panel_w + gap);
@@ -221,9 +219,9 @@ fn time_strip(path: &Path, case: &Case, snaps: &[&Snapshot]) -> Result<(), Strin
             ))
             .map_err(msg)?;
         }
-        root.present().map_err(msg)?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+        Ok(())
+    })
+    .map_err(|e| e.to_string())
 }
 
 /// (label, colour, value of a frame).

@@ -54,7 +54,7 @@ pub fn run(a: ValidateArgs) -> CliResult {
                 std::fs::create_dir_all(&a.out)
                     .map_err(|e| CliError::failure(format!("--out {}: {e}", a.out.display())))?;
                 let path = a.out.join(file);
-                std::fs::write(&path, content)
+                granbub_dem::io::write_atomic_bytes(&path, content.as_bytes())
                     .map_err(|e| CliError::failure(format!("{}: {e}", path.display())))?;
                 eprintln!("wrote {}", path.display());
             }
