@@ -38,19 +38,33 @@ pub fn fragment_size(n_cluster: usize) -> usize {
 /// Metrics of one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct FrameMetrics {
+    /// Simulated time \[s\].
     pub time: f64,
+    /// Centroid x̄ of the cluster particles \[m\].
     pub centroid_x: f64,
+    /// Centroid height ȳ of the cluster particles \[m\].
     pub centroid_y: f64,
+    /// Mean vertical velocity v̄_y of the cluster particles \[m/s\].
     pub velocity_y: f64,
+    /// x extent: 5-95 % quantile range \[m\].
     pub extent_x: f64,
+    /// y extent: 5-95 % quantile range \[m\].
     pub extent_y: f64,
+    /// Aspect ratio: y extent / x extent.
     pub aspect_ratio: f64,
+    /// 95 % height quantile y_top \[m\] (the tip).
     pub y_top: f64,
+    /// 5 % height quantile y_bottom \[m\] (the base).
     pub y_bottom: f64,
+    /// Share of the cluster particles in the largest connected group ([`GAP_FRACTION`]).
     pub coherence: f64,
+    /// Connected groups of at least [`fragment_size`] particles.
     pub fragments: usize,
+    /// x 5-95 % width of the top quarter (by height) of the largest group \[m\].
     pub top_width: f64,
+    /// x 5-95 % width of the bottom quarter (by height) of the largest group \[m\].
     pub bottom_width: f64,
+    /// Share of the cluster particles in the trail below the body (see the module docs).
     pub trail_share: f64,
     /// Bed surface height \[m\] (mean column top of the bulk), NaN if unknown.
     pub bed_surface: f64,

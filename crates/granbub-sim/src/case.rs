@@ -121,15 +121,25 @@ pub struct Case {
     pub base: String,
     /// Seed of the bed lattice, the sizes and the cluster insertion.
     pub seed: u64,
+    /// Box size and fill height (`[geometry]`).
     pub geometry: Geometry,
+    /// The bulk particles (`[bulk]`).
     pub bulk: BulkPhase,
+    /// The cluster (`[cluster]`).
     pub cluster: Cluster,
+    /// Contact material of all particles and walls (`[material]`).
     pub material: MaterialSpec,
+    /// The gas and its coupling (`[gas]`).
     pub gas: GasSpec,
+    /// Vibration of the box (`[vibration]`).
     pub vibration: VibrationSpec,
+    /// Time step and end time (`[time]`).
     pub time: TimeSpec,
+    /// Output intervals (`[output]`).
     pub output: OutputSpec,
+    /// Stop rules (`[stop]`).
     pub stop: StopSpec,
+    /// Inputs of the analytic model (`[model]`).
     pub model: ModelSpec,
     /// Blow-up guards of a run (absent in older case files: the defaults).
     #[serde(default)]
@@ -223,6 +233,7 @@ pub enum ClusterShape {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cluster {
+    /// Shape of the cluster.
     pub shape: ClusterShape,
     /// Width W_c \[m\] (paper 0.03), centred in x.
     pub width: f64,
@@ -248,9 +259,13 @@ pub struct Cluster {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
+    /// Young's modulus E \[Pa\].
     pub youngs_modulus: f64,
+    /// Poisson's ratio ν.
     pub poisson_ratio: f64,
+    /// Coefficient of restitution e.
     pub restitution: f64,
+    /// Coefficient of sliding friction μ.
     pub friction: f64,
 }
 
@@ -362,9 +377,11 @@ impl Default for GuardSpec {
 pub struct StopSpec {
     /// Stop when the cluster centroid is within `surface_distance` W_c of the bed surface.
     pub at_surface: bool,
+    /// Distance to the bed surface that stops the run, in W_c.
     pub surface_distance: f64,
     /// Stop when the cluster's 5 % height quantile is within `bottom_distance` d_c of the bottom.
     pub at_bottom: bool,
+    /// Distance to the bottom that stops the run, in d_c.
     pub bottom_distance: f64,
     /// No stop before this time \[s\].
     pub min_time: f64,
@@ -1137,12 +1154,17 @@ pub const BENCHMARK_PARTICLE_STEPS_PER_SECOND: f64 = 1.0e7;
 /// Numbers derived from a case without running it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Derived {
+    /// Particles of the run (bulk and cluster).
     pub particles: usize,
+    /// Bulk particles (after the cuboid is cut out).
     pub particles_bulk: usize,
+    /// Cluster particles.
     pub particles_cluster: usize,
     /// Smallest Rayleigh time T_R \[s\].
     pub rayleigh_time: f64,
+    /// DEM time step \[s\].
     pub dt: f64,
+    /// dt / T_R.
     pub dt_over_rayleigh: f64,
     /// Ergun U_mf,b at the model's ε \[m/s\].
     pub u_mf_b: f64,
@@ -1158,24 +1180,39 @@ pub struct Derived {
     pub re_b_sim: f64,
     /// Re_b of the model inputs.
     pub re_b_model: f64,
+    /// Archimedes number Ar_b = g d_b³ (ρ_b − ρ_g)/(ρ_g ν²) of the simulation's bulk and gas.
     pub ar_b_sim: f64,
+    /// Ar_b of the model inputs.
     pub ar_b_model: f64,
+    /// W* = W_c / W.
     pub w_star: f64,
+    /// d* = d_c / d_b.
     pub d_star: f64,
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
     pub drho_star: f64,
+    /// Cluster particle diameter d_c \[m\].
     pub d_c: f64,
+    /// Cluster particle density ρ_c \[kg/m³\].
     pub rho_c: f64,
+    /// d_c / W_c.
     pub d_c_over_w_c: f64,
     /// Γ = A (2π f)²/g.
     pub gamma: f64,
+    /// Gas cells.
     pub cells: usize,
+    /// Gas cells along x, y, z.
     pub cells_xyz: [usize; 3],
+    /// DEM steps to `time.end_time`.
     pub steps: u64,
+    /// Particle-steps to `time.end_time` (particles × steps).
     pub particle_steps: f64,
     /// At [`BENCHMARK_PARTICLE_STEPS_PER_SECOND`] (DEM alone; the gas adds to it).
     pub estimated_wall_seconds: f64,
+    /// The model's U_c* (gas shift, Eq. 3.3; None where the model gives none).
     pub u_c_star_model: Option<f64>,
+    /// The model's regime at (d*, Δρ*, W*) (Fig. 4; None where the model gives none).
     pub analytic_regime: Option<String>,
+    /// A warning when the case lies outside the model's range of validity.
     pub validity_warning: Option<String>,
 }
 

@@ -5,8 +5,11 @@ use std::collections::HashMap;
 /// A pair (i, j), i < j, with its surface distance s = |x_i − x_j| − R_i − R_j (negative: overlap).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pair {
+    /// Index of the first sphere.
     pub i: usize,
+    /// Index of the second sphere (> i).
     pub j: usize,
+    /// Surface distance s \[m\] (negative: overlap).
     pub surface_distance: f64,
 }
 

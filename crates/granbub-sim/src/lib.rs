@@ -25,6 +25,7 @@
 //!
 //! Axes: x = width, **y = vertical**, z = depth.
 
+#![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 pub mod analysis;

@@ -24,9 +24,17 @@ pub struct DirLock {
 #[derive(Debug)]
 pub enum LockError {
     /// Another process holds it (its PID, if it has written it yet).
-    Busy { path: PathBuf, pid: Option<u32> },
-    Io {
+    Busy {
+        /// The lock file.
         path: PathBuf,
+        /// The holder's PID.
+        pid: Option<u32>,
+    },
+    /// The lock file could not be created or locked.
+    Io {
+        /// The lock file.
+        path: PathBuf,
+        /// The I/O error.
         error: std::io::Error,
     },
 }

@@ -18,12 +18,19 @@ use std::path::Path;
 
 /// File names.
 pub const CASE_FILE: &str = "case.toml";
+/// Cluster metrics per frame.
 pub const CLUSTER_CSV: &str = "cluster.csv";
+/// The run's summary ([`Summary`]).
 pub const SUMMARY_JSON: &str = "summary.json";
+/// U* along the line through the cluster centre (Fig. 2d).
 pub const PROFILE_CSV: &str = "gas_profile.csv";
+/// Superficial gas velocity per cell (Fig. 2a-b).
 pub const GAS_MAP_CSV: &str = "gas_map.csv";
+/// Folder of the strip snapshots.
 pub const STRIP_DIR: &str = "strip";
+/// Folder of the VTK series.
 pub const VTK_DIR: &str = "vtk";
+/// ParaView collection of the VTK series.
 pub const PVD_FILE: &str = "series.pvd";
 
 /// Width of the time strip's central cut-out as a fraction of W (Figs. 1b, 5).
@@ -37,17 +44,24 @@ pub const STRIP_FRACTION: f64 = 0.375;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Summary {
+    /// Case name.
     pub case: String,
     /// Whether the gas was coupled (false: DEM only, drag zero).
     pub gas: bool,
+    /// Simulated regime (classifier name, or `ambiguous`).
     pub regime: String,
+    /// Confidence of the verdict: high, medium or low.
     pub confidence: String,
+    /// The classifier's reason, with its numbers.
     pub reason: String,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// d* = d_c/d_b.
     pub d_star: f64,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
     pub drho_star: f64,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// W* = W_c/W.
     pub w_star: f64,
     /// Mean U* over the cluster's gas cells (volume mean) in the gas-shift window (null
     /// without gas).
@@ -59,31 +73,44 @@ pub struct Summary {
     #[serde(deserialize_with = "f64_or_nan")]
     pub u_over_umf_ergun: f64,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// U/U_mf,b under the case's drag law.
     pub u_over_umf_drag: f64,
     /// The gas-particle drag law of the run (`gas.drag`).
     pub drag: String,
+    /// The model's U_c* (Eq. 3.3; null where the model gives none).
     pub u_c_star_model: Option<f64>,
+    /// The model's regime at (d*, Δρ*, W*) (Fig. 4).
     pub analytic_regime: Option<String>,
+    /// Particles of the run.
     pub particles: usize,
+    /// Bulk particles.
     pub particles_bulk: usize,
+    /// Cluster particles.
     pub particles_cluster: usize,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// DEM time step \[s\].
     pub dt: f64,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// Simulated time at the end \[s\].
     pub simulated_time: f64,
     /// DEM steps from t = 0.
     pub steps: u64,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// Wall seconds of the run, preparation included, over all segments.
     pub wall_seconds: f64,
     #[serde(deserialize_with = "f64_or_nan")]
+    /// Particle-steps per wall second of the time loop.
     pub particle_steps_per_second: f64,
+    /// Why the run ended.
     pub stop_reason: StopReason,
+    /// Metric frames recorded.
     pub frames: usize,
     /// FNV-1a hash of the complete final state (particles, contact history, gas), hex: equal for
     /// equal runs whatever the thread count and however often it was stopped and resumed.
     pub state_hash: String,
     /// How many times the run was resumed from a checkpoint.
     pub resumes: u64,
+    /// What the preparation did.
     pub prepare: crate::prepare::PrepareReport,
 }
 
@@ -166,6 +193,7 @@ pub fn write_text(path: &Path, text: &str) -> std::io::Result<()> {
 /// A strip snapshot: the particles of the central cut-out at one time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
+    /// Time of the snapshot \[s\].
     pub time: f64,
     /// (x, y, r, phase) of each particle.
     pub particles: Vec<(f32, f32, f32, u8)>,
@@ -210,17 +238,28 @@ pub fn read_snapshot(path: &Path) -> Result<Snapshot, String> {
 /// The analysis of a finished run folder.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunAnalysis {
+    /// Case name.
     pub case: String,
+    /// Metric frames.
     pub frames: usize,
+    /// The classifier's verdict.
     pub verdict: Verdict,
+    /// d* = d_c/d_b.
     pub d_star: f64,
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
     pub drho_star: f64,
+    /// W* = W_c/W.
     pub w_star: f64,
+    /// Mean volume-mean U_c* over the gas-shift window (null without gas).
     pub u_c_star_sim: Option<f64>,
+    /// The model's U_c* (Eq. 3.3).
     pub u_c_star_model: Option<f64>,
+    /// The model's regime (Fig. 4).
     pub analytic_regime: Option<String>,
     #[serde(flatten)]
+    /// The measurements of sections 3 and 5.
     pub measured: Measurements,
+    /// The last frame.
     pub last: Option<FrameMetrics>,
 }
 
@@ -261,6 +300,7 @@ pub struct Measurements {
     /// Mean void fraction ε_c of the cluster cells and ε_b of the bulk cells beside the cluster
     /// over the window (solid fraction = 1 − ε); null without gas.
     pub eps_cluster: Option<f64>,
+    /// Mean ε_b of the bulk cells beside the cluster over the window.
     pub eps_bulk: Option<f64>,
     /// The model's U_c* at the measured ε_b and ε_c instead of one ε for both (Eq. 3.3 before
     /// appendix A equates them; `granbub_model::gas_shift::solve_contrast`): how much of the
@@ -268,6 +308,7 @@ pub struct Measurements {
     pub u_c_star_model_measured_eps: Option<f64>,
     /// Centroid rise speed over the whole run (least-squares slope of ȳ(t)) \[m/s\] and in W_c/s.
     pub rise_speed: Option<f64>,
+    /// The rise speed in W_c/s.
     pub rise_speed_w_c_per_s: Option<f64>,
     /// The quantities the classifier decided on (null with fewer frames than it needs).
     pub observables: Option<Observables>,

@@ -43,10 +43,15 @@ const CACHE_VERSION: &str = "granbub-sim bulk bed v1";
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct PrepareReport {
+    /// Key of the settled bulk bed in the cache.
     pub cache_key: String,
+    /// Whether the settled bulk bed came from the cache.
     pub cache_hit: bool,
+    /// Bulk particles after the cuboid was cut out.
     pub bulk_particles: usize,
+    /// Cluster particles inserted.
     pub cluster_particles: usize,
+    /// Bulk particles removed from the cuboid.
     pub removed_bulk: usize,
     /// Settled height of the bulk bed \[m\].
     pub bed_height: f64,
@@ -63,6 +68,7 @@ pub struct PrepareReport {
     pub max_overlap_bulk_same_depth: f64,
     /// Whether the overlap criterion holds.
     pub overlap_criterion_met: bool,
+    /// DEM steps of the relaxation under gravity.
     pub relax_steps: u64,
 }
 

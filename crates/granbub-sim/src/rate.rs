@@ -21,6 +21,7 @@ pub const PROBE_STEPS: u64 = 300;
 /// A rate and where it came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Measured {
+    /// Particle-steps per wall second.
     pub particle_steps_per_second: f64,
     /// "the run `demo` (24500 particles, gas on) 2.1 h ago", "probe ...", "--rate".
     pub source: String,
@@ -29,9 +30,13 @@ pub struct Measured {
 /// What `rates.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Record {
+    /// Case name of the run.
     pub case: String,
+    /// Particles of the run.
     pub particles: usize,
+    /// Whether the gas was coupled.
     pub gas: bool,
+    /// Particle-steps per wall second of its time loop.
     pub particle_steps_per_second: f64,
     /// Seconds since the Unix epoch when it was recorded.
     pub unix_time: u64,

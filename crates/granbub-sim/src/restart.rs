@@ -27,21 +27,33 @@ pub const KEEP: usize = 2;
 /// The run loop's own state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopState {
+    /// The metric frames so far.
     pub frames: Vec<FrameMetrics>,
+    /// Sum of the U* profiles through the cluster over the gas-shift window.
     pub profile_sum: Vec<f64>,
+    /// Sum of the cluster shares per column over the window.
     pub share_sum: Vec<f64>,
+    /// Frames summed.
     pub profile_frames: u64,
+    /// Sum of the gas maps (ε u/U per cell, x and y) over the window.
     pub map_sum: Vec<[f64; 2]>,
+    /// Index of the next VTK frame.
     pub vtk_index: u64,
+    /// Index of the next strip snapshot.
     pub strip_index: u64,
+    /// Time of the next metrics frame \[s\].
     pub next_metrics: f64,
+    /// Time of the next VTK frame \[s\].
     pub next_vtk: f64,
+    /// Time of the next strip snapshot \[s\].
     pub next_strip: f64,
+    /// Time of the next checkpoint \[s\].
     pub next_checkpoint: f64,
     /// Steps advanced by this run (all segments).
     pub steps_done: u64,
     /// Wall seconds of the earlier segments: all (preparation included) and the time loop alone.
     pub wall_before: f64,
+    /// Wall seconds of the earlier segments' time loops.
     pub run_wall_before: f64,
     /// How many times the run was resumed.
     pub resumes: u64,
@@ -206,13 +218,19 @@ pub fn save(
 
 /// A checkpoint read back for a resume.
 pub struct Restored {
+    /// The checkpoint file.
     pub path: PathBuf,
     /// Newer checkpoints that were damaged and skipped, with the reason.
     pub skipped: Vec<String>,
+    /// The case of the checkpoint (TOML).
     pub case_text: String,
+    /// The run loop's state.
     pub state: LoopState,
+    /// The preparation report.
     pub prepare: PrepareReport,
+    /// The `dem` section.
     pub dem: Vec<u8>,
+    /// The `gas` section (coupled runs).
     pub gas: Option<Vec<u8>>,
 }
 

@@ -51,27 +51,42 @@ pub enum SimError {
         None => "no checkpoint was written before it".to_string(),
     })]
     BlowUp {
+        /// What blew up, where and when.
         what: String,
+        /// The last good checkpoint, if any.
         checkpoint: Option<PathBuf>,
     },
     /// Stopped by a signal after writing a checkpoint.
     #[error("stopped by {} at t = {time:.4} s (step {step}); checkpoint {}; continue with `granbub resume {}`", signal_name(*.signal), .checkpoint.display(), .dir.display())]
     Interrupted {
+        /// The signal's number.
         signal: i32,
+        /// Simulated time at the stop \[s\].
         time: f64,
+        /// DEM step at the stop.
         step: u64,
+        /// The checkpoint written.
         checkpoint: PathBuf,
+        /// The run folder.
         dir: PathBuf,
     },
     /// Stopped by a signal while preparing the bed, before the first checkpoint: nothing to
     /// resume (the run folder is left empty; a bulk bed not yet settled is not cached).
     #[error("stopped by {} during the bed preparation, before the first checkpoint: nothing to resume; run the case again to start over (into {})", signal_name(*.signal), .dir.display())]
-    InterruptedPreparing { signal: i32, dir: PathBuf },
+    InterruptedPreparing {
+        /// The signal's number.
+        signal: i32,
+        /// The run folder.
+        dir: PathBuf,
+    },
     #[error("DEM: {0}")]
+    /// An error of the DEM.
     Dem(#[from] DemError),
     #[error("gas: {0}")]
+    /// An error of the gas solver.
     Cfd(#[from] CfdError),
     #[error("{0}")]
+    /// An I/O error (with the path).
     Io(String),
 }
 
@@ -118,22 +133,33 @@ pub(crate) fn ckpt_err(e: CheckpointError) -> SimError {
 /// Progress of a run, reported after each metrics frame.
 #[derive(Debug, Clone, Copy)]
 pub struct Progress {
+    /// Simulated time \[s\].
     pub time: f64,
+    /// End time \[s\].
     pub end_time: f64,
+    /// Particle-steps per wall second of this segment.
     pub particle_steps_per_second: f64,
+    /// Estimated wall seconds to the end.
     pub eta_seconds: f64,
+    /// Cluster centroid height \[m\].
     pub centroid_y: f64,
+    /// Coherence of the cluster.
     pub coherence: f64,
 }
 
 /// Options of a run.
 pub struct RunOptions<'a> {
+    /// The run folder.
     pub out: PathBuf,
+    /// Folder of the settled-bed cache.
     pub cache_dir: PathBuf,
+    /// DEM worker threads (None: rayon's global pool).
     pub threads: Option<usize>,
     /// Overwrite a folder that holds another run.
     pub force: bool,
+    /// Receives the log lines.
     pub log: &'a mut dyn FnMut(&str),
+    /// Receives the progress after each metrics frame.
     pub progress: &'a mut dyn FnMut(&Progress),
     /// A signal number set asynchronously (SIGINT, SIGTERM): the run writes a checkpoint at the
     /// end of the current coupling interval and stops with [`SimError::Interrupted`].

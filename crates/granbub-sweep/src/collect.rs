@@ -25,6 +25,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// The results table of a sweep.
 pub const RESULTS_CSV: &str = "results.csv";
 /// The stagnant-cone band estimated from the classified points (`granbub map --cone`).
 pub const CONE_BAND_CSV: &str = "cone_band.csv";
@@ -35,19 +36,31 @@ struct MapGroup(f64, Vec<MapPoint>, Vec<(f64, f64)>);
 /// One row of results.csv.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Row {
+    /// Index of the point.
     pub index: usize,
+    /// Name of the point.
     pub name: String,
+    /// Swept parameters (case key → value as TOML text).
     pub params: BTreeMap<String, String>,
+    /// d* (the run's, else the plan's).
     pub d_star: Option<f64>,
+    /// Δρ* (the run's, else the plan's).
     pub drho_star: Option<f64>,
+    /// W* (the run's, else the plan's).
     pub w_star: Option<f64>,
     /// done, partial, failed, interrupted, invalid, running, pending.
     pub status: String,
+    /// Simulated regime.
     pub regime: Option<String>,
+    /// Confidence of the verdict.
     pub confidence: Option<String>,
+    /// The model's regime (Fig. 4).
     pub analytic_regime: Option<String>,
+    /// Mean volume-mean U_c* of the run.
     pub u_c_star_sim: Option<f64>,
+    /// The model's U_c* (Eq. 3.3).
     pub u_c_star_model: Option<f64>,
+    /// Wall seconds of the run.
     pub wall_seconds: Option<f64>,
     /// The error or what is missing.
     pub note: Option<String>,
@@ -56,12 +69,15 @@ pub struct Row {
 /// The collected sweep.
 #[derive(Debug, Clone, Serialize)]
 pub struct Collected {
+    /// One row per point.
     pub rows: Vec<Row>,
     /// analytic region → simulated regime → count (finished runs only).
     pub agreement: BTreeMap<String, BTreeMap<String, usize>>,
     /// (d*, largest Δρ* classified stagnant cone).
     pub cone_band: Vec<(f64, f64)>,
+    /// The regime maps written.
     pub maps: Vec<PathBuf>,
+    /// The results table written.
     pub results_csv: PathBuf,
 }
 

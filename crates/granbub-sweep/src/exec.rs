@@ -26,11 +26,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+/// Status file of a point.
 pub const STATUS_JSON: &str = "status.json";
+/// Run folder of a point.
 pub const RUN_DIR: &str = "run";
+/// Log of a point's run.
 pub const RUN_LOG: &str = "run.log";
+/// Summary of a finished run (in its run folder).
 pub const SUMMARY_JSON: &str = "summary.json";
+/// Settled-bed cache of a sweep.
 pub const CACHE_DIR: &str = "bed-cache";
+/// Lock folder of a sweep.
 pub const LOCK_DIR: &str = "locks";
 
 /// `status.json` of a point.
@@ -38,19 +44,26 @@ pub const LOCK_DIR: &str = "locks";
 pub struct Status {
     /// running, done, failed, interrupted, invalid.
     pub state: String,
+    /// The error of a failed or invalid point.
     pub error: Option<String>,
+    /// Exit code of the run.
     pub exit_code: Option<i32>,
     /// Unix seconds.
     pub started: Option<f64>,
+    /// Unix seconds at the end.
     pub finished: Option<f64>,
+    /// Wall seconds of the attempt.
     pub wall_seconds: Option<f64>,
+    /// Attempts so far.
     pub attempts: u32,
+    /// Host that ran it.
     pub host: Option<String>,
     /// `JOBID_INDEX` under Slurm.
     pub slurm_task: Option<String>,
 }
 
 impl Status {
+    /// The status of an invalid point.
     pub fn invalid(error: String) -> Self {
         Status {
             state: "invalid".into(),
@@ -58,6 +71,7 @@ impl Status {
             ..Default::default()
         }
     }
+    /// The status as JSON (pretty, newline-terminated).
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("status serialises") + "\n"
     }
@@ -76,15 +90,20 @@ impl Status {
 pub enum PointState {
     /// Never run (or its last attempt left no status).
     Pending,
+    /// Finished: summary.json exists.
     Done,
+    /// The last attempt failed (its error).
     Failed(String),
+    /// The last attempt was stopped by a signal.
     Interrupted,
+    /// The case does not resolve or validate (why).
     Invalid(String),
     /// A status says running (another process runs it, or a run that was killed hard).
     Running,
 }
 
 impl PointState {
+    /// The state's name in results.csv and status.json.
     pub fn name(&self) -> &'static str {
         match self {
             PointState::Pending => "pending",
@@ -130,13 +149,20 @@ pub struct Runner {
 /// The result of one attempt.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
+    /// The run finished.
     Done {
+        /// Wall seconds of the attempt.
         wall_seconds: f64,
+        /// The simulated regime.
         regime: Option<String>,
     },
+    /// The run failed (its error).
     Failed(String),
+    /// The run was stopped by a signal.
     Interrupted,
+    /// The case is invalid (why).
     Invalid(String),
+    /// Finished before: not run again.
     AlreadyDone,
     /// Another process runs the point now (its lock holder, said in the message); not touched.
     Busy(String),
@@ -438,13 +464,16 @@ pub fn run_point(
 /// Options of `granbub sweep run`.
 #[derive(Debug, Clone)]
 pub struct PoolOptions {
+    /// Points run at once.
     pub jobs: usize,
+    /// Run the points that failed before again.
     pub rerun_failed: bool,
 }
 
 /// What a pool call did.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct PoolReport {
+    /// Points of the sweep.
     pub points: usize,
     /// Finished by this call.
     pub done: Vec<usize>,
@@ -452,8 +481,11 @@ pub struct PoolReport {
     pub skipped_done: Vec<usize>,
     /// Skipped because they failed before (no --rerun-failed).
     pub skipped_failed: Vec<usize>,
+    /// Failed in this call.
     pub failed: Vec<usize>,
+    /// Invalid points.
     pub invalid: Vec<usize>,
+    /// Stopped by a signal in this call.
     pub interrupted: Vec<usize>,
     /// Run by another process at the time (locked): left to it.
     pub busy: Vec<usize>,

@@ -12,6 +12,8 @@
 //! - [`slurm`]: the sbatch job-array script and its submission;
 //! - [`collect`]: results.csv, regime map(s), agreement table, cone band estimate.
 
+#![warn(missing_docs)]
+
 pub mod collect;
 pub mod exec;
 pub mod plan;

@@ -29,23 +29,33 @@ use std::path::{Path, PathBuf};
 pub const MAX_NAME: usize = 120;
 /// Manifest file names.
 pub const MANIFEST_JSON: &str = "manifest.json";
+/// The manifest as a table.
 pub const MANIFEST_CSV: &str = "manifest.csv";
+/// Folder of the points.
 pub const POINTS_DIR: &str = "points";
 
 /// One point of the manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointEntry {
+    /// Index of the point.
     pub index: usize,
+    /// Name of the point (its folder).
     pub name: String,
     /// Swept parameters (case key → value as TOML text).
     pub params: BTreeMap<String, String>,
     /// Whether the case resolved and validated.
     pub valid: bool,
+    /// Why the case does not resolve or validate.
     pub error: Option<String>,
+    /// d* = d_c/d_b.
     pub d_star: Option<f64>,
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
     pub drho_star: Option<f64>,
+    /// W* = W_c/W.
     pub w_star: Option<f64>,
+    /// The model's regime (Fig. 4).
     pub analytic_regime: Option<String>,
+    /// The model's U_c* (Eq. 3.3).
     pub u_c_star_model: Option<f64>,
     /// Key of the settled bulk bed (points with equal keys share one bed).
     pub bulk_key: Option<String>,
@@ -53,15 +63,20 @@ pub struct PointEntry {
     #[serde(default)]
     pub particles: Option<usize>,
     #[serde(default)]
+    /// Estimated wall seconds of the run.
     pub estimated_wall_seconds: Option<f64>,
 }
 
 /// `manifest.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// Manifest format version.
     pub version: u32,
+    /// Name of the sweep.
     pub name: String,
+    /// The sweep file (absolute path).
     pub sweep_file: String,
+    /// The base case.
     pub base: String,
     /// The swept keys (the parameter columns).
     pub keys: Vec<String>,
@@ -69,6 +84,7 @@ pub struct Manifest {
     pub set: Vec<String>,
     /// Threads per run from the sweep file's `[run]`.
     pub threads: Option<usize>,
+    /// The points.
     pub points: Vec<PointEntry>,
 }
 
@@ -189,7 +205,9 @@ pub fn resolve(sweep: &Sweep, base_dir: &Path, params: &Params) -> Result<Case, 
 /// What a plan did.
 #[derive(Debug, Clone, Default)]
 pub struct PlanReport {
+    /// Points planned.
     pub points: usize,
+    /// Invalid points.
     pub invalid: usize,
     /// Case files written or changed.
     pub written: usize,

@@ -10,18 +10,23 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+/// The job-array script.
 pub const SBATCH_FILE: &str = "sweep.sbatch";
+/// Folder of the Slurm logs.
 pub const LOG_DIR: &str = "logs";
 
 /// Options of the job array.
 #[derive(Debug, Clone, Default)]
 pub struct SlurmOptions {
+    /// `--partition`.
     pub partition: Option<String>,
     /// `--time` (e.g. `01:00:00`).
     pub time: Option<String>,
+    /// `--cpus-per-task` (also passed to each run as `--threads-per-run`).
     pub cpus_per_task: Option<usize>,
     /// Most array tasks running at once (`%K`).
     pub throttle: Option<usize>,
+    /// Only the points that failed before.
     pub only_failed: bool,
     /// The granbub executable (made absolute).
     pub exe: PathBuf,

@@ -54,22 +54,28 @@ pub struct SweepFile {
     #[serde(default)]
     pub name: Option<String>,
     #[serde(default)]
+    /// How the points are formed (default: grid with `[axes]`, points with `points`).
     pub mode: Option<Mode>,
     /// Fixed overrides of every point.
     #[serde(default)]
     pub set: toml::Table,
     #[serde(default)]
+    /// The axes: case key → list or range of values.
     pub axes: toml::Table,
     #[serde(default)]
+    /// Explicit points: case key → value.
     pub points: Vec<toml::Table>,
     #[serde(default)]
+    /// The `[run]` section.
     pub run: RunSpec,
 }
 
 /// One axis: a case key and its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
+    /// The case key.
     pub key: String,
+    /// Its values.
     pub values: Vec<toml::Value>,
 }
 
@@ -79,11 +85,13 @@ pub type Params = Vec<(String, toml::Value)>;
 /// The sweep with its axes expanded.
 #[derive(Debug, Clone)]
 pub struct Sweep {
+    /// The sweep file.
     pub file: SweepFile,
     /// The swept keys, sorted (the manifest's parameter columns).
     pub keys: Vec<String>,
     /// Fixed overrides, flattened.
     pub fixed: Params,
+    /// The points.
     pub points: Vec<Params>,
 }
 
