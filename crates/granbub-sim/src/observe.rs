@@ -48,7 +48,7 @@ pub(crate) struct Cx<'a> {
     pub done: bool,
     /// The signal received (0: none), read once per pass.
     pub signal: i32,
-    /// Start of this segment (preparation included) and of its time loop.
+    /// Start of this segment (preparation included).
     pub wall0: Instant,
     /// Start of this segment's time loop.
     pub run0: Instant,
