@@ -121,15 +121,25 @@ pub struct Case {
     pub base: String,
     /// Seed of the bed lattice, the sizes and the cluster insertion.
     pub seed: u64,
+    /// Box size and fill height (`[geometry]`).
     pub geometry: Geometry,
+    /// The bulk particles (`[bulk]`).
     pub bulk: BulkPhase,
+    /// The cluster (`[cluster]`).
     pub cluster: Cluster,
+    /// Contact material of all particles and walls (`[material]`).
     pub material: MaterialSpec,
+    /// The gas and its coupling (`[gas]`).
     pub gas: GasSpec,
+    /// Vibration of the box (`[vibration]`).
     pub vibration: VibrationSpec,
+    /// Time step and end time (`[time]`).
     pub time: TimeSpec,
+    /// Output intervals (`[output]`).
     pub output: OutputSpec,
+    /// Stop rules (`[stop]`).
     pub stop: StopSpec,
+    /// Inputs of the analytic model (`[model]`).
     pub model: ModelSpec,
     /// Blow-up guards of a run (absent in older case files: the defaults).
     #[serde(default)]
@@ -223,6 +233,7 @@ pub enum ClusterShape {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cluster {
+    /// Shape of the cluster.
     pub shape: ClusterShape,
     /// Width W_c \[m\] (paper 0.03), centred in x.
     pub width: f64,
@@ -248,9 +259,13 @@ pub struct Cluster {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
+    /// Young's modulus E \[Pa\].
     pub youngs_modulus: f64,
+    /// Poisson's ratio ν.
     pub poisson_ratio: f64,
+    /// Coefficient of restitution e.
     pub restitution: f64,
+    /// Coefficient of sliding friction μ.
     pub friction: f64,
 }
 
@@ -362,9 +377,11 @@ impl Default for GuardSpec {
 pub struct StopSpec {
     /// Stop when the cluster centroid is within `surface_distance` W_c of the bed surface.
     pub at_surface: bool,
+    /// Distance to the bed surface that stops the run, in W_c.
     pub surface_distance: f64,
     /// Stop when the cluster's 5 % height quantile is within `bottom_distance` d_c of the bottom.
     pub at_bottom: bool,
+    /// Distance to the bottom that stops the run, in d_c.
     pub bottom_distance: f64,
     /// No stop before this time \[s\].
     pub min_time: f64,
@@ -1137,12 +1154,17 @@ pub const BENCHMARK_PARTICLE_STEPS_PER_SECOND: f64 = 1.0e7;
 /// Numbers derived from a case without running it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Derived {
+    /// Particles of the run (bulk and cluster).
     pub particles: usize,
+    /// Bulk particles (after the cuboid is cut out).
     pub particles_bulk: usize,
+    /// Cluster particles.
     pub particles_cluster: usize,
     /// Smallest Rayleigh time T_R \[s\].
     pub rayleigh_time: f64,
+    /// DEM time step \[s\].
     pub dt: f64,
+    /// dt / T_R.
     pub dt_over_rayleigh: f64,
     /// Ergun U_mf,b at the model's ε \[m/s\].
     pub u_mf_b: f64,
@@ -1158,24 +1180,39 @@ pub struct Derived {
     pub re_b_sim: f64,
     /// Re_b of the model inputs.
     pub re_b_model: f64,
+    /// Archimedes number Ar_b = g d_b³ (ρ_b − ρ_g)/(ρ_g ν²) of the simulation's bulk and gas.
     pub ar_b_sim: f64,
+    /// Ar_b of the model inputs.
     pub ar_b_model: f64,
+    /// W* = W_c / W.
     pub w_star: f64,
+    /// d* = d_c / d_b.
     pub d_star: f64,
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
     pub drho_star: f64,
+    /// Cluster particle diameter d_c \[m\].
     pub d_c: f64,
+    /// Cluster particle density ρ_c \[kg/m³\].
     pub rho_c: f64,
+    /// d_c / W_c.
     pub d_c_over_w_c: f64,
     /// Γ = A (2π f)²/g.
     pub gamma: f64,
+    /// Gas cells.
     pub cells: usize,
+    /// Gas cells along x, y, z.
     pub cells_xyz: [usize; 3],
+    /// DEM steps to `time.end_time`.
     pub steps: u64,
+    /// Particle-steps to `time.end_time` (particles × steps).
     pub particle_steps: f64,
     /// At [`BENCHMARK_PARTICLE_STEPS_PER_SECOND`] (DEM alone; the gas adds to it).
     pub estimated_wall_seconds: f64,
+    /// The model's U_c* (gas shift, Eq. 3.3; None where the model gives none).
     pub u_c_star_model: Option<f64>,
+    /// The model's regime at (d*, Δρ*, W*) (Fig. 4; None where the model gives none).
     pub analytic_regime: Option<String>,
+    /// A warning when the case lies outside the model's range of validity.
     pub validity_warning: Option<String>,
 }
 
@@ -1370,6 +1407,71 @@ fn coerce(v: toml::Value, path: &str) -> toml::Value {
     }
 }
 
+/// Why a dotted key path does not name a value of the case schema ([`walk_schema`]).
+enum KeyPathError {
+    /// No key `at` (the path up to the unknown part) in the table `here` (empty: the top);
+    /// `hint` is the nearest valid name ([`suggest`]), `names` the valid keys there.
+    Unknown {
+        at: String,
+        hint: String,
+        here: String,
+        names: String,
+    },
+    /// The whole path names a table, whose first key is `first`.
+    Table { first: String },
+    /// The part `at` (the path up to it) is a value, yet more parts follow.
+    NotTable { at: String },
+}
+
+impl KeyPathError {
+    /// "unknown ... key `at` (did you mean ...); valid keys in here: names", `what` naming
+    /// the key ("key", "case key").
+    fn unknown_text(what: &str, at: &str, hint: &str, here: &str, names: &str) -> String {
+        format!(
+            "unknown {what} `{at}`{hint}; valid keys{}: {names}",
+            if here.is_empty() {
+                String::new()
+            } else {
+                format!(" in {here}")
+            }
+        )
+    }
+}
+
+/// Walks the dotted key path `path` (`cluster.d_star`) down the case schema; returns the
+/// schema's value (its default) at the end of the path.
+fn walk_schema<'s>(sch: &'s toml::Table, path: &str) -> Result<&'s toml::Value, KeyPathError> {
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut s = sch;
+    for (i, part) in parts.iter().enumerate() {
+        let here = parts[..i].join(".");
+        let Some(v) = s.get(*part) else {
+            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
+            return Err(KeyPathError::Unknown {
+                at: join(&here, part),
+                hint: suggest(part, &names),
+                here,
+                names: names.join(", "),
+            });
+        };
+        match v {
+            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
+            toml::Value::Table(t) => {
+                return Err(KeyPathError::Table {
+                    first: t.keys().next().map_or("key", |s| s.as_str()).to_string(),
+                })
+            }
+            _ if i + 1 < parts.len() => {
+                return Err(KeyPathError::NotTable {
+                    at: join(&here, part),
+                })
+            }
+            _ => return Ok(v),
+        }
+    }
+    unreachable!("a split yields at least one part")
+}
+
 /// Applies one `--set key.path=value` override.
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
     let (path, raw) = set.split_once('=').ok_or_else(|| {
@@ -1380,56 +1482,33 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
     let path = path.trim();
     let raw = raw.trim();
     let sch = schema();
-    let parts: Vec<&str> = path.split('.').collect();
-    let mut s = &sch;
-    for (i, part) in parts.iter().enumerate() {
-        let here = parts[..i].join(".");
-        let Some(v) = s.get(*part) else {
-            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
-            return Err(CaseError(format!(
-                "--set {path}: unknown key `{}`{}; valid keys{}: {}",
-                join(&here, part),
-                suggest(part, &names),
-                if here.is_empty() {
-                    String::new()
-                } else {
-                    format!(" in {here}")
-                },
-                names.join(", ")
-            )));
-        };
-        match v {
-            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
-            toml::Value::Table(_) => {
-                return Err(CaseError(format!(
-                    "--set {path}: `{path}` is a table; set one of its keys, e.g. {path}.{}",
-                    v.as_table()
-                        .and_then(|t| t.keys().next())
-                        .map(|s| s.as_str())
-                        .unwrap_or("key")
-                )))
+    let leaf = walk_schema(&sch, path).map_err(|e| {
+        CaseError(match e {
+            KeyPathError::Unknown {
+                at,
+                hint,
+                here,
+                names,
+            } => format!(
+                "--set {path}: {}",
+                KeyPathError::unknown_text("key", &at, &hint, &here, &names)
+            ),
+            KeyPathError::Table { first } => format!(
+                "--set {path}: `{path}` is a table; set one of its keys, e.g. {path}.{first}"
+            ),
+            KeyPathError::NotTable { at } => {
+                format!("--set {path}: `{at}` is a value, not a table")
             }
-            _ if i + 1 < parts.len() => {
-                return Err(CaseError(format!(
-                    "--set {path}: `{}` is a value, not a table",
-                    join(&here, part)
-                )))
-            }
-            _ => {}
-        }
-    }
+        })
+    })?;
     let value = match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
         Err(_) => toml::Value::String(raw.into()),
     };
-    let mut leaf_schema = &sch;
-    for part in &parts[..parts.len() - 1] {
-        leaf_schema = leaf_schema[*part].as_table().expect("checked above");
-    }
-    let last = parts[parts.len() - 1];
-    check_type(path, &leaf_schema[last], &value)
-        .map_err(|e| CaseError(format!("--set {}: {}", set, e.0)))?;
+    check_type(path, leaf, &value).map_err(|e| CaseError(format!("--set {}: {}", set, e.0)))?;
     // Build a nested table and merge it.
+    let parts: Vec<&str> = path.split('.').collect();
+    let last = parts[parts.len() - 1];
     let mut nested = toml::Table::new();
     nested.insert(last.to_string(), value);
     for part in parts[..parts.len() - 1].iter().rev() {
@@ -1444,42 +1523,23 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
 /// Checks that `path` (`cluster.d_star`) names a value of the case schema; the error names the
 /// first unknown part with the nearest valid name (sweep files use it for their keys).
 pub fn check_key(path: &str) -> Result<(), CaseError> {
-    let sch = schema();
-    let parts: Vec<&str> = path.split('.').collect();
-    let mut s = &sch;
-    for (i, part) in parts.iter().enumerate() {
-        let here = parts[..i].join(".");
-        let Some(v) = s.get(*part) else {
-            let names: Vec<&str> = s.keys().map(|s| s.as_str()).collect();
-            return Err(CaseError(format!(
-                "{path}: unknown case key `{}`{}; valid keys{}: {}",
-                join(&here, part),
-                suggest(part, &names),
-                if here.is_empty() {
-                    String::new()
-                } else {
-                    format!(" in {here}")
-                },
-                names.join(", ")
-            )));
-        };
-        match v {
-            toml::Value::Table(t) if i + 1 < parts.len() => s = t,
-            toml::Value::Table(_) => {
-                return Err(CaseError(format!(
-                    "{path}: is a table of the case; give one of its keys"
-                )))
+    walk_schema(&schema(), path).map(|_| ()).map_err(|e| {
+        CaseError(match e {
+            KeyPathError::Unknown {
+                at,
+                hint,
+                here,
+                names,
+            } => format!(
+                "{path}: {}",
+                KeyPathError::unknown_text("case key", &at, &hint, &here, &names)
+            ),
+            KeyPathError::Table { .. } => {
+                format!("{path}: is a table of the case; give one of its keys")
             }
-            _ if i + 1 < parts.len() => {
-                return Err(CaseError(format!(
-                    "{path}: `{}` is a value, not a table",
-                    join(&here, part)
-                )))
-            }
-            _ => {}
-        }
-    }
-    Ok(())
+            KeyPathError::NotTable { at } => format!("{path}: `{at}` is a value, not a table"),
+        })
+    })
 }
 
 /// " (did you mean `x`?)" for the nearest name: a name that starts with the word (or the word

@@ -4,9 +4,9 @@
 //! - `run`: the run loop (metric frames, gas-profile sums, output counters and next output times,
 //!   next checkpoint time, steps done, wall time so far, resumes);
 //! - `prepare`: the preparation report (JSON);
-//! - `dem`: particles, contact history, neighbour lists ([`DemSystem::save_state`]);
+//! - `dem`: particles, contact history, neighbour lists ([`granbub_dem::system::DemSystem::save_state`]);
 //! - `gas` (coupled runs): ε, ε of the previous coupling, u, p, K_sl, sources, pending drag
-//!   correction, momentum ledger ([`CfdDem::save_state`]).
+//!   correction, momentum ledger ([`granbub_cfd::coupling::CfdDem::save_state`]).
 //!
 //! The time is `step × dt` and the vibration phase follows from it; the run uses no random numbers
 //! after the preparation (whose seed is in the case), so this is the complete state: a resumed run
@@ -14,10 +14,9 @@
 
 use crate::analysis::{FrameMetrics, N_COLUMNS};
 use crate::case::Case;
+use crate::engine::Engine;
 use crate::prepare::PrepareReport;
-use granbub_cfd::coupling::CfdDem;
 use granbub_dem::checkpoint::{self, CheckpointError, Decoder, Encoder};
-use granbub_dem::system::DemSystem;
 use std::path::{Path, PathBuf};
 
 /// Folder of the checkpoints inside a run folder.
@@ -28,21 +27,33 @@ pub const KEEP: usize = 2;
 /// The run loop's own state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopState {
+    /// The metric frames so far.
     pub frames: Vec<FrameMetrics>,
+    /// Sum of the U* profiles through the cluster over the gas-shift window.
     pub profile_sum: Vec<f64>,
+    /// Sum of the cluster shares per column over the window.
     pub share_sum: Vec<f64>,
+    /// Frames summed.
     pub profile_frames: u64,
+    /// Sum of the gas maps (ε u/U per cell, x and y) over the window.
     pub map_sum: Vec<[f64; 2]>,
+    /// Index of the next VTK frame.
     pub vtk_index: u64,
+    /// Index of the next strip snapshot.
     pub strip_index: u64,
+    /// Time of the next metrics frame \[s\].
     pub next_metrics: f64,
+    /// Time of the next VTK frame \[s\].
     pub next_vtk: f64,
+    /// Time of the next strip snapshot \[s\].
     pub next_strip: f64,
+    /// Time of the next checkpoint \[s\].
     pub next_checkpoint: f64,
     /// Steps advanced by this run (all segments).
     pub steps_done: u64,
     /// Wall seconds of the earlier segments: all (preparation included) and the time loop alone.
     pub wall_before: f64,
+    /// Wall seconds of the earlier segments' time loops.
     pub run_wall_before: f64,
     /// How many times the run was resumed.
     pub resumes: u64,
@@ -171,35 +182,6 @@ impl Default for LoopState {
     }
 }
 
-/// The physical state of a run: the DEM alone or coupled to the gas.
-pub enum Engine {
-    Coupled(Box<CfdDem>),
-    /// The DEM alone (gas off) and its steps per interval.
-    DemOnly(Box<DemSystem>, u64),
-}
-
-impl Engine {
-    pub fn dem(&self) -> &DemSystem {
-        match self {
-            Engine::Coupled(c) => &c.dem,
-            Engine::DemOnly(d, _) => d,
-        }
-    }
-
-    /// Hash of the complete physical state (DEM state hash, then the gas state's bytes).
-    pub fn state_hash(&self) -> u64 {
-        let h = self.dem().state_hash();
-        match self {
-            Engine::Coupled(c) => {
-                let mut b = h.to_le_bytes().to_vec();
-                b.extend_from_slice(&c.gas_state_hash().to_le_bytes());
-                checkpoint::fnv1a(&b)
-            }
-            Engine::DemOnly(..) => h,
-        }
-    }
-}
-
 /// Writes a checkpoint of the run into `dir/checkpoints` (atomic, fsynced; the newest two kept).
 pub fn save(
     dir: &Path,
@@ -236,13 +218,19 @@ pub fn save(
 
 /// A checkpoint read back for a resume.
 pub struct Restored {
+    /// The checkpoint file.
     pub path: PathBuf,
     /// Newer checkpoints that were damaged and skipped, with the reason.
     pub skipped: Vec<String>,
+    /// The case of the checkpoint (TOML).
     pub case_text: String,
+    /// The run loop's state.
     pub state: LoopState,
+    /// The preparation report.
     pub prepare: PrepareReport,
+    /// The `dem` section.
     pub dem: Vec<u8>,
+    /// The `gas` section (coupled runs).
     pub gas: Option<Vec<u8>>,
 }
 
