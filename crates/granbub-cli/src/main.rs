@@ -1,10 +1,6 @@
 //! `granbub`: the analytic model of granular bubbles and droplets (Metzger et al., JFM 2022)
 //! on the command line.
 
-// The doc comments of the argument structs are clap's `--help` texts, written for the terminal
-// (units as `[s]`, sections as `[set]`, placeholders as `<case name>`), not as rustdoc markdown.
-#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
-
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

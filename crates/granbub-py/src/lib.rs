@@ -7,6 +7,8 @@
 //! switched on by maturin) are thin wrappers over this module, so everything here is tested
 //! by `cargo test` without a Python interpreter.
 
+#![warn(missing_docs)]
+
 use granbub_model::{fluidization, BedProperties, ModelError, ModelInputs, Param, RegimeMap};
 use granbub_sim::case::Case;
 use std::fmt;
@@ -90,8 +92,11 @@ pub fn model_inputs(
 /// `ar_b` absent mean the defaults of [`model_inputs`].
 #[derive(Debug, Clone, Copy)]
 pub struct Physics<'a> {
+    /// Void fraction ε of cluster and bulk (the model's one ε, section 3).
     pub eps: &'a [f64],
+    /// Particle Reynolds number Re_b = U d_b/ν of the bulk (default Re_mf,b, Eq. 4.2).
     pub re_b: Option<&'a [f64]>,
+    /// Archimedes number Ar_b = g d_b³ (ρ_b − ρ_g)/(ρ_g ν²) (default 3.402e5, the paper's bed).
     pub ar_b: Option<&'a [f64]>,
 }
 
@@ -261,10 +266,15 @@ pub fn regime(
 /// Dimensional bed and gas properties, flat and equally long.
 #[derive(Debug, Clone, Copy)]
 pub struct Bed<'a> {
+    /// Bulk particle diameter d_b \[m\].
     pub d_b: &'a [f64],
+    /// Bulk particle density ρ_b \[kg/m³\].
     pub rho_b: &'a [f64],
+    /// Gas density ρ_g \[kg/m³\].
     pub rho_g: &'a [f64],
+    /// Gas kinematic viscosity ν \[m²/s\].
     pub nu: &'a [f64],
+    /// Gravitational acceleration g \[m/s²\].
     pub g: &'a [f64],
 }
 

@@ -102,7 +102,7 @@ impl Scale {
     }
 }
 
-/// Simulated time of a tiny point [s].
+/// Simulated time of a tiny point \[s\].
 const TINY_END: f64 = 0.03;
 
 /// A point of a figure: (d*, Δρ*), the simulated time the paper's description needs at paper
@@ -111,7 +111,7 @@ const TINY_END: f64 = 0.03;
 pub struct FigPoint {
     pub d_star: f64,
     pub drho_star: f64,
-    /// Simulated time at paper scale [s].
+    /// Simulated time at paper scale \[s\].
     pub paper_end: f64,
     /// The paper's regime of this point (None: a gas-shift point, any regime).
     pub paper_regime: Option<Regime>,
@@ -208,7 +208,7 @@ pub const FIG4: [FigPoint; 14] = [
 /// The tiny scale's Fig. 4 points (two, to keep the test short).
 pub const FIG4_TINY: [usize; 2] = [6, 13];
 
-/// Simulated time of a gas-shift point (Figs. 3a, 2d) [s]: two whole vibration periods after the
+/// Simulated time of a gas-shift point (Figs. 3a, 2d) \[s\]: two whole vibration periods after the
 /// start of the gas-shift window ([`granbub_sim::output::gas_shift_window`]), rounded up to 0.01 s;
 /// the run sets `output.gas_window_end` to it, so the window is the run after its start (the gas
 /// field does not scale with the box lengths, and it settles long before the cluster moves).
@@ -245,7 +245,7 @@ pub fn points(figure: FigureName, scale: Scale) -> Vec<FigPoint> {
     }
 }
 
-/// Simulated time of a point at a scale [s].
+/// Simulated time of a point at a scale \[s\].
 pub fn end_time(figure: FigureName, scale: Scale, p: &FigPoint) -> f64 {
     if scale == Scale::Tiny {
         return TINY_END;
@@ -259,7 +259,7 @@ pub fn end_time(figure: FigureName, scale: Scale, p: &FigPoint) -> f64 {
     }
 }
 
-/// Strip interval of a figure at a scale [s] (the time strip shows six of them).
+/// Strip interval of a figure at a scale \[s\] (the time strip shows six of them).
 fn strip_interval(figure: FigureName, scale: Scale) -> f64 {
     match (figure, scale) {
         (_, Scale::Tiny) => 0.01,

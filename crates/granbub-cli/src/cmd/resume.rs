@@ -12,6 +12,8 @@ use std::path::PathBuf;
 pub struct ResumeArgs {
     /// The run folder (as given to `granbub run --out`).
     pub dir: PathBuf,
+    // a clap help text (units as `[s]`), not rustdoc markdown
+    #[allow(rustdoc::broken_intra_doc_links)]
     /// Run to this simulated time instead of the case's time.end_time [s] (extends a finished
     /// run; must lie after the checkpoint).
     #[arg(long)]

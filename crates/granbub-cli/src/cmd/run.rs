@@ -22,6 +22,8 @@ use std::time::Instant;
 pub struct RunArgs {
     #[command(flatten)]
     pub case: CaseArgs,
+    // a clap help text (a placeholder as `<case name>`), not rustdoc markdown
+    #[allow(rustdoc::invalid_html_tags)]
     /// Output folder (default runs/<case name>).
     #[arg(long)]
     pub out: Option<PathBuf>,

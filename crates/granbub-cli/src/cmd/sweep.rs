@@ -21,6 +21,8 @@ pub struct SweepArgs {
 enum SweepCommand {
     /// Write one resolved case per point, and manifest.csv/json, into DIR (idempotent).
     Plan {
+        // a clap help text (TOML tables as `[set]`), not rustdoc markdown
+        #[allow(rustdoc::broken_intra_doc_links)]
         /// The sweep file (TOML: base, [set], [axes] or points, [run]).
         sweep: PathBuf,
         #[arg(long)]
