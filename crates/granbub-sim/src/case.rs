@@ -1436,6 +1436,21 @@ impl KeyPathError {
             }
         )
     }
+
+    /// The message after the key path: [`Self::unknown_text`] with `what`, "`at` is a value, not
+    /// a table", or `table(first key of the table)` for a path that ends at a table.
+    fn text(self, what: &str, table: impl FnOnce(&str) -> String) -> String {
+        match self {
+            KeyPathError::Unknown {
+                at,
+                hint,
+                here,
+                names,
+            } => Self::unknown_text(what, &at, &hint, &here, &names),
+            KeyPathError::Table { first } => table(&first),
+            KeyPathError::NotTable { at } => format!("`{at}` is a value, not a table"),
+        }
+    }
 }
 
 /// Walks the dotted key path `path` (`cluster.d_star`) down the case schema; returns the
@@ -1483,23 +1498,12 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
     let raw = raw.trim();
     let sch = schema();
     let leaf = walk_schema(&sch, path).map_err(|e| {
-        CaseError(match e {
-            KeyPathError::Unknown {
-                at,
-                hint,
-                here,
-                names,
-            } => format!(
-                "--set {path}: {}",
-                KeyPathError::unknown_text("key", &at, &hint, &here, &names)
-            ),
-            KeyPathError::Table { first } => format!(
-                "--set {path}: `{path}` is a table; set one of its keys, e.g. {path}.{first}"
-            ),
-            KeyPathError::NotTable { at } => {
-                format!("--set {path}: `{at}` is a value, not a table")
-            }
-        })
+        CaseError(format!(
+            "--set {path}: {}",
+            e.text("key", |first| format!(
+                "`{path}` is a table; set one of its keys, e.g. {path}.{first}"
+            ))
+        ))
     })?;
     let value = match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
@@ -1524,21 +1528,12 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
 /// first unknown part with the nearest valid name (sweep files use it for their keys).
 pub fn check_key(path: &str) -> Result<(), CaseError> {
     walk_schema(&schema(), path).map(|_| ()).map_err(|e| {
-        CaseError(match e {
-            KeyPathError::Unknown {
-                at,
-                hint,
-                here,
-                names,
-            } => format!(
-                "{path}: {}",
-                KeyPathError::unknown_text("case key", &at, &hint, &here, &names)
-            ),
-            KeyPathError::Table { .. } => {
-                format!("{path}: is a table of the case; give one of its keys")
-            }
-            KeyPathError::NotTable { at } => format!("{path}: `{at}` is a value, not a table"),
-        })
+        CaseError(format!(
+            "{path}: {}",
+            e.text("case key", |_| {
+                "is a table of the case; give one of its keys".into()
+            })
+        ))
     })
 }
 

@@ -134,3 +134,41 @@ fn syntax_errors_are_one_line() {
     let e = err("[cluster\nd_star = 2\n", &[]);
     assert!(e.starts_with("case file:") && !e.contains('\n'), "{e}");
 }
+
+#[test]
+fn key_path_errors_name_the_path_in_set_and_in_sweep_keys() {
+    use granbub_sim::case::check_key;
+    let set = |s: &str| {
+        Case::builtin_with("paper", &[s.to_string()])
+            .unwrap_err()
+            .to_string()
+    };
+    let e = set("cluster=1");
+    assert!(
+        e.contains("--set cluster: `cluster` is a table; set one of its keys, e.g. cluster."),
+        "{e}"
+    );
+    let e = set("seed.x=1");
+    assert!(
+        e.contains("--set seed.x: `seed` is a value, not a table"),
+        "{e}"
+    );
+    let e = set("clustr.d_star=1");
+    assert!(
+        e.contains(
+            "--set clustr.d_star: unknown key `clustr` (did you mean `cluster`?); valid keys: "
+        ),
+        "{e}"
+    );
+    let e = check_key("cluster").unwrap_err().to_string();
+    assert_eq!(e, "cluster: is a table of the case; give one of its keys");
+    let e = check_key("seed.x").unwrap_err().to_string();
+    assert_eq!(e, "seed.x: `seed` is a value, not a table");
+    let e = check_key("cluster.dstar").unwrap_err().to_string();
+    assert!(
+        e.starts_with("cluster.dstar: unknown case key `cluster.dstar`")
+            && e.contains("valid keys in cluster: "),
+        "{e}"
+    );
+    assert!(check_key("cluster.d_star").is_ok() && check_key("output.gas_window_end").is_ok());
+}
