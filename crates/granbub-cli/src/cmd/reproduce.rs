@@ -15,10 +15,10 @@ use crate::error::{CliError, CliResult};
 use clap::{Args, ValueEnum};
 use granbub_model::{ModelInputs, Regime, RegimeMap};
 use granbub_sim::case::Case;
+use granbub_sim::output::Summary;
 use granbub_sweep::exec::{self, PoolOptions};
 use granbub_sweep::plan::{self, Manifest, PointEntry};
 use granbub_sweep::{collect, write_if_changed};
-use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -965,11 +965,12 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
 }
 
 /// A point's summary.json, if it finished.
-fn summary(dir: &Path, p: &PointEntry) -> Option<Value> {
+/// The point's summary.json, read through the one typed [`Summary`] (None: absent or unreadable).
+fn summary(dir: &Path, p: &PointEntry) -> Option<Summary> {
     let path = Manifest::point_dir(dir, p)
         .join(exec::RUN_DIR)
         .join(exec::SUMMARY_JSON);
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    Summary::read(&path).ok().map(|r| r.summary)
 }
 
 fn find(m: &Manifest, d: f64, rho: f64) -> Option<&PointEntry> {
@@ -979,12 +980,9 @@ fn find(m: &Manifest, d: f64, rho: f64) -> Option<&PointEntry> {
     })
 }
 
-fn num(v: &Value, k: &str) -> Option<f64> {
-    v.get(k).and_then(Value::as_f64)
-}
-
-fn text(v: &Value, k: &str) -> Option<String> {
-    v.get(k).and_then(Value::as_str).map(str::to_string)
+/// A summary number as written: NaN and ±inf are written as null, and read back as NaN.
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
 }
 
 fn f3(x: Option<f64>) -> String {
@@ -1152,13 +1150,13 @@ fn draw_fig5(
                 }
                 written.push(to);
             }
-            let ours = text(&s, "regime").unwrap_or_default();
+            let ours = s.regime.clone();
             let agrees = ours == paper;
             finished.push((
                 point.clone(),
                 k,
                 ours.clone(),
-                num(&s, "rise_speed_w_c_per_s"),
+                s.measured.rise_speed_w_c_per_s,
             ));
             if !agrees {
                 differ.push(format!(
@@ -1166,24 +1164,27 @@ fn draw_fig5(
                     scale.name(),
                     regime_label(paper),
                     regime_label(&ours),
-                    text(&s, "reason").unwrap_or_default()
+                    s.reason
                 ));
             }
             let vals = [
-                num(&s, "rise_speed_w_c_per_s"),
-                num(&s, "u_c_star_line"),
-                num(&s, "u_c_star_model"),
-                num(&s, "u_c_star_model_measured_eps"),
-                num(&s, "eps_cluster"),
-                num(&s, "eps_bulk"),
-                num(&s, "u_over_umf_ergun"),
-                num(&s, "u_over_umf_drag"),
+                s.measured.rise_speed_w_c_per_s,
+                s.measured.u_c_star_line,
+                s.u_c_star_model,
+                s.measured.u_c_star_model_measured_eps,
+                s.measured.eps_cluster,
+                s.measured.eps_bulk,
+                finite(s.u_over_umf_ergun),
+                finite(s.u_over_umf_drag),
             ];
-            let conf = text(&s, "confidence").unwrap_or_default();
-            let stop = text(&s, "stop_reason").unwrap_or_default();
-            let sim_t = num(&s, "simulated_time");
-            let wall = num(&s, "wall_seconds");
-            let reason = text(&s, "reason").unwrap_or_default();
+            let conf = s.confidence.clone();
+            let stop = serde_json::to_value(s.stop_reason)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default();
+            let sim_t = finite(s.simulated_time);
+            let wall = finite(s.wall_seconds);
+            let reason = s.reason.clone();
             let mut md = vec![
                 point.clone(),
                 regime_label(paper),
@@ -1294,9 +1295,8 @@ fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>>
         let model = inputs.gas_shift(d, w).ok().map(|g| g.u_c_star);
         let model0 = inputs.gas_shift(d, 0.0).ok().map(|g| g.u_c_star);
         let s = summary(dir, p);
-        let g = |k: &str| s.as_ref().and_then(|s| num(s, k));
-        let line = g("u_c_star_line");
-        let vol = g("u_c_star_sim");
+        let line = s.as_ref().and_then(|s| s.measured.u_c_star_line);
+        let vol = s.as_ref().and_then(|s| s.u_c_star_sim);
         if let Some(v) = line {
             pts.push(granbub_plot::Fig3Point {
                 d_star: d,
@@ -1316,11 +1316,14 @@ fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>>
             model0,
             line,
             vol,
-            g("u_c_star_model_measured_eps"),
-            g("eps_cluster"),
-            g("eps_bulk"),
+            s.as_ref()
+                .and_then(|s| s.measured.u_c_star_model_measured_eps),
+            s.as_ref().and_then(|s| s.measured.eps_cluster),
+            s.as_ref().and_then(|s| s.measured.eps_bulk),
         ];
-        let periods = g("gas_window_periods");
+        let periods = s
+            .as_ref()
+            .and_then(|s| finite(s.measured.gas_window_periods));
         let st = state_of(dir, p);
         let mut md = vec![d.to_string(), "1".to_string()];
         md.extend(vals.iter().map(|v| f3(*v)));
@@ -1385,12 +1388,9 @@ fn draw_fig2d(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>>
         let Some(p) = find(m, d, 1.0) else { continue };
         let gs = inputs.gas_shift(d, w).ok();
         let (uc, ub) = (gs.map(|g| g.u_c_star), gs.map(|g| g.u_b_star));
-        let rows = if summary(dir, p).is_some() {
-            profile(dir, p)
-        } else {
-            None
-        };
-        let line = summary(dir, p).and_then(|s| num(&s, "u_c_star_line"));
+        let s = summary(dir, p);
+        let rows = if s.is_some() { profile(dir, p) } else { None };
+        let line = s.and_then(|s| s.measured.u_c_star_line);
         let beside = rows.as_ref().and_then(|r| {
             let v: Vec<f64> = r.iter().filter(|q| q[2] == 0.0).map(|q| q[1]).collect();
             (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
