@@ -323,7 +323,16 @@ pub struct TimeSpec {
     pub dt: Option<f64>,
     /// Simulated time of the cluster run \[s\].
     pub end_time: f64,
+    /// dt of the bulk bed's settling under gravity, as a fraction of the bulk's smallest Rayleigh
+    /// time (absent: [`DEFAULT_SETTLE_RAYLEIGH_FRACTION`]). Only the packing at rest is kept from
+    /// that stage, and the packing does not depend on it (docs/timestep.md, section 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle_rayleigh_fraction: Option<f64>,
 }
+
+/// dt of the bulk bed's settling when `time.settle_rayleigh_fraction` is absent, as a fraction of
+/// the bulk's smallest Rayleigh time.
+pub const DEFAULT_SETTLE_RAYLEIGH_FRACTION: f64 = 0.15;
 
 /// Output intervals.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -467,6 +476,7 @@ impl Case {
                 rayleigh_fraction: Some(0.15),
                 dt: None,
                 end_time: 8.0,
+                settle_rayleigh_fraction: None,
             },
             output: OutputSpec {
                 vtk_interval: 0.1,
@@ -756,6 +766,17 @@ impl Case {
             }
         }
         pos("time.end_time", t.end_time)?;
+        if let Some(f) = t.settle_rayleigh_fraction {
+            if !(f > 0.0 && f <= MAX_RAYLEIGH_FRACTION) {
+                return Err(bad(
+                    "time.settle_rayleigh_fraction",
+                    f,
+                    &format!(
+                        "must be in (0, {MAX_RAYLEIGH_FRACTION}] (default {DEFAULT_SETTLE_RAYLEIGH_FRACTION})"
+                    ),
+                ));
+            }
+        }
         let o = &self.output;
         if !(o.vtk_interval.is_finite() && o.vtk_interval >= 0.0) {
             return Err(bad(
@@ -1006,6 +1027,12 @@ impl Case {
             &self.material(self.cluster_density()),
         );
         tb.min(tc)
+    }
+    /// dt of the bulk bed's settling as a fraction of the bulk's smallest Rayleigh time.
+    pub fn settle_rayleigh_fraction(&self) -> f64 {
+        self.time
+            .settle_rayleigh_fraction
+            .unwrap_or(DEFAULT_SETTLE_RAYLEIGH_FRACTION)
     }
     /// The DEM time step \[s\].
     pub fn dt(&self) -> f64 {
@@ -1290,6 +1317,7 @@ fn schema() -> toml::Table {
     c.cluster.drho_star = Some(1.0);
     c.time.dt = Some(1e-5);
     c.output.gas_window_end = Some(0.25);
+    c.time.settle_rayleigh_fraction = Some(DEFAULT_SETTLE_RAYLEIGH_FRACTION);
     to_table(&c)
 }
 

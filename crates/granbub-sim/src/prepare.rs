@@ -109,6 +109,13 @@ pub fn bulk_cache_key(case: &Case) -> String {
     } else {
         format!("{text}|{:?}", case.contact)
     };
+    // and so does its time step; the default adds nothing either
+    let f = case.settle_rayleigh_fraction();
+    let text = if f == crate::case::DEFAULT_SETTLE_RAYLEIGH_FRACTION {
+        text
+    } else {
+        format!("{text}|settle_rayleigh_fraction={f:e}")
+    };
     let mut h: u64 = 0xcbf29ce484222325;
     for b in text.bytes() {
         h ^= b as u64;
@@ -376,7 +383,8 @@ pub fn settled_bulk_bed_or_stop(
     log(&format!("settling the bulk bed: {} particles", p.len()));
     let mats = MaterialTable::new(vec![case.material(rho)])?;
     let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
-    let mut sys = DemSystem::new(p, mats, c, dem_config(case, 0.15 * tr, threads))?;
+    let dt = case.settle_rayleigh_fraction() * tr;
+    let mut sys = DemSystem::new(p, mats, c, dem_config(case, dt, threads))?;
     let opts = settle_options(&sys.particles);
     let Some(rep) = settle_or_stop(&mut sys, &opts, stop, "the bulk bed", log)? else {
         return Ok(None);
