@@ -45,6 +45,8 @@ enum Command {
     Analyze(cmd::analyze::AnalyzeArgs),
     /// Draw the figures of a run folder.
     Render(cmd::render::RenderArgs),
+    /// Runs side by side: regime, rise, U_c*, ε and cost per run folder, and one rise figure.
+    Compare(cmd::compare::CompareArgs),
     /// Reproduce a figure of the paper (fig5, fig3a, fig2d, fig4) at --scale paper|reduced|tiny.
     Reproduce(cmd::reproduce::ReproduceArgs),
     /// Run the demo: a reduced bed in which a granular bubble rises (minutes on 2 cores).
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Resume(args) => cmd::resume::run(args),
         Command::Analyze(args) => cmd::analyze::run(args),
         Command::Render(args) => cmd::render::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Reproduce(args) => cmd::reproduce::run(args),
     };

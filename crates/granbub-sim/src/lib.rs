@@ -31,6 +31,7 @@
 pub mod analysis;
 pub mod case;
 pub mod classifier;
+pub mod compare;
 pub mod contacts;
 pub mod engine;
 pub mod lock;

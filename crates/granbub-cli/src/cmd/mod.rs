@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod bench;
 pub mod bench_cfd;
 pub mod check;
+pub mod compare;
 pub mod demo;
 pub mod map;
 pub mod model;

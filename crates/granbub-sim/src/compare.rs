@@ -1,0 +1,366 @@
+//! Runs side by side (`granbub compare DIR...`): one row per run folder with what the paper's
+//! results depend on (regime, centroid rise, rise speed, U_c*, ε_b, ε_c) and the cost (dt, steps,
+//! wall time), and one figure of the centroid's rise (ȳ(t) − ȳ(0))/W_c of every run. For
+//! convergence studies (the time step, a grid, two scales) and seed spreads.
+
+use crate::analysis::{from_csv, FrameMetrics};
+use crate::case::Case;
+use crate::output::{self, Summary};
+use granbub_plot::font::FAMILY;
+use granbub_plot::render::{render, Figure};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One run of a comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComparedRun {
+    /// The run folder.
+    pub dir: PathBuf,
+    /// The label: the value of the chosen case key, else the folder's name.
+    pub label: String,
+    /// d*, Δρ*, W* of the run.
+    pub d_star: f64,
+    /// Δρ* of the run.
+    pub drho_star: f64,
+    /// W* of the run.
+    pub w_star: f64,
+    /// Simulated regime and confidence (empty without a summary).
+    pub regime: String,
+    /// Confidence of the verdict.
+    pub confidence: String,
+    /// Simulated time of the last frame \[s\].
+    pub end_time: f64,
+    /// Centroid rise over the run (ȳ(t_end) − ȳ(0))/W_c.
+    pub rise_w_c: f64,
+    /// Centroid rise speed (least-squares slope) \[W_c/s\].
+    pub rise_speed_w_c_per_s: Option<f64>,
+    /// U_c* on the centre line over the gas window, ε of the cluster and of the bulk cells.
+    pub u_c_star_line: Option<f64>,
+    /// Mean ε_c of the cluster cells over the gas window.
+    pub eps_cluster: Option<f64>,
+    /// Mean ε_b of the bulk cells beside the cluster.
+    pub eps_bulk: Option<f64>,
+    /// DEM time step \[s\].
+    pub dt: f64,
+    /// DEM steps and wall seconds (preparation included), NaN without a summary.
+    pub steps: u64,
+    /// Wall seconds of the run.
+    pub wall_seconds: f64,
+    /// The frames (for the figure).
+    #[serde(skip)]
+    pub frames: Vec<FrameMetrics>,
+    /// W_c \[m\].
+    #[serde(skip)]
+    pub w_c: f64,
+}
+
+/// The value of the dotted `key` in a case file's text, as TOML writes it.
+fn key_text(case_text: &str, key: &str) -> Option<String> {
+    let table: toml::Table = case_text.parse().ok()?;
+    let mut v = toml::Value::Table(table);
+    for part in key.split('.') {
+        v = v.as_table()?.get(part)?.clone();
+    }
+    Some(match v {
+        toml::Value::String(s) => s,
+        other => other.to_string(),
+    })
+}
+
+/// Reads one run folder: its case, frames and (when finished) summary.
+pub fn read_run(dir: &Path, label_key: Option<&str>) -> Result<ComparedRun, String> {
+    let case_path = dir.join(output::CASE_FILE);
+    let case_text = std::fs::read_to_string(&case_path)
+        .map_err(|e| format!("{}: {e} (not a run folder?)", case_path.display()))?;
+    let case = Case::from_toml_str(&case_text, &[])
+        .map_err(|e| format!("{}: {e}", case_path.display()))?;
+    let csv_path = dir.join(output::CLUSTER_CSV);
+    let frames = from_csv(&std::fs::read_to_string(&csv_path).map_err(|e| {
+        format!(
+            "{}: {e} (the run has written no frame yet)",
+            csv_path.display()
+        )
+    })?)
+    .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let label = match label_key {
+        Some(k) => key_text(&case_text, k).map(|v| format!("{k} = {v}")).ok_or_else(|| {
+            format!(
+                "--label {k}: no such key in {} (a dotted case key, e.g. time.rayleigh_fraction or seed)",
+                case_path.display()
+            )
+        })?,
+        None => dir
+            .file_name()
+            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into()),
+    };
+    let summary = Summary::read(&dir.join(output::SUMMARY_JSON))
+        .ok()
+        .map(|r| r.summary);
+    let w_c = case.cluster.width;
+    let rise_w_c = match (frames.first(), frames.last()) {
+        (Some(a), Some(b)) => (b.centroid_y - a.centroid_y) / w_c,
+        _ => f64::NAN,
+    };
+    let m = summary.as_ref().map(|s| s.measured.clone());
+    Ok(ComparedRun {
+        dir: dir.to_path_buf(),
+        label,
+        d_star: case.d_star(),
+        drho_star: case.drho_star(),
+        w_star: case.w_star(),
+        regime: summary.as_ref().map_or(String::new(), |s| s.regime.clone()),
+        confidence: summary
+            .as_ref()
+            .map_or(String::new(), |s| s.confidence.clone()),
+        end_time: frames.last().map_or(f64::NAN, |f| f.time),
+        rise_w_c,
+        rise_speed_w_c_per_s: m.as_ref().and_then(|m| m.rise_speed_w_c_per_s),
+        u_c_star_line: m.as_ref().and_then(|m| m.u_c_star_line),
+        eps_cluster: m.as_ref().and_then(|m| m.eps_cluster),
+        eps_bulk: m.as_ref().and_then(|m| m.eps_bulk),
+        dt: case.dt(),
+        steps: summary.as_ref().map_or(0, |s| s.steps),
+        wall_seconds: summary.as_ref().map_or(f64::NAN, |s| s.wall_seconds),
+        frames,
+        w_c,
+    })
+}
+
+/// The centroid rise (ȳ(t) − ȳ(0))/W_c of a run at time `t`, linear between frames (NaN outside
+/// the run).
+pub fn rise_at(r: &ComparedRun, t: f64) -> f64 {
+    let Some(first) = r.frames.first() else {
+        return f64::NAN;
+    };
+    let y0 = first.centroid_y;
+    for w in r.frames.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if a.time <= t && t <= b.time {
+            let s = if b.time > a.time {
+                (t - a.time) / (b.time - a.time)
+            } else {
+                0.0
+            };
+            return (a.centroid_y + s * (b.centroid_y - a.centroid_y) - y0) / r.w_c;
+        }
+    }
+    if r.frames.len() == 1 && first.time == t {
+        return 0.0;
+    }
+    f64::NAN
+}
+
+/// The latest time all runs reached (where their rises compare).
+pub fn common_time(runs: &[ComparedRun]) -> f64 {
+    runs.iter()
+        .map(|r| r.end_time)
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// The comparison as a Markdown table; "rise at t" is the rise at [`common_time`].
+pub fn table(runs: &[ComparedRun]) -> String {
+    let t = common_time(runs);
+    let mut s = format!(
+        "| run | d* | Δρ* | regime | confidence | t_end [s] | rise [W_c] | rise at t = {t:.3} s [W_c] | rise speed [W_c/s] | U_c* (centre line) | ε_c | ε_b | dt [s] | steps | wall [s] |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in runs {
+        s.push_str(&format!(
+            "| {} | {:.2} | {:.2} | {} | {} | {:.3} | {:+.3} | {:+.3} | {} | {} | {} | {} | {:.3e} | {} | {:.0} |\n",
+            r.label,
+            r.d_star,
+            r.drho_star,
+            if r.regime.is_empty() { "-" } else { &r.regime },
+            if r.confidence.is_empty() { "-" } else { &r.confidence },
+            r.end_time,
+            r.rise_w_c,
+            rise_at(r, t),
+            opt(r.rise_speed_w_c_per_s, 3),
+            opt(r.u_c_star_line, 3),
+            opt(r.eps_cluster, 3),
+            opt(r.eps_bulk, 3),
+            r.dt,
+            r.steps,
+            r.wall_seconds
+        ));
+    }
+    s
+}
+
+/// The comparison as CSV (pandas reads it; empty cells where a run has no value).
+pub fn csv(runs: &[ComparedRun]) -> String {
+    let o = |v: Option<f64>| v.map_or_else(String::new, |x| format!("{x}"));
+    let t = common_time(runs);
+    let mut s = String::from("dir,label,d_star,drho_star,w_star,regime,confidence,end_time,rise_w_c,common_time,rise_common_w_c,rise_speed_w_c_per_s,u_c_star_line,eps_cluster,eps_bulk,dt,steps,wall_seconds\n");
+    for r in runs {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.dir.display(),
+            r.label.replace(',', ";"),
+            r.d_star,
+            r.drho_star,
+            r.w_star,
+            r.regime,
+            r.confidence,
+            r.end_time,
+            r.rise_w_c,
+            t,
+            rise_at(r, t),
+            o(r.rise_speed_w_c_per_s),
+            o(r.u_c_star_line),
+            o(r.eps_cluster),
+            o(r.eps_bulk),
+            r.dt,
+            r.steps,
+            r.wall_seconds
+        ));
+    }
+    s
+}
+
+/// Colours of the runs' lines, cycled.
+const COLOURS: [RGBColor; 8] = [
+    RGBColor(200, 30, 30),
+    RGBColor(30, 90, 200),
+    RGBColor(30, 160, 60),
+    RGBColor(230, 140, 0),
+    RGBColor(140, 50, 170),
+    RGBColor(0, 160, 170),
+    RGBColor(120, 120, 120),
+    RGBColor(0, 0, 0),
+];
+
+fn msg<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+struct RiseFigure<'a> {
+    runs: &'a [ComparedRun],
+    title: &'a str,
+}
+
+impl Figure for RiseFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(msg)?;
+        let rise = |r: &ComparedRun| -> Vec<(f64, f64)> {
+            let y0 = r.frames.first().map_or(0.0, |f| f.centroid_y);
+            r.frames
+                .iter()
+                .filter(|f| f.centroid_y.is_finite())
+                .map(|f| (f.time, (f.centroid_y - y0) / r.w_c))
+                .collect()
+        };
+        let all: Vec<Vec<(f64, f64)>> = self.runs.iter().map(rise).collect();
+        let t1 = all.iter().flatten().map(|p| p.0).fold(1e-3, f64::max);
+        let (mut lo, mut hi) = all
+            .iter()
+            .flatten()
+            .fold((0.0f64, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let pad = 0.05 * (hi - lo).max(0.1);
+        lo -= pad;
+        hi += pad;
+        let mut chart = ChartBuilder::on(root)
+            .caption(self.title, (FAMILY, 32))
+            .margin(30)
+            .x_label_area_size(80)
+            .y_label_area_size(110)
+            .build_cartesian_2d(0.0..t1, lo..hi)
+            .map_err(msg)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("t [s]")
+            .y_desc("centroid rise (ȳ − ȳ₀)/W_c")
+            .label_style((FAMILY, 24))
+            .axis_desc_style((FAMILY, 28))
+            .draw()
+            .map_err(msg)?;
+        for (k, (r, pts)) in self.runs.iter().zip(all).enumerate() {
+            let colour = COLOURS[k % COLOURS.len()];
+            chart
+                .draw_series(LineSeries::new(pts, colour.stroke_width(3)))
+                .map_err(msg)?
+                .label(format!(
+                    "{} (d* {:.2}, Δρ* {:.2})",
+                    r.label, r.d_star, r.drho_star
+                ))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 30, y)], colour.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FAMILY, 22))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(msg)?;
+        Ok(())
+    }
+}
+
+/// Draws the centroid rise of every run into `out` (PNG, written atomically).
+pub fn rise_figure(out: &Path, runs: &[ComparedRun], title: &str) -> Result<(), String> {
+    render(out, &RiseFigure { runs, title }).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rise_is_interpolated_between_frames_and_nan_outside() {
+        let frame = |t: f64, y: f64| FrameMetrics {
+            time: t,
+            centroid_y: y,
+            ..Default::default()
+        };
+        let run = ComparedRun {
+            dir: PathBuf::new(),
+            label: String::new(),
+            d_star: 1.0,
+            drho_star: 1.0,
+            w_star: 0.15,
+            regime: String::new(),
+            confidence: String::new(),
+            end_time: 0.2,
+            rise_w_c: 0.0,
+            rise_speed_w_c_per_s: None,
+            u_c_star_line: None,
+            eps_cluster: None,
+            eps_bulk: None,
+            dt: 1e-5,
+            steps: 0,
+            wall_seconds: f64::NAN,
+            frames: vec![frame(0.0, 0.01), frame(0.1, 0.012), frame(0.2, 0.02)],
+            w_c: 0.02,
+        };
+        assert!((rise_at(&run, 0.05) - 0.05).abs() < 1e-12);
+        assert!((rise_at(&run, 0.15) - 0.3).abs() < 1e-12);
+        assert!((rise_at(&run, 0.2) - 0.5).abs() < 1e-12);
+        assert!(rise_at(&run, 0.25).is_nan());
+        let mut other = run.clone();
+        other.end_time = 0.1;
+        assert_eq!(common_time(&[run, other]), 0.1);
+    }
+
+    #[test]
+    fn a_dotted_key_is_read_from_the_case_text() {
+        let text = "seed = 3\n[time]\nrayleigh_fraction = 0.25\nend_time = 1.0\n[gas]\ndrag = \"koch_hill\"\n";
+        assert_eq!(
+            key_text(text, "time.rayleigh_fraction").as_deref(),
+            Some("0.25")
+        );
+        assert_eq!(key_text(text, "seed").as_deref(), Some("3"));
+        assert_eq!(key_text(text, "gas.drag").as_deref(), Some("koch_hill"));
+        assert_eq!(key_text(text, "time.dt"), None);
+        assert_eq!(key_text(text, "seed.x"), None);
+    }
+}
