@@ -114,7 +114,17 @@ pub struct SettleOptions {
     pub check_every: u64,
     /// Give up after this many steps.
     pub max_steps: u64,
+    /// Largest particle speed while settling \[m/s\] (`None`: no limit), enforced every
+    /// [`SPEED_LIMIT_EVERY`] steps by scaling a faster particle's velocity down to it, like
+    /// LIGGGHTS's `fix nve/limit`: the collapsing lattice's top layers would otherwise hit the
+    /// bed at √(2 g Δh), 2 m/s from the 190 mm a 250 mm bed's top falls, where a soft Hertz
+    /// contact (E = 5 MPa) overlaps by a quarter of a radius. Only the packing at rest is kept.
+    pub speed_limit: Option<f64>,
 }
+
+/// Steps between two enforcements of [`SettleOptions::speed_limit`] (gravity adds g · 50 dt,
+/// under 1 cm/s at the paper's dt, in between).
+pub const SPEED_LIMIT_EVERY: u64 = 50;
 
 impl Default for SettleOptions {
     fn default() -> Self {
@@ -122,6 +132,7 @@ impl Default for SettleOptions {
             ke_threshold: None,
             check_every: 500,
             max_steps: 400_000,
+            speed_limit: None,
         }
     }
 }
@@ -135,6 +146,8 @@ pub struct SettleReport {
     pub mean_kinetic_energy: f64,
     /// Packed height above the box bottom \[m\].
     pub packed_height: f64,
+    /// Velocities scaled down to [`SettleOptions::speed_limit`] (particle × enforcement).
+    pub speed_limited: u64,
     /// Solid fraction of the packed bed.
     pub solid_fraction: f64,
 }
@@ -142,6 +155,16 @@ pub struct SettleReport {
 /// Runs the system (vibration switched off) until the mean translational kinetic energy per particle
 /// is below the threshold.
 pub fn settle(sys: &mut DemSystem, opts: &SettleOptions) -> Result<SettleReport, DemError> {
+    settle_counted(sys, opts, &mut 0)
+}
+
+/// [`settle`] that adds the velocities it scaled down ([`SettleOptions::speed_limit`]) to
+/// `limited` and reports the sum (for a settling done in pieces).
+pub fn settle_counted(
+    sys: &mut DemSystem,
+    opts: &SettleOptions,
+    limited: &mut u64,
+) -> Result<SettleReport, DemError> {
     let vib = sys.container.vibration.take();
     let n = sys.particles.len().max(1);
     let threshold = opts
@@ -149,7 +172,7 @@ pub fn settle(sys: &mut DemSystem, opts: &SettleOptions) -> Result<SettleReport,
         .unwrap_or_else(|| 0.5 * sys.particles.total_mass() / n as f64 * 1e-6);
     let mut steps = 0;
     let result = loop {
-        if let Err(e) = sys.run(opts.check_every) {
+        if let Err(e) = run_limited(sys, opts.check_every, opts.speed_limit, limited) {
             break Err(e);
         }
         steps += opts.check_every;
@@ -160,6 +183,7 @@ pub fn settle(sys: &mut DemSystem, opts: &SettleOptions) -> Result<SettleReport,
                 steps,
                 mean_kinetic_energy: ke,
                 packed_height: h,
+                speed_limited: *limited,
                 solid_fraction: phi,
             });
         }
@@ -173,6 +197,35 @@ pub fn settle(sys: &mut DemSystem, opts: &SettleOptions) -> Result<SettleReport,
     };
     sys.container.vibration = vib;
     result
+}
+
+/// Runs `n` steps; with a speed limit, in pieces of [`SPEED_LIMIT_EVERY`] steps, after each of
+/// which every particle faster than the limit has its velocity scaled down to it (counted in
+/// `limited`). Where no particle exceeds the limit the pieces give the bits of one `run(n)`.
+fn run_limited(
+    sys: &mut DemSystem,
+    n: u64,
+    speed_limit: Option<f64>,
+    limited: &mut u64,
+) -> Result<(), DemError> {
+    let Some(v_max) = speed_limit else {
+        return sys.run(n);
+    };
+    let mut done = 0;
+    while done < n {
+        let k = SPEED_LIMIT_EVERY.min(n - done);
+        sys.run(k)?;
+        done += k;
+        for v in sys.particles.velocity.iter_mut() {
+            let s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            if s2 > v_max * v_max {
+                let f = v_max / s2.sqrt();
+                *v = [v[0] * f, v[1] * f, v[2] * f];
+                *limited += 1;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Packed height and solid fraction: the bed surface is the mean, over columns of one mean diameter
@@ -260,5 +313,62 @@ mod tests {
             "solid fraction of the requested height: {phi}"
         );
         assert!(insert_lattice(&spec(Fill::Height(-1.0)), &c).is_err());
+    }
+
+    fn system(p: Particles, c: BoxContainer) -> DemSystem {
+        use crate::material::{Material, MaterialTable};
+        use crate::system::DemConfig;
+        use crate::timestep::TimeStep;
+        let mats = MaterialTable::new(vec![Material::paper_bulk()]).unwrap();
+        let tr = DemSystem::smallest_rayleigh_time(&p, &mats);
+        let config = DemConfig {
+            time_step: TimeStep::Fixed(0.15 * tr),
+            threads: Some(1),
+            ..Default::default()
+        };
+        DemSystem::new(p, mats, c, config).unwrap()
+    }
+
+    #[test]
+    fn a_speed_limit_that_never_acts_changes_no_bit() {
+        let c = BoxContainer::open_top(0.015, 0.05, 0.01, 0);
+        let p = insert_lattice(&spec(Fill::Count(600)), &c).unwrap();
+        let mut a = system(p.clone(), c.clone());
+        let mut b = system(p, c);
+        let ra = settle(&mut a, &SettleOptions::default()).unwrap();
+        let opts = SettleOptions {
+            speed_limit: Some(10.0),
+            ..Default::default()
+        };
+        let rb = settle(&mut b, &opts).unwrap();
+        assert_eq!(rb.speed_limited, 0);
+        assert_eq!(ra, rb);
+        assert_eq!(a.state_hash(), b.state_hash());
+    }
+
+    #[test]
+    fn the_speed_limit_caps_a_falling_sphere_and_counts_it() {
+        // a sphere falling freely from 0.3 m would reach 2.4 m/s
+        let c = BoxContainer::open_top(0.01, 0.4, 0.01, 0);
+        let mut p = Particles::new();
+        p.push([0.005, 0.3, 0.005], 0.58e-3, 6000.0, 0, 0);
+        let mut sys = system(p, c);
+        let dt = sys.dt;
+        let (v_max, mut limited) = (0.5, 0);
+        let mut fastest = 0.0f64;
+        for _ in 0..200 {
+            run_limited(&mut sys, 500, Some(v_max), &mut limited).unwrap();
+            let v = sys.particles.velocity[0];
+            fastest = fastest.max((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
+        }
+        assert!(fastest <= v_max + 1e-12, "{fastest}");
+        assert!(limited > 10, "{limited}");
+        // between two enforcements gravity adds at most g · 50 dt: the fall took at least the
+        // time of a fall at the limit (0.3 m at 0.5 m/s)
+        let y = sys.particles.position[0][1];
+        let fallen = 0.3 - y;
+        let t = sys.time();
+        assert!(fallen <= (v_max + 9.81 * SPEED_LIMIT_EVERY as f64 * dt) * t + 1e-9);
+        assert!(fallen > 0.0);
     }
 }

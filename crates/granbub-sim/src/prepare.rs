@@ -13,7 +13,9 @@
 
 use crate::case::Case;
 use crate::contacts::{overlap_ratios, pairs_within};
-use granbub_dem::bed::{insert_lattice, settle, BedSpec, Fill, SettleOptions, SettleReport};
+use granbub_dem::bed::{
+    insert_lattice, settle_counted, BedSpec, Fill, SettleOptions, SettleReport,
+};
 use granbub_dem::checkpoint::fnv1a;
 use granbub_dem::container::BoxContainer;
 use granbub_dem::io::write_atomic_bytes;
@@ -37,7 +39,7 @@ pub const CLUSTER: u8 = 1;
 pub const OVERLAP_TOLERANCE: f64 = 1.0;
 /// Smallest overlap target of the insertion (δ/R), for beds too shallow to overlap by their weight.
 pub const MIN_OVERLAP_TARGET: f64 = 0.005;
-const CACHE_VERSION: &str = "granbub-sim bulk bed v1";
+const CACHE_VERSION: &str = "granbub-sim bulk bed v2 (speed limit)";
 
 /// What the preparation did (fields missing in an older summary.json read as zero/false).
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -240,12 +242,29 @@ fn load_bed(path: &Path) -> Result<Option<CachedBed>, String> {
 /// costs several times more steps on these soft, weakly damped spheres).
 pub const SETTLED_SPEED: f64 = 5e-3;
 
+/// Largest particle speed while a bed settles \[m/s\] ([`SettleOptions::speed_limit`]). The
+/// inserted lattice is 1.76 times as high as the packed bed, so a particle falls 0.43 of its
+/// starting height: from the top of a 60 mm bed (the demo) 45 mm, reaching 0.94 m/s, which the
+/// limit leaves alone; from the top of the paper's 250 mm bed 190 mm, reaching 1.9 m/s, where
+/// impacts on the bed overlapped by 25 % of a radius (the blow-up guard) before the limit. At
+/// 1.2 m/s a head-on Hertz impact of two bulk spheres overlaps by 14 % of a radius.
+pub const SETTLE_SPEED_LIMIT: f64 = 1.2;
+
 fn settle_options(p: &Particles) -> SettleOptions {
     let n = p.len().max(1);
     SettleOptions {
         ke_threshold: Some(0.5 * p.total_mass() / n as f64 * SETTLED_SPEED * SETTLED_SPEED),
         max_steps: 400_000.max(50 * n as u64).min(2_000_000),
+        speed_limit: Some(SETTLE_SPEED_LIMIT),
         ..Default::default()
+    }
+}
+
+/// ` N velocities limited to V m/s,` where the speed limit acted, else nothing.
+fn limited_text(limited: u64, limit: Option<f64>) -> String {
+    match limit {
+        Some(v) if limited > 0 => format!(" {limited} velocities limited to {v} m/s,"),
+        _ => String::new(),
     }
 }
 
@@ -284,11 +303,12 @@ fn settle_with_progress(
     // (wall seconds, ln KE) at the previous progress line, for the decay rate
     let mut previous: Option<(f64, f64)> = None;
     let mut steps = 0;
+    let mut limited = 0;
     loop {
         if stop.is_some_and(|s| s.load(Ordering::SeqCst) != 0) {
             return Ok(None);
         }
-        match settle(sys, &piece) {
+        match settle_counted(sys, &piece, &mut limited) {
             Ok(mut r) => {
                 r.steps += steps;
                 return Ok(Some(r));
@@ -310,9 +330,10 @@ fn settle_with_progress(
                         .filter(|rate| *rate > 0.0)
                         .map(|rate| (now.1 - threshold.ln()) / rate);
                     log(&format!(
-                        "settling {what}: {steps} steps (t = {:.3} s), kinetic energy per particle {ke:.2e} J, {:.1}x the threshold {threshold:.2e} J, {}",
+                        "settling {what}: {steps} steps (t = {:.3} s), kinetic energy per particle {ke:.2e} J, {:.1}x the threshold {threshold:.2e} J,{} {}",
                         sys.time(),
                         ke / threshold,
+                        limited_text(limited, opts.speed_limit),
                         match eta {
                             Some(e) => format!("ETA ~{e:.0} s"),
                             None => "ETA unknown (energy not falling yet)".into(),
@@ -390,8 +411,11 @@ pub fn settled_bulk_bed_or_stop(
         return Ok(None);
     };
     log(&format!(
-        "bulk bed settled in {} steps: height {:.4} m, solid fraction {:.3}",
-        rep.steps, rep.packed_height, rep.solid_fraction
+        "bulk bed settled in {} steps: height {:.4} m, solid fraction {:.3}{}",
+        rep.steps,
+        rep.packed_height,
+        rep.solid_fraction,
+        limited_text(rep.speed_limited, opts.speed_limit).trim_end_matches(',')
     ));
     let bed = CachedBed {
         position: sys.particles.position.clone(),
@@ -758,6 +782,7 @@ mod tests {
 #[cfg(test)]
 mod settle_tests {
     use super::*;
+    use granbub_dem::bed::settle;
     use granbub_dem::benchmark::bed_container;
     use granbub_dem::distribution::SizeDistribution;
     use granbub_dem::material::Material;
