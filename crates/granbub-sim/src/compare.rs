@@ -70,6 +70,7 @@ fn key_text(case_text: &str, key: &str) -> Option<String> {
 }
 
 /// Reads one run folder: its case, frames and (when finished) summary.
+/// `label_key`: one or more dotted case keys, comma-separated, whose values label the run.
 pub fn read_run(dir: &Path, label_key: Option<&str>) -> Result<ComparedRun, String> {
     let case_path = dir.join(output::CASE_FILE);
     let case_text = std::fs::read_to_string(&case_path)
@@ -85,12 +86,19 @@ pub fn read_run(dir: &Path, label_key: Option<&str>) -> Result<ComparedRun, Stri
     })?)
     .map_err(|e| format!("{}: {e}", csv_path.display()))?;
     let label = match label_key {
-        Some(k) => key_text(&case_text, k).map(|v| format!("{k} = {v}")).ok_or_else(|| {
-            format!(
-                "--label {k}: no such key in {} (a dotted case key, e.g. time.rayleigh_fraction or seed)",
-                case_path.display()
-            )
-        })?,
+        Some(keys) => {
+            let mut parts = Vec::new();
+            for k in keys.split(',').map(str::trim) {
+                let v = key_text(&case_text, k).ok_or_else(|| {
+                    format!(
+                        "--label {k}: no such key in {} (a dotted case key, e.g. time.rayleigh_fraction or seed)",
+                        case_path.display()
+                    )
+                })?;
+                parts.push(format!("{k} = {v}"));
+            }
+            parts.join(", ")
+        }
         None => dir
             .file_name()
             .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into()),
@@ -281,15 +289,28 @@ impl Figure for RiseFigure<'_> {
             .axis_desc_style((FAMILY, 28))
             .draw()
             .map_err(msg)?;
+        // d* and Δρ* in the legend only where the runs differ in them
+        let same_point = self
+            .runs
+            .iter()
+            .all(|r| r.d_star == self.runs[0].d_star && r.drho_star == self.runs[0].drho_star);
+        let sinking = all
+            .iter()
+            .filter_map(|p| p.last())
+            .map(|p| p.1)
+            .sum::<f64>()
+            < 0.0;
         for (k, (r, pts)) in self.runs.iter().zip(all).enumerate() {
             let colour = COLOURS[k % COLOURS.len()];
+            let label = if same_point {
+                r.label.clone()
+            } else {
+                format!("{} (d* {:.2}, Δρ* {:.2})", r.label, r.d_star, r.drho_star)
+            };
             chart
                 .draw_series(LineSeries::new(pts, colour.stroke_width(3)))
                 .map_err(msg)?
-                .label(format!(
-                    "{} (d* {:.2}, Δρ* {:.2})",
-                    r.label, r.d_star, r.drho_star
-                ))
+                .label(label)
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 30, y)], colour.stroke_width(3))
                 });
@@ -299,7 +320,11 @@ impl Figure for RiseFigure<'_> {
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font((FAMILY, 22))
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(if sinking {
+                SeriesLabelPosition::UpperRight
+            } else {
+                SeriesLabelPosition::UpperLeft
+            })
             .draw()
             .map_err(msg)?;
         Ok(())

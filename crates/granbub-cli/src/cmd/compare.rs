@@ -9,14 +9,14 @@ use std::path::PathBuf;
 /// ε_c, ε_b, dt, steps, wall time) and draws the centroid rise of all of them in one figure.
 ///
 /// Example, the time-step study:
-///   granbub compare dt-study/points/*rayleigh_fraction* --label time.rayleigh_fraction --out dt.png
+///   granbub compare dt-study/points/*rayleigh_fraction* --label time.rayleigh_fraction,seed --out dt.png
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     /// Run folders (each with case.toml and cluster.csv; summary.json once finished).
     #[arg(required = true)]
     dirs: Vec<PathBuf>,
-    /// Label each run by the value of this case key (e.g. time.rayleigh_fraction, seed,
-    /// gas.cell_size); default: the folder's name.
+    /// Label each run by the values of these case keys, comma-separated (e.g.
+    /// time.rayleigh_fraction,seed or gas.cell_size); default: the folder's name.
     #[arg(long)]
     label: Option<String>,
     /// Draw the centroid rise of every run to this PNG file.
