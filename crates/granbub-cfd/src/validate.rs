@@ -9,6 +9,9 @@
 //! - `gas-shift`: the paper's full-width bed (W = 200 mm, W* = 0.15, height cut) with a cluster of
 //!   d* = 1.5 and 0.5 held fixed: mean U_c* in the cluster against the analytic model (paper
 //!   Eqs. 3.1, 3.3: 1.293 and 0.532) within 10 %, and the sensitivity to halving the gas step (2 %);
+//!   beside it the same strip of cluster through the whole bed height (the parallel columns the
+//!   model assumes): the square's shift |U_c* − 1| is a fraction (0, 1) of the column's, since gas
+//!   passes around a finite cluster;
 //! - `mass-conservation`: outflow = inflow − d/dt ∫ε dV to 1e-9 at every gas step with the
 //!   particles moving (bubbling, vibrated bed), and the drag momentum ledger to 1e-12.
 
@@ -539,8 +542,23 @@ fn cluster_lattice(d_star: f64) -> [usize; 3] {
 /// (U_c* on the centre line, profile (x, U*), ε in the cluster, U_c* cluster-volume mean).
 type ShiftRun = (f64, Vec<(f64, f64)>, f64, f64);
 
+/// The cluster of a gas-shift bed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ClusterGeometry {
+    /// The paper's square W_c × W_c (30 mm × 30 mm) in the middle of the bed.
+    Square,
+    /// A strip W_c wide through the whole bed height: the parallel columns that Eqs. 3.1 and
+    /// 3.3 assume, where no gas can pass around the cluster's ends.
+    Column,
+}
+
 /// One gas-shift bed, held fixed, at steady state.
-fn gas_shift_run(d_star: f64, size: Size, n_dem: u64) -> Result<ShiftRun, CfdError> {
+fn gas_shift_run(
+    d_star: f64,
+    size: Size,
+    n_dem: u64,
+    geometry: ClusterGeometry,
+) -> Result<ShiftRun, CfdError> {
     let h = 5e-3;
     let (rows_bed, rows_free) = match size {
         Size::Test => (12, 2),
@@ -549,7 +567,10 @@ fn gas_shift_run(d_star: f64, size: Size, n_dem: u64) -> Result<ShiftRun, CfdErr
     let (nx, nz) = (40, 2);
     let (c0, c1) = (17, 23); // x cells of the cluster: 85..115 mm, W_c = 30 mm, W* = 0.15
     let r0 = (rows_bed - 6) / 2;
-    let (cr0, cr1) = (r0, r0 + 6);
+    let (cr0, cr1) = match geometry {
+        ClusterGeometry::Square => (r0, r0 + 6),
+        ClusterGeometry::Column => (0, rows_bed),
+    };
     let mut p = Particles::new();
     let in_cluster = |i: usize, j: usize| (c0..c1).contains(&i) && (cr0..cr1).contains(&j);
     add_lattice(
@@ -624,8 +645,12 @@ fn gas_shift(size: Size) -> Result<Vec<CaseReport>, CfdError> {
     let mut out = Vec::new();
     for d_star in [1.5, 0.5] {
         let model = granbub_model::gas_shift::solve(d_star, 0.15, re_b, 0.4);
-        let (uc, prof, eps_c, uc_vol) = gas_shift_run(d_star, size, 30)?;
-        let (uc_half, _, _, _) = gas_shift_run(d_star, size, 15)?;
+        let (uc, prof, eps_c, uc_vol) = gas_shift_run(d_star, size, 30, ClusterGeometry::Square)?;
+        let (uc_half, _, _, _) = gas_shift_run(d_star, size, 15, ClusterGeometry::Square)?;
+        let (uc_column, _, _, _) = gas_shift_run(d_star, size, 30, ClusterGeometry::Column)?;
+        // a finite cluster draws less of the gas shift than the model's parallel columns: gas
+        // passes around its ends
+        let bypass = (uc - 1.0) / (uc_column - 1.0);
         let sens = (uc_half - uc).abs() / uc;
         let mut csv = String::from("x_mm,u_star_sim,u_star_model\n");
         for (x, v) in &prof {
@@ -651,6 +676,16 @@ fn gas_shift(size: Size) -> Result<Vec<CaseReport>, CfdError> {
                     sens,
                     0.02,
                 ),
+                Check::at_least(
+                    "(U_c* − 1) of the square cluster over that of a cluster column through the bed height (the model's geometry): the same sign",
+                    bypass,
+                    0.0,
+                ),
+                Check::at_most(
+                    "(U_c* − 1) of the square cluster over that of a cluster column through the bed height: smaller (gas passes around a finite cluster)",
+                    bypass,
+                    1.0,
+                ),
             ],
             values: json!({
                 "d_star": d_star,
@@ -660,6 +695,8 @@ fn gas_shift(size: Size) -> Result<Vec<CaseReport>, CfdError> {
                 "u_c_star_half_step": uc_half,
                 "eps_cluster": eps_c,
                 "u_c_star_cluster_volume_mean": uc_vol,
+                "u_c_star_column": uc_column,
+                "shift_fraction_square_over_column": bypass,
                 "re_b": re_b,
             }),
             csv: Some((format!("gas_shift_d{d_star}.csv"), csv)),

@@ -48,6 +48,11 @@ fn gas_shift() {
     // the shift has the right sign in the simulation
     assert!(v[0]["u_c_star_sim"].as_f64().unwrap() > 1.0);
     assert!(v[1]["u_c_star_sim"].as_f64().unwrap() < 1.0);
+    // the square's shift is a fraction of the shift of a cluster column through the bed
+    for r in &v {
+        let f = r["shift_fraction_square_over_column"].as_f64().unwrap();
+        assert!(f > 0.0 && f < 1.0, "{r}");
+    }
 }
 
 #[test]
