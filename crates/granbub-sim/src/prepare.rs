@@ -415,7 +415,9 @@ pub fn settled_bulk_bed_or_stop(
         rep.steps,
         rep.packed_height,
         rep.solid_fraction,
-        limited_text(rep.speed_limited, opts.speed_limit).trim_end_matches(',')
+        limited_text(rep.speed_limited, opts.speed_limit)
+            .trim_end_matches(',')
+            .replacen(' ', ", ", 1)
     ));
     let bed = CachedBed {
         position: sys.particles.position.clone(),
