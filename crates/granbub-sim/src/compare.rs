@@ -6,8 +6,10 @@
 use crate::analysis::{from_csv, FrameMetrics};
 use crate::case::Case;
 use crate::output::{self, Summary};
+use crate::render::{draw_legend, labelled_line};
 use granbub_plot::font::FAMILY;
 use granbub_plot::render::{render, Figure};
+use granbub_plot::style::SERIES;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -232,18 +234,6 @@ pub fn csv(runs: &[ComparedRun]) -> String {
     s
 }
 
-/// Colours of the runs' lines, cycled.
-const COLOURS: [RGBColor; 8] = [
-    RGBColor(200, 30, 30),
-    RGBColor(30, 90, 200),
-    RGBColor(30, 160, 60),
-    RGBColor(230, 140, 0),
-    RGBColor(140, 50, 170),
-    RGBColor(0, 160, 170),
-    RGBColor(120, 120, 120),
-    RGBColor(0, 0, 0),
-];
-
 fn msg<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
@@ -301,33 +291,20 @@ impl Figure for RiseFigure<'_> {
             .sum::<f64>()
             < 0.0;
         for (k, (r, pts)) in self.runs.iter().zip(all).enumerate() {
-            let colour = COLOURS[k % COLOURS.len()];
+            let colour = SERIES[k % SERIES.len()];
             let label = if same_point {
                 r.label.clone()
             } else {
                 format!("{} (d* {:.2}, Δρ* {:.2})", r.label, r.d_star, r.drho_star)
             };
-            chart
-                .draw_series(LineSeries::new(pts, colour.stroke_width(3)))
-                .map_err(msg)?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 30, y)], colour.stroke_width(3))
-                });
+            labelled_line(&mut chart, pts, colour, label)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FAMILY, 22))
-            .position(if sinking {
-                SeriesLabelPosition::UpperRight
-            } else {
-                SeriesLabelPosition::UpperLeft
-            })
-            .draw()
-            .map_err(msg)?;
-        Ok(())
+        let corner = if sinking {
+            SeriesLabelPosition::UpperRight
+        } else {
+            SeriesLabelPosition::UpperLeft
+        };
+        draw_legend(&mut chart, corner, 22)
     }
 }
 

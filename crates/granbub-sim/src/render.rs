@@ -16,6 +16,7 @@ use granbub_model::{Regime, RegimeMap};
 use granbub_plot::font::FAMILY;
 use granbub_plot::render::{render, Figure};
 use granbub_plot::{MapPoint, Source};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -275,24 +276,45 @@ impl Figure for HeightFigure<'_> {
                 .filter(|f| get(f).is_finite())
                 .map(|f| (f.time, 1e3 * get(f)))
                 .collect();
-            chart
-                .draw_series(LineSeries::new(pts, colour.stroke_width(3)))
-                .map_err(msg)?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 30, y)], colour.stroke_width(3))
-                });
+            labelled_line(&mut chart, pts, colour, name)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FAMILY, 24))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(msg)?;
-        Ok(())
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 24)
     }
+}
+
+/// A chart of two f64 axes.
+pub(crate) type LineChart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One line of a line figure, 3 px wide, with its legend entry.
+pub(crate) fn labelled_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LineChart<'a, DB>,
+    points: Vec<(f64, f64)>,
+    colour: RGBColor,
+    label: impl Into<String>,
+) -> Result<(), String> {
+    chart
+        .draw_series(LineSeries::new(points, colour.stroke_width(3)))
+        .map_err(msg)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], colour.stroke_width(3)));
+    Ok(())
+}
+
+/// The legend of a line figure: white box, black border, at `position`.
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LineChart<'a, DB>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font((FAMILY, font_size))
+        .position(position)
+        .draw()
+        .map_err(msg)
 }
 
 struct GasMapFigure<'a> {
