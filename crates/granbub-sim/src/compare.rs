@@ -22,7 +22,7 @@ pub struct ComparedRun {
     pub dir: PathBuf,
     /// The label: the value of the chosen case key, else the folder's name.
     pub label: String,
-    /// d*, Δρ*, W* of the run.
+    /// d* of the run.
     pub d_star: f64,
     /// Δρ* of the run.
     pub drho_star: f64,
@@ -38,7 +38,7 @@ pub struct ComparedRun {
     pub rise_w_c: f64,
     /// Centroid rise speed (least-squares slope) \[W_c/s\].
     pub rise_speed_w_c_per_s: Option<f64>,
-    /// U_c* on the centre line over the gas window, ε of the cluster and of the bulk cells.
+    /// U_c* on the centre line over the gas window.
     pub u_c_star_line: Option<f64>,
     /// Mean ε_c of the cluster cells over the gas window.
     pub eps_cluster: Option<f64>,
@@ -46,9 +46,9 @@ pub struct ComparedRun {
     pub eps_bulk: Option<f64>,
     /// DEM time step \[s\].
     pub dt: f64,
-    /// DEM steps and wall seconds (preparation included), NaN without a summary.
+    /// DEM steps from t = 0 (0 without a summary).
     pub steps: u64,
-    /// Wall seconds of the run.
+    /// Wall seconds of the run, preparation included (NaN without a summary).
     pub wall_seconds: f64,
     /// The frames (for the figure).
     #[serde(skip)]
