@@ -1034,6 +1034,17 @@ impl Case {
             .settle_rayleigh_fraction
             .unwrap_or(DEFAULT_SETTLE_RAYLEIGH_FRACTION)
     }
+    /// The value at the dotted key `path` (`time.rayleigh_fraction`, `seed`) of this case, as
+    /// TOML writes it (a string without its quotes); the error, as for `--set`, names the first
+    /// unknown part with the nearest valid name, or says the path ends at a table.
+    pub fn value_text(&self, path: &str) -> Result<String, CaseError> {
+        let table = to_table(self);
+        let v = walk_schema(&table, path).map_err(|e| case_key_error(path, e))?;
+        Ok(match v {
+            toml::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        })
+    }
     /// The DEM time step \[s\].
     pub fn dt(&self) -> f64 {
         match (self.time.dt, self.time.rayleigh_fraction) {
@@ -1555,14 +1566,19 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), CaseError> {
 /// Checks that `path` (`cluster.d_star`) names a value of the case schema; the error names the
 /// first unknown part with the nearest valid name (sweep files use it for their keys).
 pub fn check_key(path: &str) -> Result<(), CaseError> {
-    walk_schema(&schema(), path).map(|_| ()).map_err(|e| {
-        CaseError(format!(
-            "{path}: {}",
-            e.text("case key", |_| {
-                "is a table of the case; give one of its keys".into()
-            })
-        ))
-    })
+    walk_schema(&schema(), path)
+        .map(|_| ())
+        .map_err(|e| case_key_error(path, e))
+}
+
+/// "PATH: unknown case key ...", "PATH: is a table of the case; ..." ([`KeyPathError::text`]).
+fn case_key_error(path: &str, e: KeyPathError) -> CaseError {
+    CaseError(format!(
+        "{path}: {}",
+        e.text("case key", |_| {
+            "is a table of the case; give one of its keys".into()
+        })
+    ))
 }
 
 /// " (did you mean `x`?)" for the nearest name: a name that starts with the word (or the word

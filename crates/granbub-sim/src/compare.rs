@@ -6,7 +6,7 @@
 use crate::analysis::{from_csv, FrameMetrics};
 use crate::case::Case;
 use crate::output::{self, Summary};
-use crate::render::{draw_legend, labelled_line};
+use crate::render::{draw_legend, labelled_line, msg};
 use granbub_plot::font::FAMILY;
 use granbub_plot::render::{render, Figure};
 use granbub_plot::style::SERIES;
@@ -58,42 +58,29 @@ pub struct ComparedRun {
     pub w_c: f64,
 }
 
-/// The value of the dotted `key` in a case file's text, as TOML writes it.
-fn key_text(case_text: &str, key: &str) -> Option<String> {
-    let table: toml::Table = case_text.parse().ok()?;
-    let mut v = toml::Value::Table(table);
-    for part in key.split('.') {
-        v = v.as_table()?.get(part)?.clone();
-    }
-    Some(match v {
-        toml::Value::String(s) => s,
-        other => other.to_string(),
-    })
-}
-
 /// Reads one run folder: its case, frames and (when finished) summary.
 /// `label_key`: one or more dotted case keys, comma-separated, whose values label the run.
 pub fn read_run(dir: &Path, label_key: Option<&str>) -> Result<ComparedRun, String> {
     let case_path = dir.join(output::CASE_FILE);
     let case_text = std::fs::read_to_string(&case_path)
-        .map_err(|e| format!("{}: {e} (not a run folder?)", case_path.display()))?;
+        .map_err(|e| format!("DIR {}: {e} (not a run folder?)", case_path.display()))?;
     let case = Case::from_toml_str(&case_text, &[])
-        .map_err(|e| format!("{}: {e}", case_path.display()))?;
+        .map_err(|e| format!("DIR {}: {e}", case_path.display()))?;
     let csv_path = dir.join(output::CLUSTER_CSV);
     let frames = from_csv(&std::fs::read_to_string(&csv_path).map_err(|e| {
         format!(
-            "{}: {e} (the run has written no frame yet)",
+            "DIR {}: {e} (the run has written no frame yet)",
             csv_path.display()
         )
     })?)
-    .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    .map_err(|e| format!("DIR {}: {e}", csv_path.display()))?;
     let label = match label_key {
         Some(keys) => {
             let mut parts = Vec::new();
             for k in keys.split(',').map(str::trim) {
-                let v = key_text(&case_text, k).ok_or_else(|| {
+                let v = case.value_text(k).map_err(|e| {
                     format!(
-                        "--label {k}: no such key in {} (a dotted case key, e.g. time.rayleigh_fraction or seed)",
+                        "--label {k}: no such key in {} ({e}; a dotted case key, e.g. time.rayleigh_fraction or seed)",
                         case_path.display()
                     )
                 })?;
@@ -234,10 +221,6 @@ pub fn csv(runs: &[ComparedRun]) -> String {
     s
 }
 
-fn msg<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
-
 struct RiseFigure<'a> {
     runs: &'a [ComparedRun],
     title: &'a str,
@@ -351,18 +334,5 @@ mod tests {
         let mut other = run.clone();
         other.end_time = 0.1;
         assert_eq!(common_time(&[run, other]), 0.1);
-    }
-
-    #[test]
-    fn a_dotted_key_is_read_from_the_case_text() {
-        let text = "seed = 3\n[time]\nrayleigh_fraction = 0.25\nend_time = 1.0\n[gas]\ndrag = \"koch_hill\"\n";
-        assert_eq!(
-            key_text(text, "time.rayleigh_fraction").as_deref(),
-            Some("0.25")
-        );
-        assert_eq!(key_text(text, "seed").as_deref(), Some("3"));
-        assert_eq!(key_text(text, "gas.drag").as_deref(), Some("koch_hill"));
-        assert_eq!(key_text(text, "time.dt"), None);
-        assert_eq!(key_text(text, "seed.x"), None);
     }
 }

@@ -260,10 +260,11 @@ fn settle_options(p: &Particles) -> SettleOptions {
     }
 }
 
-/// ` N velocities limited to V m/s,` where the speed limit acted, else nothing.
+/// `, N velocities limited to V m/s` where the speed limit acted, else nothing (the tail of a
+/// settling line's list).
 fn limited_text(limited: u64, limit: Option<f64>) -> String {
     match limit {
-        Some(v) if limited > 0 => format!(" {limited} velocities limited to {v} m/s,"),
+        Some(v) if limited > 0 => format!(", {limited} velocities limited to {v} m/s"),
         _ => String::new(),
     }
 }
@@ -330,7 +331,7 @@ fn settle_with_progress(
                         .filter(|rate| *rate > 0.0)
                         .map(|rate| (now.1 - threshold.ln()) / rate);
                     log(&format!(
-                        "settling {what}: {steps} steps (t = {:.3} s), kinetic energy per particle {ke:.2e} J, {:.1}x the threshold {threshold:.2e} J,{} {}",
+                        "settling {what}: {steps} steps (t = {:.3} s), kinetic energy per particle {ke:.2e} J, {:.1}x the threshold {threshold:.2e} J{}, {}",
                         sys.time(),
                         ke / threshold,
                         limited_text(limited, opts.speed_limit),
@@ -416,8 +417,6 @@ pub fn settled_bulk_bed_or_stop(
         rep.packed_height,
         rep.solid_fraction,
         limited_text(rep.speed_limited, opts.speed_limit)
-            .trim_end_matches(',')
-            .replacen(' ', ", ", 1)
     ));
     let bed = CachedBed {
         position: sys.particles.position.clone(),

@@ -172,3 +172,19 @@ fn key_path_errors_name_the_path_in_set_and_in_sweep_keys() {
     );
     assert!(check_key("cluster.d_star").is_ok() && check_key("output.gas_window_end").is_ok());
 }
+
+#[test]
+fn a_dotted_key_is_read_from_the_case() {
+    let text = "base = \"paper\"\nseed = 3\n[time]\nrayleigh_fraction = 0.25\nend_time = 1.0\n[gas]\ndrag = \"koch_hill\"\n";
+    let case = Case::from_toml_str(text, &[]).unwrap();
+    assert_eq!(case.value_text("time.rayleigh_fraction").unwrap(), "0.25");
+    assert_eq!(case.value_text("seed").unwrap(), "3");
+    assert_eq!(case.value_text("gas.drag").unwrap(), "koch_hill");
+    // an absent optional key, a key under a value and a table are errors naming the path
+    let e = case.value_text("time.dt").unwrap_err().to_string();
+    assert!(e.starts_with("time.dt: unknown case key `time.dt`"), "{e}");
+    let e = case.value_text("seed.x").unwrap_err().to_string();
+    assert!(e.contains("`seed` is a value, not a table"), "{e}");
+    let e = case.value_text("time").unwrap_err().to_string();
+    assert!(e.contains("is a table of the case"), "{e}");
+}

@@ -33,14 +33,7 @@ pub struct CompareArgs {
 pub fn run(a: CompareArgs) -> CliResult {
     let mut runs = Vec::new();
     for d in &a.dirs {
-        let r = read_run(d, a.label.as_deref()).map_err(|e| {
-            if e.starts_with("--label") {
-                CliError::usage(e)
-            } else {
-                CliError::usage(format!("DIR {e}"))
-            }
-        })?;
-        runs.push(r);
+        runs.push(read_run(d, a.label.as_deref()).map_err(CliError::usage)?);
     }
     print!("{}", table(&runs));
     if let Some(p) = &a.csv {
