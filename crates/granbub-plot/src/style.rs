@@ -72,3 +72,30 @@ pub const SERIES: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
 ];
+
+/// An axis tick's label: at most three decimals, trailing zeros dropped, and never "-0" (a tick
+/// at 0 computed as −1e-17 otherwise reads "-0.0").
+pub fn tick_label(v: &f64) -> String {
+    let s = format!("{:.3}", v);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    match s {
+        "-0" | "" => "0".to_string(),
+        _ => s.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_are_short_and_never_negative_zero() {
+        assert_eq!(tick_label(&-1e-17), "0");
+        assert_eq!(tick_label(&-0.0), "0");
+        assert_eq!(tick_label(&0.0), "0");
+        assert_eq!(tick_label(&-0.2), "-0.2");
+        assert_eq!(tick_label(&1.25), "1.25");
+        assert_eq!(tick_label(&10.0), "10");
+        assert_eq!(tick_label(&-0.6000000000000001), "-0.6");
+    }
+}

@@ -9,7 +9,7 @@ use crate::output::{self, Summary};
 use crate::render::{draw_legend, labelled_line, msg};
 use granbub_plot::font::FAMILY;
 use granbub_plot::render::{render, Figure};
-use granbub_plot::style::SERIES;
+use granbub_plot::style::{tick_label, SERIES};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -258,6 +258,7 @@ impl Figure for RiseFigure<'_> {
             .disable_mesh()
             .x_desc("t [s]")
             .y_desc("centroid rise (ȳ − ȳ₀)/W_c")
+            .y_label_formatter(&tick_label)
             .label_style((FAMILY, 24))
             .axis_desc_style((FAMILY, 28))
             .draw()
