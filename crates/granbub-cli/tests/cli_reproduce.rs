@@ -197,6 +197,40 @@ fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
         t.contains("Rows in pairs") && t.contains(&same),
         "{same} not in\n{t}"
     );
+    // --draw-only draws from the finished point and runs none of the other four
+    let draw = |out: &Path| {
+        granbub(&[
+            "reproduce",
+            "fig5",
+            "--scale",
+            "tiny",
+            "--out",
+            out.to_str().unwrap(),
+            "--draw-only",
+        ])
+    };
+    let out = ok(&draw(&one));
+    assert!(
+        out.contains("--draw-only: 1 of the 5 points finished"),
+        "{out}"
+    );
+    assert_eq!(summaries(&one).len(), 1);
+    let runs = std::fs::read_dir(one.join("points"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().join("run").exists())
+        .count();
+    assert_eq!(runs, 1, "--draw-only started a run");
+    assert!(std::fs::read(one.join("fig5/rising_bubble.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
+    // ... and refuses a folder without a reproduction
+    let o = draw(&tmp.path().join("empty"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("holds no reproduction to draw"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]

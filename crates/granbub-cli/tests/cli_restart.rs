@@ -278,18 +278,24 @@ fn sigkill_at_a_random_moment_then_resume_is_bit_exact_for_1_and_2_threads() {
     assert!(killed_mid_run >= 1, "no kill landed mid-run");
 }
 
+/// SIGTERM and SIGINT write a checkpoint and stop; so does SIGTERM followed at once by SIGUSR1
+/// (the sweep pool's stop request after a process group's SIGTERM): SIGUSR1 is never the
+/// "second signal" that ends a run at once.
 #[test]
 fn sigterm_and_sigint_write_a_checkpoint_and_exit_143_and_130() {
     let r = reference();
-    for (sig, code, name) in [
-        (libc::SIGTERM, 143, "SIGTERM"),
-        (libc::SIGINT, 130, "SIGINT"),
+    for (sigs, code, name) in [
+        (&[libc::SIGTERM][..], 143, "SIGTERM"),
+        (&[libc::SIGINT][..], 130, "SIGINT"),
+        (&[libc::SIGTERM, libc::SIGUSR1][..], 143, "SIGTERM"),
     ] {
-        let dir = root().join(format!("signal-{code}"));
+        let dir = root().join(format!("signal-{code}-{}", sigs.len()));
         let mut child = spawn(run_cmd(&dir, 2, &[]));
         wait_for_checkpoints(&mut child, &dir, 1);
         let before = checkpoints(&dir).last().map(|p| step_of(p)).unwrap();
-        signal(&child, sig);
+        for &sig in sigs {
+            signal(&child, sig);
+        }
         let o = child.wait_with_output().unwrap();
         assert_eq!(o.status.code(), Some(code), "{}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);

@@ -5,9 +5,9 @@
 //! A point is **finished** when `POINT/run/summary.json` exists; finished points are skipped.
 //! `POINT/status.json` records the state of the last attempt: `running`, `done`, `failed` (with
 //! the error: the run's last `error:` line, or its last log lines), `interrupted` (stopped by
-//! Ctrl-C/SIGTERM; the run was sent SIGTERM, wrote a checkpoint, and the next call continues it
-//! with `EXE resume POINT/run`, bit for bit) or `invalid` (the case did not validate at plan time;
-//! never run). Failed points are rerun only with `--rerun-failed` (the pool) or by `run-one`.
+//! Ctrl-C/SIGTERM, to the pool or to the run alone; the run got the signal or the pool's
+//! [`STOP_REQUEST`], wrote a checkpoint, exited 130/143, and the next call continues it with `EXE resume POINT/run`, bit for bit) or `invalid` (the case
+//! did not validate at plan time; never run). Failed points are rerun only with `--rerun-failed` (the pool) or by `run-one`.
 //!
 //! **Bulk beds:** the children get `GRANBUB_CACHE=DIR/bed-cache` (unless it is set already), and
 //! the first run of each distinct bulk bed prepares it alone (holding `DIR/locks/bulk-KEY.lock`
@@ -210,12 +210,34 @@ fn bed_cached(dir: &Path, key: &str) -> bool {
     granbub_sim::prepare::bulk_cache_path(&cache_dir, key).exists()
 }
 
+/// The signal with which the pool asks a run to write a checkpoint and stop (`granbub run`
+/// treats it as a first SIGTERM). Unlike a second SIGINT or SIGTERM it never ends a run at once:
+/// a run that already got the terminal's Ctrl-C or Slurm's SIGTERM directly, and is writing its
+/// checkpoint, just goes on writing it.
+pub const STOP_REQUEST: i32 = libc::SIGUSR1;
+
+/// `granbub run`'s exit code after SIGINT (128 + 2), with a checkpoint written (or, during the
+/// bed preparation, with nothing to resume).
+pub const RUN_STOPPED_BY_SIGINT: i32 = 130;
+/// `granbub run`'s exit code after SIGTERM or [`STOP_REQUEST`] (128 + 15).
+pub const RUN_STOPPED_BY_SIGTERM: i32 = 143;
+
+/// How long [`stop_child`] waits for a run that was asked to stop to write its checkpoint
+/// (the end of its coupling interval, then a checkpoint of a few hundred MB at the paper's
+/// scale) before it sends SIGTERM.
+pub const CHECKPOINT_WAIT: Duration = Duration::from_secs(120);
+
 /// Stops a run so that it can be resumed: waits `grace` for it to stop by itself (a terminal's
 /// Ctrl-C or Slurm's SIGTERM reach it directly; it then writes a checkpoint and exits), then
-/// sends SIGTERM (same), after 10 s a second SIGTERM (which ends a run still preparing its bed at
-/// once; the cached bed and the last checkpoint are kept), and after 5 s more SIGKILL.
+/// sends [`STOP_REQUEST`] (the same, and harmless to a run already stopping) and waits
+/// `checkpoint_wait` for it; then SIGTERM, after 10 s a second SIGTERM (which ends a run at once;
+/// the cached bed and the last checkpoint are kept), and after 5 s more SIGKILL.
 /// Returns the run's exit code (None if a signal ended it).
-fn stop_child(child: &mut std::process::Child, grace: Duration) -> Option<i32> {
+fn stop_child(
+    child: &mut std::process::Child,
+    grace: Duration,
+    checkpoint_wait: Duration,
+) -> Option<i32> {
     let wait = |child: &mut std::process::Child, d: Duration| {
         let t0 = Instant::now();
         while t0.elapsed() < d {
@@ -226,22 +248,26 @@ fn stop_child(child: &mut std::process::Child, grace: Duration) -> Option<i32> {
         }
         None
     };
-    let term = |child: &std::process::Child| {
+    let send = |child: &std::process::Child, signal: i32| {
         if let Ok(pid) = i32::try_from(child.id()) {
             // SAFETY: kill(2) on our own child's pid; no memory is touched.
             unsafe {
-                libc::kill(pid, libc::SIGTERM);
+                libc::kill(pid, signal);
             }
         }
     };
     if let Some(c) = wait(child, grace) {
         return c;
     }
-    term(child);
+    send(child, STOP_REQUEST);
+    if let Some(c) = wait(child, checkpoint_wait) {
+        return c;
+    }
+    send(child, libc::SIGTERM);
     if let Some(c) = wait(child, Duration::from_secs(10)) {
         return c;
     }
-    term(child);
+    send(child, libc::SIGTERM);
     if let Some(c) = wait(child, Duration::from_secs(5)) {
         return c;
     }
@@ -408,7 +434,7 @@ pub fn run_point(
         if stop.load(Ordering::SeqCst) {
             // the run writes a checkpoint at the end of its coupling interval and exits 143;
             // the next call resumes it (see stop_child)
-            let code = stop_child(&mut child, Duration::from_secs(2));
+            let code = stop_child(&mut child, Duration::from_secs(2), CHECKPOINT_WAIT);
             if code == Some(0) && summary.exists() {
                 // the run finished within the grace time: it is done, not interrupted
                 finish(&mut status, "done", None, code)?;
@@ -437,6 +463,14 @@ pub fn run_point(
         // The terminal's SIGINT reached the child too.
         finish(&mut status, "interrupted", None, exit.code())?;
         return Ok(Outcome::Interrupted);
+    } else if matches!(
+        exit.code(),
+        Some(RUN_STOPPED_BY_SIGINT | RUN_STOPPED_BY_SIGTERM)
+    ) {
+        // The run alone got SIGINT/SIGTERM (`kill PID`), wrote its checkpoint and exited: it is
+        // resumed like a point the pool stopped, not skipped as failed. The pool goes on.
+        finish(&mut status, "interrupted", None, exit.code())?;
+        Outcome::Interrupted
     } else {
         let msg = if exit.success() {
             "the run exited 0 but wrote no summary.json".to_string()
@@ -699,7 +733,8 @@ pub fn stop_on_signals(warn: &dyn Fn(&str)) -> &'static AtomicBool {
                     for _ in signals.forever() {
                         if !STOP.swap(true, Ordering::SeqCst) {
                             eprintln!(
-                                "stopping: killing the running points (a later call resumes)"
+                                "stopping: the running points write a checkpoint and stop \
+                                 (a later call resumes them)"
                             );
                         }
                     }

@@ -265,6 +265,99 @@ fn a_stop_kills_the_running_point_and_a_later_call_resumes() {
     assert_eq!(r2.done, vec![0, 1, 2, 3]);
 }
 
+/// A terminal's Ctrl-C and Slurm's SIGTERM reach the runs as well as the pool. The pool's own
+/// stop request must then not count as a second signal, which would end a run that is still
+/// writing its checkpoint (at the paper's scale that takes longer than the pool's 2 s grace).
+#[test]
+fn a_run_that_got_the_signal_itself_finishes_its_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(tmp.path(), GRID_2X2);
+    let dir = tmp.path().join("sw");
+    let (m, _) = plan::plan(&sweep, &dir).unwrap();
+    let runner = Runner {
+        exe: fake_runner(tmp.path()),
+        threads: None,
+    };
+    std::fs::write(dir.join("checkpointing"), "").unwrap();
+    let run = dir.join("points").join(&m.points[0].name).join("run");
+    let stop = AtomicBool::new(false);
+    let rep = std::thread::scope(|s| {
+        let h = s.spawn(|| {
+            exec::run_pool(
+                &dir,
+                &runner,
+                &PoolOptions {
+                    jobs: 1,
+                    rerun_failed: false,
+                },
+                &stop,
+                &|m| eprintln!("{m}"),
+            )
+            .unwrap()
+        });
+        let pid = loop {
+            match std::fs::read_to_string(run.join("pid")) {
+                Ok(p) if p.ends_with('\n') => break p.trim().to_string(),
+                _ => std::thread::sleep(std::time::Duration::from_millis(20)),
+            }
+        };
+        // the signal reaches the run and the pool at once, like a process group's
+        let killed = std::process::Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        stop.store(true, Ordering::SeqCst);
+        h.join().unwrap()
+    });
+    assert!(
+        run.join("checkpoint").exists(),
+        "the run was ended before it wrote its checkpoint: {rep:?}"
+    );
+    assert_eq!(rep.interrupted, vec![0, 1, 2, 3], "{rep:?}");
+    assert_eq!(point_state(&dir, &m.points[0]), PointState::Interrupted);
+}
+
+/// A run stopped by a signal sent to it alone (`kill PID`) exits 143 after its checkpoint: the
+/// point is interrupted (resumed by the next call), not failed (skipped), and the pool goes on.
+#[test]
+fn a_run_signalled_alone_is_interrupted_not_failed_and_the_pool_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(tmp.path(), GRID_2X2);
+    let dir = tmp.path().join("sw");
+    let (m, _) = plan::plan(&sweep, &dir).unwrap();
+    let runner = Runner {
+        exe: fake_runner(tmp.path()),
+        threads: None,
+    };
+    std::fs::write(dir.join("checkpointing"), "").unwrap();
+    let run = dir.join("points").join(&m.points[0].name).join("run");
+    let rep = std::thread::scope(|s| {
+        let h = s.spawn(|| pool(&dir, &runner, 1, false));
+        let pid = loop {
+            match std::fs::read_to_string(run.join("pid")) {
+                Ok(p) if p.ends_with('\n') => break p.trim().to_string(),
+                _ => std::thread::sleep(std::time::Duration::from_millis(20)),
+            }
+        };
+        // the other points run normally
+        std::fs::remove_file(dir.join("checkpointing")).unwrap();
+        let killed = std::process::Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        h.join().unwrap()
+    });
+    assert!(run.join("checkpoint").exists());
+    assert_eq!(rep.interrupted, vec![0], "{rep:?}");
+    assert_eq!(rep.done, vec![1, 2, 3], "{rep:?}");
+    assert_eq!(point_state(&dir, &m.points[0]), PointState::Interrupted);
+    // the next call resumes it (without --rerun-failed)
+    let r2 = pool(&dir, &runner, 1, false);
+    assert_eq!(r2.done, vec![0], "{r2:?}");
+}
+
 #[test]
 fn collect_tolerates_missing_and_partial_outputs_and_says_which() {
     let tmp = tempfile::tempdir().unwrap();

@@ -362,6 +362,11 @@ pub struct ReproduceArgs {
     /// Write the plan (case.toml, sweep.toml, the points) and print the cost, run nothing.
     #[arg(long)]
     plan_only: bool,
+    /// Draw the figure and the table (and --export) from the points finished so far and run
+    /// nothing: for a folder whose points run elsewhere (Slurm, another `reproduce` or `sweep
+    /// run-one`) or are not all done yet.
+    #[arg(long, conflicts_with_all = ["plan_only", "points", "rerun_failed"])]
+    draw_only: bool,
     /// Also rerun points that failed before.
     #[arg(long)]
     rerun_failed: bool,
@@ -602,7 +607,7 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "which continue from their checkpoints), then run the reproduce command again: it finds the points\ndone and draws the figure and table."
+        "which continue from their checkpoints), then run the reproduce command again: it finds the points\ndone and draws the figure and table. While some still run, `--draw-only` draws what has finished\nand runs nothing."
     );
     s
 }
@@ -690,6 +695,15 @@ pub fn run(a: ReproduceArgs) -> CliResult {
                 want.scale
             )))
         }
+        None if a.draw_only => {
+            return Err(CliError::usage(format!(
+                "--draw-only: {} holds no reproduction to draw; run `granbub reproduce {} --scale {} --out {}` (or with --plan-only) first",
+                dir.display(),
+                a.figure.name(),
+                a.scale.name(),
+                dir.display()
+            )))
+        }
         None => {
             if dir.join(plan::MANIFEST_JSON).exists() {
                 return Err(CliError::usage(format!(
@@ -730,7 +744,22 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         );
         return Ok(());
     }
-    let report = {
+    let report = if a.draw_only {
+        let status = exec::PoolReport {
+            points: manifest.points.len(),
+            ..Default::default()
+        };
+        let done = manifest
+            .points
+            .iter()
+            .filter(|p| exec::point_state(&dir, p) == exec::PointState::Done)
+            .count();
+        println!(
+            "--draw-only: {done} of the {} points finished; drawing from those",
+            status.points
+        );
+        status
+    } else {
         let _lock = sweep::lock_pool(&dir)?;
         let runner = sweep::runner(&dir, a.threads_per_run)?;
         let stop = sweep::stop_flag();

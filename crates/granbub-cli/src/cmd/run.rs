@@ -1,8 +1,8 @@
 //! `granbub run CASE|--case NAME [--out DIR] [--set k=v ...]`: prepares the bed and runs the
 //! cluster (gas on, box vibrating) into DIR, with a progress bar on a terminal (simulated time,
 //! particle-steps/s, ETA) and plain log lines otherwise; then analyses and draws the figures.
-//! Checkpoints go to DIR/checkpoints every `output.checkpoint_interval` s; SIGINT/SIGTERM write
-//! one and exit 130/143; `granbub resume DIR` continues bit for bit; a blow-up exits 3.
+//! Checkpoints go to DIR/checkpoints every `output.checkpoint_interval` s; SIGINT/SIGTERM (and
+//! SIGUSR1, the sweep pool's stop request) write one and exit 130/143; `granbub resume DIR` continues bit for bit; a blow-up exits 3.
 
 use crate::cmd::check::CaseArgs;
 use crate::error::{CliError, CliResult};
@@ -90,11 +90,19 @@ pub enum Start<'a> {
 }
 
 /// The stop flag of runs: SIGINT or SIGTERM stores its number; the run then writes a
-/// checkpoint and stops. A second signal ends the process at once.
+/// checkpoint and stops. A second SIGINT or SIGTERM ends the process at once. SIGUSR1, the sweep
+/// pool's stop request ([`granbub_sweep::exec::STOP_REQUEST`]), stores SIGTERM's number and is
+/// never escalated: a run that got the terminal's Ctrl-C or Slurm's SIGTERM directly and then the
+/// pool's request goes on writing its checkpoint.
 pub fn stop_flag() -> Arc<AtomicUsize> {
     static FLAG: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
     FLAG.get_or_init(|| {
         let f = Arc::new(AtomicUsize::new(0));
+        let _ = signal_hook::flag::register_usize(
+            granbub_sweep::exec::STOP_REQUEST,
+            f.clone(),
+            signal_hook::consts::SIGTERM as usize,
+        );
         for (sig, code) in [
             (signal_hook::consts::SIGINT, 130),
             (signal_hook::consts::SIGTERM, 143),

@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 
 /// A stand-in runner: `SCRIPT run CASE --out DIR [--threads T]`. It appends the point name to
 /// `SWEEP/runs.log`; fails with `error: injected failure` when `SWEEP/fail-when` holds the
-/// point's name; sleeps 30 s when `SWEEP/slow` exists (to be interrupted); otherwise writes a
+/// point's name; sleeps 30 s when `SWEEP/slow` exists (to be interrupted); when
+/// `SWEEP/checkpointing` exists, writes its pid to `RUN/pid`, waits for a signal and takes 3 s
+/// to write `RUN/checkpoint` (a second SIGINT/SIGTERM ends it at once without); otherwise writes a
 /// summary.json whose regime follows (d*, Δρ*): Δρ* < 1 rising bubble, d* > 1 and Δρ* ≤ 1.5
 /// stagnant cone, else sinking droplet.
 pub fn fake_runner(dir: &Path) -> PathBuf {
@@ -22,6 +24,17 @@ point="$(dirname "$case_file")"; name="$(basename "$point")"; sweep="$(dirname "
 echo "$name" >> "$sweep/runs.log"
 if [ -f "$sweep/fail-when" ] && [ "$(cat "$sweep/fail-when")" = "$name" ]; then
   echo "preparing" ; echo "error: injected failure" >&2; exit 3
+fi
+if [ -f "$sweep/checkpointing" ]; then
+  # a run that writes its checkpoint in 3 s after its first SIGINT/SIGTERM/SIGUSR1 and ends at
+  # once, without one, on a second SIGINT/SIGTERM (as `granbub run` does)
+  mkdir -p "$out"; echo $$ > "$out/pid"
+  stopping=0
+  on_signal() { if [ "$stopping" = 1 ] && [ "$1" != USR1 ]; then exit 143; fi; stopping=1; }
+  trap 'on_signal TERM' TERM; trap 'on_signal INT' INT; trap 'on_signal USR1' USR1
+  while [ "$stopping" = 0 ]; do sleep 0.05; done
+  for _ in $(seq 60); do sleep 0.05; done
+  touch "$out/checkpoint"; exit 143
 fi
 if [ -f "$sweep/slow" ]; then sleep 30; fi
 d=$(grep -E '^d_star = ' "$case_file" | head -1 | sed 's/.*= //')
