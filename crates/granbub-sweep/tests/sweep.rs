@@ -12,15 +12,44 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 fn pool(dir: &Path, runner: &Runner, jobs: usize, rerun_failed: bool) -> exec::PoolReport {
-    let stop = AtomicBool::new(false);
+    pool_until(dir, runner, jobs, rerun_failed, &AtomicBool::new(false))
+}
+
+/// The pool with a stop flag another thread may set.
+fn pool_until(
+    dir: &Path,
+    runner: &Runner,
+    jobs: usize,
+    rerun_failed: bool,
+    stop: &AtomicBool,
+) -> exec::PoolReport {
     exec::run_pool(
         dir,
         runner,
         &PoolOptions { jobs, rerun_failed },
-        &stop,
+        stop,
         &|s| eprintln!("{s}"),
     )
     .unwrap()
+}
+
+/// The pid the stand-in runner in `checkpointing` mode wrote to `run/pid` (waits for it).
+fn runner_pid(run: &Path) -> String {
+    loop {
+        match std::fs::read_to_string(run.join("pid")) {
+            Ok(p) if p.ends_with('\n') => return p.trim().to_string(),
+            _ => std::thread::sleep(std::time::Duration::from_millis(20)),
+        }
+    }
+}
+
+/// SIGTERM to one process.
+fn sigterm(pid: &str) {
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", pid])
+        .status()
+        .unwrap();
+    assert!(killed.success());
 }
 
 #[test]
@@ -237,19 +266,7 @@ fn a_stop_kills_the_running_point_and_a_later_call_resumes() {
     std::fs::write(dir.join("slow"), "").unwrap();
     let stop = AtomicBool::new(false);
     let rep = std::thread::scope(|s| {
-        let h = s.spawn(|| {
-            exec::run_pool(
-                &dir,
-                &runner,
-                &PoolOptions {
-                    jobs: 1,
-                    rerun_failed: false,
-                },
-                &stop,
-                &|m| eprintln!("{m}"),
-            )
-            .unwrap()
-        });
+        let h = s.spawn(|| pool_until(&dir, &runner, 1, false, &stop));
         while runs_logged(&dir).is_empty() {
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
@@ -265,48 +282,34 @@ fn a_stop_kills_the_running_point_and_a_later_call_resumes() {
     assert_eq!(r2.done, vec![0, 1, 2, 3]);
 }
 
+/// The 2×2 grid in `root/sw` with the stand-in runner in `checkpointing` mode: the plan, the
+/// runner and the first point's run folder.
+fn checkpointing_sweep(root: &Path) -> (std::path::PathBuf, Manifest, Runner, std::path::PathBuf) {
+    let sweep = sweep_file(root, GRID_2X2);
+    let dir = root.join("sw");
+    let (m, _) = plan::plan(&sweep, &dir).unwrap();
+    let runner = Runner {
+        exe: fake_runner(root),
+        threads: None,
+    };
+    std::fs::write(dir.join("checkpointing"), "").unwrap();
+    let run = dir.join("points").join(&m.points[0].name).join("run");
+    (dir, m, runner, run)
+}
+
 /// A terminal's Ctrl-C and Slurm's SIGTERM reach the runs as well as the pool. The pool's own
 /// stop request must then not count as a second signal, which would end a run that is still
 /// writing its checkpoint (at the paper's scale that takes longer than the pool's 2 s grace).
 #[test]
 fn a_run_that_got_the_signal_itself_finishes_its_checkpoint() {
     let tmp = tempfile::tempdir().unwrap();
-    let sweep = sweep_file(tmp.path(), GRID_2X2);
-    let dir = tmp.path().join("sw");
-    let (m, _) = plan::plan(&sweep, &dir).unwrap();
-    let runner = Runner {
-        exe: fake_runner(tmp.path()),
-        threads: None,
-    };
-    std::fs::write(dir.join("checkpointing"), "").unwrap();
-    let run = dir.join("points").join(&m.points[0].name).join("run");
+    let (dir, m, runner, run) = checkpointing_sweep(tmp.path());
     let stop = AtomicBool::new(false);
     let rep = std::thread::scope(|s| {
-        let h = s.spawn(|| {
-            exec::run_pool(
-                &dir,
-                &runner,
-                &PoolOptions {
-                    jobs: 1,
-                    rerun_failed: false,
-                },
-                &stop,
-                &|m| eprintln!("{m}"),
-            )
-            .unwrap()
-        });
-        let pid = loop {
-            match std::fs::read_to_string(run.join("pid")) {
-                Ok(p) if p.ends_with('\n') => break p.trim().to_string(),
-                _ => std::thread::sleep(std::time::Duration::from_millis(20)),
-            }
-        };
+        let h = s.spawn(|| pool_until(&dir, &runner, 1, false, &stop));
+        let pid = runner_pid(&run);
         // the signal reaches the run and the pool at once, like a process group's
-        let killed = std::process::Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap();
-        assert!(killed.success());
+        sigterm(&pid);
         stop.store(true, Ordering::SeqCst);
         h.join().unwrap()
     });
@@ -323,30 +326,13 @@ fn a_run_that_got_the_signal_itself_finishes_its_checkpoint() {
 #[test]
 fn a_run_signalled_alone_is_interrupted_not_failed_and_the_pool_goes_on() {
     let tmp = tempfile::tempdir().unwrap();
-    let sweep = sweep_file(tmp.path(), GRID_2X2);
-    let dir = tmp.path().join("sw");
-    let (m, _) = plan::plan(&sweep, &dir).unwrap();
-    let runner = Runner {
-        exe: fake_runner(tmp.path()),
-        threads: None,
-    };
-    std::fs::write(dir.join("checkpointing"), "").unwrap();
-    let run = dir.join("points").join(&m.points[0].name).join("run");
+    let (dir, m, runner, run) = checkpointing_sweep(tmp.path());
     let rep = std::thread::scope(|s| {
         let h = s.spawn(|| pool(&dir, &runner, 1, false));
-        let pid = loop {
-            match std::fs::read_to_string(run.join("pid")) {
-                Ok(p) if p.ends_with('\n') => break p.trim().to_string(),
-                _ => std::thread::sleep(std::time::Duration::from_millis(20)),
-            }
-        };
+        let pid = runner_pid(&run);
         // the other points run normally
         std::fs::remove_file(dir.join("checkpointing")).unwrap();
-        let killed = std::process::Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap();
-        assert!(killed.success());
+        sigterm(&pid);
         h.join().unwrap()
     });
     assert!(run.join("checkpoint").exists());
