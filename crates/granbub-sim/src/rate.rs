@@ -25,6 +25,8 @@ pub struct Measured {
     pub particle_steps_per_second: f64,
     /// "the run `demo` (24500 particles, gas on) 2.1 h ago", "probe ...", "--rate".
     pub source: String,
+    /// The rate is a coupled run's (the gas included); false for the DEM probe or a given rate.
+    pub coupled: bool,
 }
 
 /// What `rates.json` holds.
@@ -89,6 +91,7 @@ pub fn recorded(cache_dir: &Path) -> Option<Measured> {
             if r.gas { "on" } else { "off" },
             cache_dir.join(RATES_FILE).display()
         ),
+        coupled: r.gas,
     })
 }
 
@@ -107,6 +110,7 @@ pub fn probe(threads: Option<usize>) -> Result<Measured, granbub_dem::DemError> 
         source: format!(
             "probe: {PROBE_STEPS} steps of a settled {PROBE_PARTICLES}-particle bed on this machine, {threads} thread(s), DEM alone"
         ),
+        coupled: false,
     })
 }
 
@@ -122,6 +126,7 @@ mod tests {
         record(&dir, "demo", 24631, true, 3.5e6);
         let m = recorded(&dir).unwrap();
         assert_eq!(m.particle_steps_per_second, 3.5e6);
+        assert!(m.coupled);
         assert!(
             m.source.contains("`demo`") && m.source.contains("24631"),
             "{}",
@@ -131,6 +136,8 @@ mod tests {
         record(&dir, "paper", 370000, true, 2.0e6);
         record(&dir, "x", 1, true, f64::NAN);
         assert_eq!(recorded(&dir).unwrap().particle_steps_per_second, 2.0e6);
+        record(&dir, "paper", 370000, false, 2.5e6);
+        assert!(!recorded(&dir).unwrap().coupled);
         std::fs::write(dir.join(RATES_FILE), "{").unwrap();
         assert_eq!(recorded(&dir), None);
         let _ = std::fs::remove_dir_all(&dir);

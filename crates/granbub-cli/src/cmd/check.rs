@@ -121,6 +121,7 @@ pub fn run(a: CheckArgs) -> CliResult {
         Some(r) => Some(rate::Measured {
             particle_steps_per_second: r,
             source: "--rate".into(),
+            coupled: false,
         }),
         None => match rate::recorded(&cache) {
             Some(m) => Some(m),

@@ -386,13 +386,23 @@ pub struct ReproduceArgs {
     export: Option<PathBuf>,
 }
 
-/// The rate for cost estimates: the last run's on this machine, else the benchmark's.
-fn rate(cache: &Path) -> (f64, String) {
+/// The rate for cost estimates: the last run's on this machine, else the benchmark's; and what
+/// the estimate leaves out (a coupled run's rate includes the gas, the benchmark's does not).
+fn rate(cache: &Path) -> (f64, String, &'static str) {
     match granbub_sim::rate::recorded(cache) {
-        Some(m) => (m.particle_steps_per_second, m.source),
+        Some(m) => (
+            m.particle_steps_per_second,
+            m.source,
+            if m.coupled {
+                "the gas included"
+            } else {
+                "DEM only; the gas adds to it"
+            },
+        ),
         None => (
             granbub_sim::case::BENCHMARK_PARTICLE_STEPS_PER_SECOND,
             "the DEM benchmark's rate; no run recorded on this machine".into(),
+            "DEM only; the gas adds to it",
         ),
     }
 }
@@ -433,7 +443,7 @@ fn help_text() -> String {
     if !std::env::args().any(|a| a == "reproduce") {
         return String::new();
     }
-    let (r, source) = rate(&granbub_sim::prepare::default_cache_dir());
+    let (r, source, scope) = rate(&granbub_sim::prepare::default_cache_dir());
     let mut s = String::new();
     let _ = writeln!(s, "FIGURES (the paper's simulations are all at W* = 0.15):");
     let _ = writeln!(
@@ -534,7 +544,7 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "{source}; the gas adds to it, a decided stop shortens clear runs; `--plan-only` prints it per point):"
+        "{source}; {scope}; a decided stop shortens clear runs; `--plan-only` prints it per point):"
     );
     for f in [
         FigureName::Fig5,
@@ -960,7 +970,7 @@ fn run_first(
 /// Prints the points with their estimated cost.
 fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
     let cache = dir.join(exec::CACHE_DIR);
-    let (r, source) = if granbub_sim::rate::recorded(&cache).is_some() {
+    let (r, source, scope) = if granbub_sim::rate::recorded(&cache).is_some() {
         rate(&cache)
     } else {
         rate(&granbub_sim::prepare::default_cache_dir())
@@ -987,10 +997,7 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
             state.name()
         );
     }
-    eprintln!(
-        "  in all ~{} of runs (DEM only; the gas adds to it)",
-        human(total)
-    );
+    eprintln!("  in all ~{} of runs ({scope})", human(total));
 }
 
 /// A point's summary.json, if it finished.
