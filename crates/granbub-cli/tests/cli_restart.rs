@@ -718,7 +718,10 @@ fn sigterm_during_the_bed_preparation_stops_promptly() {
         signal(&child, libc::SIGTERM);
         let status = wait_timeout(&mut child, Duration::from_secs(30));
         let stop = t0.elapsed().as_secs_f64();
-        let rest: Vec<String> = rx.try_iter().collect();
+        // the rest of stderr: the reader thread may still be passing on the last lines after
+        // the exit, so read until it ends (at the pipe's end)
+        let rest: Vec<String> =
+            std::iter::from_fn(|| rx.recv_timeout(Duration::from_secs(30)).ok()).collect();
         assert_eq!(status.code(), Some(143), "{rest:?}");
         assert!(
             rest.iter()
