@@ -6,8 +6,9 @@
 //! `POINT/status.json` records the state of the last attempt: `running`, `done`, `failed` (with
 //! the error: the run's last `error:` line, or its last log lines), `interrupted` (stopped by
 //! Ctrl-C/SIGTERM, to the pool or to the run alone; the run got the signal or the pool's
-//! [`STOP_REQUEST`], wrote a checkpoint, exited 130/143, and the next call continues it with `EXE resume POINT/run`, bit for bit) or `invalid` (the case
-//! did not validate at plan time; never run). Failed points are rerun only with `--rerun-failed` (the pool) or by `run-one`.
+//! [`STOP_REQUEST`], wrote a checkpoint, exited 130/143, and the next call continues it with
+//! `EXE resume POINT/run`, bit for bit) or `invalid` (the case did not validate at plan time;
+//! never run). Failed points are rerun only with `--rerun-failed` (the pool) or by `run-one`.
 //!
 //! **Bulk beds:** the children get `GRANBUB_CACHE=DIR/bed-cache` (unless it is set already), and
 //! the first run of each distinct bulk bed prepares it alone (holding `DIR/locks/bulk-KEY.lock`
@@ -230,14 +231,10 @@ pub const CHECKPOINT_WAIT: Duration = Duration::from_secs(120);
 /// Stops a run so that it can be resumed: waits `grace` for it to stop by itself (a terminal's
 /// Ctrl-C or Slurm's SIGTERM reach it directly; it then writes a checkpoint and exits), then
 /// sends [`STOP_REQUEST`] (the same, and harmless to a run already stopping) and waits
-/// `checkpoint_wait` for it; then SIGTERM, after 10 s a second SIGTERM (which ends a run at once;
+/// [`CHECKPOINT_WAIT`] for it; then SIGTERM, after 10 s a second SIGTERM (which ends a run at once;
 /// the cached bed and the last checkpoint are kept), and after 5 s more SIGKILL.
 /// Returns the run's exit code (None if a signal ended it).
-fn stop_child(
-    child: &mut std::process::Child,
-    grace: Duration,
-    checkpoint_wait: Duration,
-) -> Option<i32> {
+fn stop_child(child: &mut std::process::Child, grace: Duration) -> Option<i32> {
     let wait = |child: &mut std::process::Child, d: Duration| {
         let t0 = Instant::now();
         while t0.elapsed() < d {
@@ -260,7 +257,7 @@ fn stop_child(
         return c;
     }
     send(child, STOP_REQUEST);
-    if let Some(c) = wait(child, checkpoint_wait) {
+    if let Some(c) = wait(child, CHECKPOINT_WAIT) {
         return c;
     }
     send(child, libc::SIGTERM);
@@ -434,7 +431,7 @@ pub fn run_point(
         if stop.load(Ordering::SeqCst) {
             // the run writes a checkpoint at the end of its coupling interval and exits 143;
             // the next call resumes it (see stop_child)
-            let code = stop_child(&mut child, Duration::from_secs(2), CHECKPOINT_WAIT);
+            let code = stop_child(&mut child, Duration::from_secs(2));
             if code == Some(0) && summary.exists() {
                 // the run finished within the grace time: it is done, not interrupted
                 finish(&mut status, "done", None, code)?;

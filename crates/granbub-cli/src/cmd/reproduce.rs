@@ -386,24 +386,22 @@ pub struct ReproduceArgs {
     export: Option<PathBuf>,
 }
 
-/// The rate for cost estimates: the last run's on this machine, else the benchmark's; and what
-/// the estimate leaves out (a coupled run's rate includes the gas, the benchmark's does not).
-fn rate(cache: &Path) -> (f64, String, &'static str) {
-    match granbub_sim::rate::recorded(cache) {
-        Some(m) => (
-            m.particle_steps_per_second,
-            m.source,
-            if m.coupled {
-                "the gas included"
-            } else {
-                "DEM only; the gas adds to it"
-            },
-        ),
-        None => (
-            granbub_sim::case::BENCHMARK_PARTICLE_STEPS_PER_SECOND,
-            "the DEM benchmark's rate; no run recorded on this machine".into(),
-            "DEM only; the gas adds to it",
-        ),
+/// The rate for cost estimates: the last run's on this machine, else the benchmark's.
+fn rate(cache: &Path) -> granbub_sim::rate::Measured {
+    granbub_sim::rate::recorded(cache).unwrap_or_else(|| granbub_sim::rate::Measured {
+        particle_steps_per_second: granbub_sim::case::BENCHMARK_PARTICLE_STEPS_PER_SECOND,
+        source: "the DEM benchmark's rate; no run recorded on this machine".into(),
+        coupled: false,
+    })
+}
+
+/// What an estimate at rate `m` leaves out: a coupled run's rate includes the gas, the DEM's
+/// does not.
+fn rate_scope(m: &granbub_sim::rate::Measured) -> &'static str {
+    if m.coupled {
+        "the gas included"
+    } else {
+        "DEM only; the gas adds to it"
     }
 }
 
@@ -443,7 +441,8 @@ fn help_text() -> String {
     if !std::env::args().any(|a| a == "reproduce") {
         return String::new();
     }
-    let (r, source, scope) = rate(&granbub_sim::prepare::default_cache_dir());
+    let m = rate(&granbub_sim::prepare::default_cache_dir());
+    let (r, source, scope) = (m.particle_steps_per_second, &m.source, rate_scope(&m));
     let mut s = String::new();
     let _ = writeln!(s, "FIGURES (the paper's simulations are all at W* = 0.15):");
     let _ = writeln!(
@@ -755,10 +754,6 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         return Ok(());
     }
     let report = if a.draw_only {
-        let status = exec::PoolReport {
-            points: manifest.points.len(),
-            ..Default::default()
-        };
         let done = manifest
             .points
             .iter()
@@ -766,9 +761,9 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             .count();
         println!(
             "--draw-only: {done} of the {} points finished; drawing from those",
-            status.points
+            manifest.points.len()
         );
-        status
+        exec::PoolReport::default()
     } else {
         let _lock = sweep::lock_pool(&dir)?;
         let runner = sweep::runner(&dir, a.threads_per_run)?;
@@ -970,11 +965,16 @@ fn run_first(
 /// Prints the points with their estimated cost.
 fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
     let cache = dir.join(exec::CACHE_DIR);
-    let (r, source, scope) = if granbub_sim::rate::recorded(&cache).is_some() {
+    let measured = if granbub_sim::rate::recorded(&cache).is_some() {
         rate(&cache)
     } else {
         rate(&granbub_sim::prepare::default_cache_dir())
     };
+    let (r, source, scope) = (
+        measured.particle_steps_per_second,
+        &measured.source,
+        rate_scope(&measured),
+    );
     let mut total = 0.0;
     eprintln!(
         "{} points at scale {} in {} (cost at {r:.3e} particle-steps/s, {source}):",

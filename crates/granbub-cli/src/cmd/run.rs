@@ -2,7 +2,8 @@
 //! cluster (gas on, box vibrating) into DIR, with a progress bar on a terminal (simulated time,
 //! particle-steps/s, ETA) and plain log lines otherwise; then analyses and draws the figures.
 //! Checkpoints go to DIR/checkpoints every `output.checkpoint_interval` s; SIGINT/SIGTERM (and
-//! SIGUSR1, the sweep pool's stop request) write one and exit 130/143; `granbub resume DIR` continues bit for bit; a blow-up exits 3.
+//! SIGUSR1, the sweep pool's stop request) write one and exit 130/143; `granbub resume DIR`
+//! continues bit for bit; a blow-up exits 3.
 
 use crate::cmd::check::CaseArgs;
 use crate::error::{CliError, CliResult};
@@ -11,6 +12,7 @@ use granbub_sim::case::Case;
 use granbub_sim::output::Summary;
 use granbub_sim::prepare::default_cache_dir;
 use granbub_sim::run::{resume_case, run_case, Progress, RunOptions, SimError};
+use granbub_sweep::exec;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -91,7 +93,7 @@ pub enum Start<'a> {
 
 /// The stop flag of runs: SIGINT or SIGTERM stores its number; the run then writes a
 /// checkpoint and stops. A second SIGINT or SIGTERM ends the process at once. SIGUSR1, the sweep
-/// pool's stop request ([`granbub_sweep::exec::STOP_REQUEST`]), stores SIGTERM's number and is
+/// pool's stop request ([`exec::STOP_REQUEST`]), stores SIGTERM's number and is
 /// never escalated: a run that got the terminal's Ctrl-C or Slurm's SIGTERM directly and then the
 /// pool's request goes on writing its checkpoint.
 pub fn stop_flag() -> Arc<AtomicUsize> {
@@ -99,13 +101,13 @@ pub fn stop_flag() -> Arc<AtomicUsize> {
     FLAG.get_or_init(|| {
         let f = Arc::new(AtomicUsize::new(0));
         let _ = signal_hook::flag::register_usize(
-            granbub_sweep::exec::STOP_REQUEST,
+            exec::STOP_REQUEST,
             f.clone(),
             signal_hook::consts::SIGTERM as usize,
         );
         for (sig, code) in [
-            (signal_hook::consts::SIGINT, 130),
-            (signal_hook::consts::SIGTERM, 143),
+            (signal_hook::consts::SIGINT, exec::RUN_STOPPED_BY_SIGINT),
+            (signal_hook::consts::SIGTERM, exec::RUN_STOPPED_BY_SIGTERM),
         ] {
             let seen = Arc::new(AtomicBool::new(false));
             // the second signal exits at once; the first sets the flag
