@@ -26,6 +26,27 @@ pub fn force_baseline(on: bool) {
     FORCE_BASELINE.store(on, Ordering::Relaxed);
 }
 
+/// Asks the cache for element `k` of `s` (the cache lines that hold its first `size_of::<T>()`
+/// bytes, at most two); nothing past the end. A hint only: no effect on any value.
+#[inline(always)]
+pub(crate) fn prefetch<T>(s: &[T], k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(e) = s.get(k) {
+        let p = e as *const T as *const i8;
+        // SAFETY: a prefetch only hints the cache and cannot fault; both addresses lie in, or
+        // at most one byte past, element k.
+        unsafe {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            if std::mem::size_of::<T>() > 1 {
+                _mm_prefetch::<_MM_HINT_T0>(p.add(std::mem::size_of::<T>() - 1));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (s, k);
+}
+
 /// Lanes of a contact batch and of the SIMD type [`F64x8`]: 8 f64, two AVX2 vectors or one
 /// AVX-512 vector.
 pub const LANES: usize = 8;

@@ -5,6 +5,7 @@ use super::pairs::ContactSum;
 use crate::contact::NormalForceMode;
 use crate::material::MaterialTable;
 use crate::parallel::SharedMut;
+use crate::simd::prefetch;
 use crate::vec3::Vec3;
 use std::ops::Range;
 
@@ -96,6 +97,7 @@ impl ParticlePass<'_> {
         let have_xb = !self.x_build.is_empty();
         let mut stats = PassStats::default();
         for (k, i) in r.enumerate() {
+            prefetch(wh, k + WALL_HISTORY_PREFETCH);
             // the contact sums of the pair pass, cleared for the next one
             let ContactSum { mut f, t: mut tq } = std::mem::take(&mut sums[k]);
             // position, velocity and spin stay in registers through both kicks and the drift,
@@ -164,6 +166,11 @@ impl ParticlePass<'_> {
         }
     }
 }
+
+/// Particles ahead whose wall history [`ParticlePass::run`] asks the cache for: the wall
+/// contacts read it only for the particles touching a wall, about a quarter of them in no regular
+/// pattern, so the hardware prefetcher sees no stream and each read would wait for memory.
+const WALL_HISTORY_PREFETCH: usize = 16;
 
 /// Half kick: v += (dt/2)/m F, ω += (dt/2)/I T, with `a` = (dt/2)/m and `b` = (dt/2)/I.
 #[inline(always)]
