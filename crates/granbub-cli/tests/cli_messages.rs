@@ -9,6 +9,17 @@
 
 use std::path::Path;
 use std::process::Command;
+use std::sync::Mutex;
+
+/// The tests of this file run one at a time. One of them holds a point's lock (an `flock` on an
+/// open file) in this process while it runs `granbub`; a process that the other test forks at
+/// that moment shares the lock's file description until its `exec`, so under load the lock could
+/// still be held when the test had released it and the next `sweep run` expected it free.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_granbub")
@@ -85,6 +96,7 @@ fn check_rows(rows: &[Row], cwd: &Path) {
 
 #[test]
 fn bad_input_names_its_field_and_exits_2() {
+    let _serial = one_at_a_time();
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     let w = |name: &str, text: &str| {
@@ -415,6 +427,7 @@ fn text(o: &std::process::Output) -> String {
 /// point whose case.toml went missing gets a failed status.json that `collect` reports.
 #[test]
 fn sweep_files_with_unknown_keys_foreign_folders_and_missing_cases() {
+    let _serial = one_at_a_time();
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     let sweep = |name: &str, body: &str| {
