@@ -26,15 +26,15 @@ pub fn force_baseline(on: bool) {
     FORCE_BASELINE.store(on, Ordering::Relaxed);
 }
 
-/// Asks the cache for element `k` of `s` (the cache lines that hold its first `size_of::<T>()`
-/// bytes, at most two); nothing past the end. A hint only: no effect on any value.
+/// Asks the cache for element `k` of `s`: the lines of its first and its last byte (the whole
+/// element for one of at most 65 bytes); nothing past the end. A hint only: no effect on any value.
 #[inline(always)]
 pub(crate) fn prefetch<T>(s: &[T], k: usize) {
     #[cfg(target_arch = "x86_64")]
     if let Some(e) = s.get(k) {
         let p = e as *const T as *const i8;
-        // SAFETY: a prefetch only hints the cache and cannot fault; both addresses lie in, or
-        // at most one byte past, element k.
+        // SAFETY: a prefetch only hints the cache and cannot fault; both addresses lie in
+        // element k.
         unsafe {
             use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
             _mm_prefetch::<_MM_HINT_T0>(p);

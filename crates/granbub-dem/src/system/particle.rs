@@ -102,7 +102,7 @@ impl ParticlePass<'_> {
             let ContactSum { mut f, t: mut tq } = std::mem::take(&mut sums[k]);
             // position, velocity and spin stay in registers through both kicks and the drift,
             // each stored once: the same operations as updating them in memory, so the same bits,
-            // without the reloads of just-stored values (4-7 % of the step on 1 thread)
+            // without reloading values just stored (docs/performance.md, 2026-12-20)
             let (mut xk, mut vk, mut wk) = (x[k], v[k], w[k]);
             self.body_forces(i, &mut f);
             self.drag::<KICK>(i, vk, &mut f, &mut imp[k]);
