@@ -415,6 +415,62 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
         files.iter().any(|f| f.ends_with("time_strip.png")),
         "{files:?}"
     );
+    // --with-fig5: a fig5 folder's finished example (one of its five) joins the map and tables
+    let f5 = tmp.path().join("fig5");
+    let mut args = vec![
+        "reproduce",
+        "fig5",
+        "--out",
+        f5.to_str().unwrap(),
+        "--points",
+        "1",
+    ];
+    args.extend(RUN);
+    ok(&granbub(&args));
+    let with = |from: &Path, figure: &str| {
+        granbub(&[
+            "reproduce",
+            figure,
+            "--scale",
+            "tiny",
+            "--out",
+            dir.to_str().unwrap(),
+            "--draw-only",
+            "--with-fig5",
+            from.to_str().unwrap(),
+        ])
+    };
+    ok(&with(&f5, "fig4"));
+    let md = read(&dir.join("table.md"));
+    let rows = md_rows(&md);
+    assert_eq!(rows.len(), 3, "{md}");
+    assert_eq!(rows[2][0], "(1.75, 0.5)");
+    assert_eq!(rows[2][1], "Fig. 5 example (paper: rising bubble)");
+    assert!(
+        md.contains("(3 points)") && md.contains(f5.to_str().unwrap()),
+        "{md}"
+    );
+    let results = read(&dir.join("results.csv"));
+    assert_eq!(results.lines().count(), 1 + 2 + 5, "{results}");
+    assert!(
+        results.contains("fig5/d_star=1.75__drho_star=0.5"),
+        "{results}"
+    );
+    // the fig5 folder is only read
+    assert!(!f5.join("results.csv").exists());
+    // not a fig5 folder, or not for fig4: exit 2
+    for o in [
+        with(&dir, "fig4"),
+        with(&tmp.path().join("none"), "fig4"),
+        with(&f5, "fig5"),
+    ] {
+        assert_eq!(o.status.code(), Some(2));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("--with-fig5"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
 }
 
 #[test]

@@ -253,8 +253,32 @@ fn model_inputs(dir: &Path, m: &Manifest) -> granbub_model::ModelInputs {
 
 /// Collects the sweep in `dir`: writes results.csv and the map(s).
 pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
+    collect_with(dir, &[])
+}
+
+/// Collects the sweep in `dir` together with the points of the sweeps in `others` (run on the
+/// same case, e.g. a `reproduce fig5` folder beside a `reproduce fig4` one): their rows follow
+/// `dir`'s in results.csv (indices continued, names `FOLDER/NAME`, a note naming the folder), and
+/// they count in the map, the agreement table and the cone band like `dir`'s own points. Only
+/// `dir` is written to.
+pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepError> {
     let m = Manifest::load(dir)?;
-    let rows: Vec<Row> = m.points.iter().map(|p| row(dir, p)).collect();
+    let mut rows: Vec<Row> = m.points.iter().map(|p| row(dir, p)).collect();
+    for other in others {
+        let om = Manifest::load(other)?;
+        let label = other.file_name().map_or_else(
+            || other.display().to_string(),
+            |f| f.to_string_lossy().into_owned(),
+        );
+        for p in &om.points {
+            let mut r = row(other, p);
+            r.index = rows.len();
+            r.name = format!("{label}/{}", r.name);
+            let from = format!("from {}", other.display());
+            r.note = Some(r.note.map_or(from.clone(), |n| format!("{from}: {n}")));
+            rows.push(r);
+        }
+    }
     // results.csv
     let mut csv = String::from("index,name");
     for k in &m.keys {

@@ -406,6 +406,62 @@ fn collect_tolerates_missing_and_partial_outputs_and_says_which() {
 }
 
 #[test]
+fn collect_with_counts_another_sweeps_points_in_the_map_table_and_cone_band() {
+    let tmp = tempfile::tempdir().unwrap();
+    let plan_run = |sub: &str, axes: &str| {
+        let root = tmp.path().join(sub);
+        std::fs::create_dir_all(&root).unwrap();
+        let sweep = sweep_file(&root, &format!("base = \"demo\"\n[axes]\n{axes}"));
+        let dir = root.join("sw");
+        plan::plan(&sweep, &dir).unwrap();
+        let runner = Runner {
+            exe: fake_runner(&root),
+            threads: None,
+        };
+        assert_eq!(pool(&dir, &runner, 1, false).done.len(), 2);
+        dir
+    };
+    // its own two points (both rise) and another folder's two (stagnant cones at d* = 2, 2.5)
+    let own = plan_run(
+        "a",
+        "cluster.d_star = [1.5]\ncluster.drho_star = [0.5, 0.75]\n",
+    );
+    let other = plan_run(
+        "b",
+        "cluster.d_star = [2.0, 2.5]\ncluster.drho_star = [1.5]\n",
+    );
+    let alone = collect::collect(&own).unwrap();
+    assert_eq!(alone.rows.len(), 2);
+    assert!(alone.cone_band.is_empty());
+    let c = collect::collect_with(&own, std::slice::from_ref(&other)).unwrap();
+    assert_eq!(c.rows.len(), 4);
+    assert_eq!(
+        c.rows.iter().map(|r| r.index).collect::<Vec<_>>(),
+        [0, 1, 2, 3]
+    );
+    assert!(
+        c.rows[2].name.starts_with("sw/d_star=2"),
+        "{}",
+        c.rows[2].name
+    );
+    assert!(c.rows[2]
+        .note
+        .as_deref()
+        .unwrap()
+        .contains(&other.display().to_string()));
+    assert!(c.rows.iter().all(|r| r.status == "done"));
+    let total: usize = c.agreement.values().flat_map(|m| m.values()).sum();
+    assert_eq!(total, 4);
+    assert_eq!(c.cone_band, vec![(2.0, 1.5), (2.5, 1.5)]);
+    let csv = std::fs::read_to_string(own.join(collect::RESULTS_CSV)).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    assert!(own.join(collect::CONE_BAND_CSV).is_file());
+    // the other folder is only read
+    assert!(!other.join(collect::RESULTS_CSV).exists());
+    assert!(!other.join("regime_map.png").exists());
+}
+
+#[test]
 fn sbatch_script_passes_bash_n_with_array_range_and_logs() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = sweep_file(tmp.path(), GRID_2X2);

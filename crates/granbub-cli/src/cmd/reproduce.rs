@@ -379,6 +379,11 @@ pub struct ReproduceArgs {
     /// point, to compare the scales (regime and rise speed side by side).
     #[arg(long, value_name = "DIR")]
     compare: Option<PathBuf>,
+    /// fig4: also put the finished points of a `granbub reproduce fig5` folder of the same scale
+    /// on the map and in the tables (the five examples are map points too, on the same case), so
+    /// that they need not be run twice; that folder is only read.
+    #[arg(long, value_name = "DIR")]
+    with_fig5: Option<PathBuf>,
     /// Copy the small results (tables, figures, case and sweep files, each finished point's
     /// summary.json, cluster.csv, gas_profile.csv and time strip; no checkpoints, beds or VTK)
     /// to DEST/FIGURE-SCALE/, e.g. --export docs/reproduction.
@@ -520,6 +525,10 @@ fn help_text() -> String {
         s,
         "         them), the agreement table, results.csv. (Tiny scale: 2 of the fig3a and fig4 points.)"
     );
+    let _ = writeln!(
+        s,
+        "         `--with-fig5 F` adds the finished points of the fig5 folder F (same scale) to the map."
+    );
     let _ = writeln!(s, "\nSCALES (the case is written to DIR/case.toml):");
     let _ = writeln!(
         s,
@@ -638,6 +647,42 @@ fn write_text(p: &Path, text: &str) -> CliResult {
         .map_err(|e| CliError::failure(e.0))
 }
 
+/// `--with-fig5 DIR`: DIR must be a `reproduce fig5` folder of `scale` whose case is the scale's
+/// (the same bed and gas as the map's points).
+fn fig5_folder_of_scale(w: &Path, scale: Scale) -> CliResult<PathBuf> {
+    match marker(w)? {
+        Some(m) if m.figure == "fig5" && m.scale == scale.name() => {}
+        Some(m) => {
+            return Err(CliError::usage(format!(
+                "--with-fig5 {}: holds {} at scale {}; give a `granbub reproduce fig5 --scale {}` folder",
+                w.display(),
+                m.figure,
+                m.scale,
+                scale.name()
+            )))
+        }
+        None => {
+            return Err(CliError::usage(format!(
+                "--with-fig5 {}: not a `granbub reproduce fig5` folder (no {MARKER}); run `granbub reproduce fig5 --scale {} --out {}` first",
+                w.display(),
+                scale.name(),
+                w.display()
+            )))
+        }
+    }
+    let case = w.join("case.toml");
+    let text = std::fs::read_to_string(&case)
+        .map_err(|e| CliError::usage(format!("--with-fig5: {}: {e}", case.display())))?;
+    if text != scale.case_text() {
+        return Err(CliError::usage(format!(
+            "--with-fig5 {}: its case.toml differs from this version's {} case; rerun its points or leave --with-fig5 out",
+            w.display(),
+            scale.name()
+        )));
+    }
+    Ok(w.to_path_buf())
+}
+
 /// The marker of DIR, if any.
 fn marker(dir: &Path) -> CliResult<Option<Marker>> {
     let p = dir.join(MARKER);
@@ -672,6 +717,16 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         (Some(_), f) => {
             return Err(CliError::usage(format!(
                 "--compare: only for fig5 (the scales compared point by point), not {}",
+                f.name()
+            )))
+        }
+    };
+    let with_fig5 = match (&a.with_fig5, a.figure) {
+        (None, _) => None,
+        (Some(w), FigureName::Fig4) => Some(fig5_folder_of_scale(w, a.scale)?),
+        (Some(_), f) => {
+            return Err(CliError::usage(format!(
+                "--with-fig5: only for fig4 (the map takes the examples' points), not {}",
                 f.name()
             )))
         }
@@ -798,7 +853,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         FigureName::Fig5 => draw_fig5(&dir, &manifest, a.scale, compare.as_ref())?,
         FigureName::Fig3a => draw_fig3a(&dir, &manifest, a.scale)?,
         FigureName::Fig2d => draw_fig2d(&dir, &manifest, a.scale)?,
-        FigureName::Fig4 => draw_fig4(&dir, &manifest, a.scale)?,
+        FigureName::Fig4 => draw_fig4(&dir, &manifest, a.scale, with_fig5.as_deref())?,
     };
     for w in &written {
         println!("wrote {}", w.display());
@@ -1487,8 +1542,15 @@ fn draw_fig2d(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>>
 }
 
 /// Fig. 4: the sweep's regime map and agreement table (granbub_sweep::collect).
-fn draw_fig4(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> {
-    let c = collect::collect(dir).map_err(sweep::fail)?;
+fn draw_fig4(
+    dir: &Path,
+    m: &Manifest,
+    scale: Scale,
+    with_fig5: Option<&Path>,
+) -> CliResult<Vec<PathBuf>> {
+    let others: Vec<PathBuf> = with_fig5.map(Path::to_path_buf).into_iter().collect();
+    let c = collect::collect_with(dir, &others).map_err(sweep::fail)?;
+    let own = m.points.len();
     let (inputs, w) = inputs_of(scale)?;
     let map = RegimeMap::new(inputs, w, None).map_err(CliError::from)?;
     let mut t = Table::new(vec![
@@ -1506,11 +1568,23 @@ fn draw_fig4(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> 
         let (Some(d), Some(rho)) = (r.d_star, r.drho_star) else {
             continue;
         };
-        // the planned values (the case's Δρ* is recomputed from the density: 0.7999...)
-        let planned = pts
+        // the planned values (the case's Δρ* is recomputed from the density: 0.7999...); rows
+        // past the folder's own are --with-fig5's examples
+        let from_fig5 = r.index >= own;
+        if from_fig5 && r.status != "done" {
+            continue;
+        }
+        let planned = if from_fig5 { &FIG5[..] } else { &pts[..] }
             .iter()
             .find(|p| (p.d_star - d).abs() < 1e-6 && (p.drho_star - rho).abs() < 1e-6);
-        let what = planned.map_or("", |p| p.what);
+        let what = match planned {
+            Some(p) if from_fig5 => format!(
+                "Fig. 5 example (paper: {})",
+                p.paper_regime.map_or("–", |g| g.label())
+            ),
+            Some(p) => p.what.to_string(),
+            None => String::new(),
+        };
         let (d, rho) = planned.map_or((d, rho), |p| (p.d_star, p.drho_star));
         let nb = map.column(d).ok().map(|c| c.nb);
         let model = r.analytic_regime.clone().unwrap_or_default();
@@ -1519,7 +1593,9 @@ fn draw_fig4(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> 
             String::new()
         } else if ours == model {
             "yes".into()
-        } else if ours == "stagnant_cone" && what.contains("cone band") {
+        } else if ours == "stagnant_cone"
+            && (what.contains("cone band") || what.contains("stagnant cone"))
+        {
             "cone (no model line)".into()
         } else {
             "no".into()
@@ -1527,7 +1603,7 @@ fn draw_fig4(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> 
         let point = format!("({d}, {rho})");
         t.md.push(vec![
             point.clone(),
-            what.into(),
+            what.clone(),
             f3(nb),
             regime_label(&model),
             if ours.is_empty() {
@@ -1545,7 +1621,7 @@ fn draw_fig4(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> 
         ]);
         t.csv.push(vec![
             point,
-            what.into(),
+            what,
             raw(nb),
             model,
             ours,
@@ -1574,11 +1650,17 @@ fn draw_fig4(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Vec<PathBuf>> 
             notes.push_str(&format!("- d* = {d}: Δρ*_upper ≥ {up}\n"));
         }
     }
+    if let Some(f5) = with_fig5 {
+        notes.push_str(&format!(
+            "\nRows \"Fig. 5 example\": the points of the fig5 folder {} (same case; their own end times), counted in the map, the agreement and the cone band.\n",
+            f5.display()
+        ));
+    }
     written.extend(t.write(
         dir,
         &format!(
             "Fig. 4: regime map at W* = {w:.2}, model vs granbub ({} points)",
-            m.points.len()
+            t.md.len()
         ),
         &notes,
     )?);
