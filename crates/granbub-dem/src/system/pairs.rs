@@ -261,9 +261,12 @@ impl Lanes {
         (q, b0): (usize, usize),
         (partner, history): (&[u32], &[Vec3]),
         mats: &MaterialTable,
+        sums: &[ContactSum],
     ) -> bool {
         let j = (partner[q] & !TOUCHING) as usize - b0;
         debug_assert!(j < span.pos.len());
+        // the flush adds the partner's share to sums[j], up to eight stages later: ask for it now
+        crate::simd::prefetch(sums, j);
         // SAFETY: j indexes the span's arrays, all of its length (the caller's contract).
         let (xj, rj, mj, vj, wj, mtj) = unsafe {
             (
@@ -380,6 +383,7 @@ impl ParticlePass<'_> {
                                 (q as usize, b0),
                                 (partner, history),
                                 self.mats,
+                                sums,
                             )
                         };
                         if full {
