@@ -1585,6 +1585,10 @@ fn draw_fig4(
             Some(p) => p.what.to_string(),
             None => String::new(),
         };
+        // where the paper finds cones: a map point in the cone band, or Fig. 5's cone example
+        let paper_cone = planned.is_some_and(|p| {
+            p.what.contains("cone band") || p.paper_regime == Some(Regime::StagnantCone)
+        });
         let (d, rho) = planned.map_or((d, rho), |p| (p.d_star, p.drho_star));
         let nb = map.column(d).ok().map(|c| c.nb);
         let model = r.analytic_regime.clone().unwrap_or_default();
@@ -1593,9 +1597,7 @@ fn draw_fig4(
             String::new()
         } else if ours == model {
             "yes".into()
-        } else if ours == "stagnant_cone"
-            && (what.contains("cone band") || what.contains("stagnant cone"))
-        {
+        } else if ours == "stagnant_cone" && paper_cone {
             "cone (no model line)".into()
         } else {
             "no".into()
