@@ -29,7 +29,7 @@ pub fn width_for(n: usize) -> f64 {
 fn config(threads: usize) -> DemConfig {
     DemConfig {
         time_step: TimeStep::Fixed(DT),
-        skin: 0.3e-3,
+        skin: crate::neighbour::DEFAULT_SKIN,
         threads: Some(threads),
         ..Default::default()
     }

@@ -189,6 +189,10 @@ impl<'a> Decoder<'a> {
         let n = self.len(1)?;
         Ok(self.take(n)?.to_vec())
     }
+    /// Whether every byte was read (for a field that older checkpoints lack at the end).
+    pub fn at_end(&self) -> bool {
+        self.buf.is_empty()
+    }
     /// Fails unless every byte was read.
     pub fn finish(self) -> Result<(), CheckpointError> {
         if self.buf.is_empty() {

@@ -16,11 +16,19 @@ use crate::vec3::Vec3;
 /// evaluation (its history may then be nonzero); the other bits are the partner index j.
 pub const TOUCHING: u32 = 1 << 31;
 
+/// The default Verlet skin \[m\]: the benchmark inputs' (`bench/peers/`), and the fastest of
+/// 0.1-0.4 mm in a coupled run of the reduced W* = 0.15 case (docs/performance.md, "The
+/// neighbour skin").
+pub const DEFAULT_SKIN: f64 = 0.3e-3;
+
 /// Verlet half list with history.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
-    /// Skin distance \[m\].
+    /// Skin distance \[m\] of the next build.
     pub skin: f64,
+    /// Skin the current lists were built with \[m\]: the rebuild test uses it, so a list
+    /// restored from a checkpoint made with another skin stays complete until its next build.
+    pub built_skin: f64,
     /// CSR row starts (len N+1).
     pub row_start: Vec<u32>,
     /// Partner j of every pair (rows one after the other, j ascending in a row), with the
@@ -118,6 +126,7 @@ impl NeighbourList {
     pub fn new(skin: f64) -> Self {
         NeighbourList {
             skin,
+            built_skin: skin,
             ..Default::default()
         }
     }
@@ -145,9 +154,10 @@ impl NeighbourList {
         self.row_start[i] as usize..self.row_start[i + 1] as usize
     }
 
-    /// Whether some particle moved more than skin/2 since the last build (given max |Δx|²).
+    /// Whether some particle moved more than half the skin of the current lists since their
+    /// build (given max |Δx|²): then two particles may have closed the gap of a pair left out.
     pub fn needs_rebuild(&self, max_disp2: f64) -> bool {
-        self.row_start.is_empty() || max_disp2 > 0.25 * self.skin * self.skin
+        self.row_start.is_empty() || max_disp2 > 0.25 * self.built_skin * self.built_skin
     }
 
     /// Bins the particles into cells of edge `cell` and returns the cell order of the particles
@@ -292,6 +302,7 @@ impl NeighbourList {
         self.x_build.clear();
         self.x_build.extend_from_slice(pos);
         self.builds += 1;
+        self.built_skin = skin;
     }
 
     /// Whether the rows are a valid half list for `n` particles: `row_start` ascending from 0 to

@@ -147,6 +147,10 @@ pub struct Case {
     /// Contact-law options (absent in older case files: the defaults).
     #[serde(default)]
     pub contact: ContactSpec,
+    /// Neighbour-list settings of the run (absent in older case files, and not written while
+    /// they are the defaults: the defaults).
+    #[serde(default, skip_serializing_if = "NeighbourSpec::is_default")]
+    pub neighbour: NeighbourSpec,
 }
 
 /// Allowed values of `gas.drag` (cfdemCoupling's drag models; the paper uses Koch-Hill).
@@ -192,6 +196,32 @@ impl Default for ContactSpec {
         ContactSpec {
             normal_force: NORMAL_FORCES[0].into(),
         }
+    }
+}
+
+/// The Verlet neighbour list of a run's DEM (`granbub_dem::neighbour`; docs/performance.md,
+/// "The neighbour skin"). The skin sets only the cost: the list holds every pair within
+/// R_i + R_j + skin and is rebuilt before any particle has moved skin/2, so no contact is ever
+/// missed whatever its value. A smaller skin means fewer candidate pairs per step and more
+/// rebuilds. The bed preparation (settling a falling lattice) always uses the default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeighbourSpec {
+    /// Verlet skin \[m\].
+    pub skin: f64,
+}
+
+impl Default for NeighbourSpec {
+    fn default() -> Self {
+        NeighbourSpec {
+            skin: granbub_dem::neighbour::DEFAULT_SKIN,
+        }
+    }
+}
+
+impl NeighbourSpec {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
     }
 }
 
@@ -502,6 +532,7 @@ impl Case {
             },
             guard: GuardSpec::default(),
             contact: ContactSpec::default(),
+            neighbour: NeighbourSpec::default(),
         }
     }
 
@@ -817,6 +848,18 @@ impl Case {
                 "guard.max_gas_mass_error",
                 gu.max_gas_mass_error,
                 "must be > 0 (default 1e-6)",
+            ));
+        }
+        let skin = self.neighbour.skin;
+        if !(skin.is_finite() && skin > 0.0 && skin <= self.bulk.diameter) {
+            return Err(bad(
+                "neighbour.skin",
+                skin,
+                &format!(
+                    "must be in (0, bulk.diameter = {} m] (default {} m)",
+                    self.bulk.diameter,
+                    granbub_dem::neighbour::DEFAULT_SKIN
+                ),
             ));
         }
         let s = &self.stop;
@@ -1329,7 +1372,13 @@ fn schema() -> toml::Table {
     c.time.dt = Some(1e-5);
     c.output.gas_window_end = Some(0.25);
     c.time.settle_rayleigh_fraction = Some(DEFAULT_SETTLE_RAYLEIGH_FRACTION);
-    to_table(&c)
+    let mut t = to_table(&c);
+    // written only when not the default
+    t.insert(
+        "neighbour".into(),
+        toml::Value::try_from(NeighbourSpec::default()).expect("serialises"),
+    );
+    t
 }
 
 /// Alternative keys: setting one removes the other.

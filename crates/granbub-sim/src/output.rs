@@ -95,6 +95,8 @@ pub struct Summary {
     pub simulated_time: f64,
     /// DEM steps from t = 0.
     pub steps: u64,
+    /// Neighbour-list builds from t = 0 (with `neighbour.skin`, what the list costs).
+    pub neighbour_builds: u64,
     #[serde(deserialize_with = "f64_or_nan")]
     /// Wall seconds of the run, preparation included, over all segments.
     pub wall_seconds: f64,
@@ -140,6 +142,7 @@ impl Default for Summary {
             dt: nan,
             simulated_time: nan,
             steps: 0,
+            neighbour_builds: 0,
             wall_seconds: nan,
             particle_steps_per_second: nan,
             stop_reason: StopReason::EndTime,

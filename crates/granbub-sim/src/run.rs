@@ -270,6 +270,7 @@ pub fn coupling_config(case: &Case) -> CouplingConfig {
 pub fn run_dem_config(case: &Case, threads: Option<usize>) -> granbub_dem::system::DemConfig {
     let mut c = prepare::dem_config(case, case.dt(), threads);
     c.max_overlap_ratio = case.guard.max_overlap;
+    c.skin = case.neighbour.skin;
     c
 }
 
@@ -649,6 +650,7 @@ fn summarize(cx: &Cx, engine: &Engine, prep: PrepareReport, wall_run: f64) -> Su
         dt: engine.dem().dt,
         simulated_time: engine.dem().time(),
         steps: engine.dem().step,
+        neighbour_builds: engine.dem().neighbours.builds,
         wall_seconds: st.wall_before + cx.wall0.elapsed().as_secs_f64(),
         particle_steps_per_second: st.steps_done as f64 * n as f64 / wall_run.max(1e-9),
         stop_reason: cx.stop,

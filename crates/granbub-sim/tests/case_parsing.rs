@@ -188,3 +188,32 @@ fn a_dotted_key_is_read_from_the_case() {
     let e = case.value_text("time").unwrap_err().to_string();
     assert!(e.contains("is a table of the case"), "{e}");
 }
+
+#[test]
+fn the_neighbour_skin_is_a_setting_written_only_when_not_the_default() {
+    use granbub_sim::run::run_dem_config;
+    let paper = Case::paper();
+    assert_eq!(paper.neighbour.skin, granbub_dem::neighbour::DEFAULT_SKIN);
+    assert!(
+        !paper.to_toml().contains("[neighbour]"),
+        "default not written"
+    );
+    assert_eq!(run_dem_config(&paper, Some(1)).skin, paper.neighbour.skin);
+    let c = Case::from_toml_str("[neighbour]\nskin = 0.1e-3\n", &[]).unwrap();
+    assert_eq!(c.neighbour.skin, 0.1e-3);
+    assert_eq!(run_dem_config(&c, Some(1)).skin, 0.1e-3);
+    let text = c.to_toml();
+    assert!(text.contains("[neighbour]"), "{text}");
+    assert_eq!(Case::from_toml_str(&text, &[]).unwrap(), c);
+    let set = Case::from_toml_str("", &["neighbour.skin=2e-4".to_string()]).unwrap();
+    assert_eq!(set.neighbour.skin, 2e-4);
+    let e = err("", &["neighbour.skin=0"]);
+    assert!(
+        e.starts_with("neighbour.skin = 0: must be in (0, bulk.diameter = 0.00116 m]"),
+        "{e}"
+    );
+    let e = err("", &["neighbour.skin=0.002"]);
+    assert!(e.starts_with("neighbour.skin = 0.002: must be in"), "{e}");
+    let e = err("[neighbour]\nskn = 1e-4\n", &[]);
+    assert!(e.contains("neighbour.skn") && e.contains("skin"), "{e}");
+}

@@ -67,7 +67,7 @@ impl Default for DemConfig {
         DemConfig {
             gravity: [0.0, -9.81, 0.0],
             time_step: TimeStep::default(),
-            skin: 0.3e-3,
+            skin: crate::neighbour::DEFAULT_SKIN,
             resort_every: 4,
             normal_mode: NormalForceMode::Unclipped,
             threads: None,

@@ -10,6 +10,10 @@ use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
 
+/// The skin of every list in a checkpoint that does not record it: before the skin was a
+/// setting, all lists had the default \[m\].
+const LEGACY_SKIN: f64 = crate::neighbour::DEFAULT_SKIN;
+
 impl DemSystem {
     /// The complete dynamic state as a checkpoint section (`dem`): particles (all arrays), contact
     /// history and neighbour lists, wall history, step counter. Restoring it into a system built
@@ -66,6 +70,7 @@ impl DemSystem {
         e.vec3s(&self.wall_load);
         e.f64(self.stats.max_overlap_ratio);
         e.u64(self.stats.contacts as u64);
+        e.f64(nl.built_skin);
         e.0
     }
 
@@ -167,7 +172,12 @@ impl DemSystem {
         let wall_load = d.vec3s()?;
         let max_ov = d.f64()?;
         let contacts = d.u64()? as usize;
+        // checkpoints before the skin was a setting end here; their lists all had 0.3 mm
+        let built_skin = if d.at_end() { LEGACY_SKIN } else { d.f64()? };
         d.finish()?;
+        if !(built_skin.is_finite() && built_skin > 0.0) {
+            return Err(mismatch(format!("neighbour skin {built_skin:e} m")));
+        }
         let per_particle_ok = v3.iter().all(|a| a.len() == n)
             && f.iter().all(|a| a.len() == n)
             && material.len() == n
@@ -234,6 +244,7 @@ impl DemSystem {
         nl.block = lists.block;
         nl.x_build = x_build;
         nl.builds = builds;
+        nl.built_skin = built_skin;
         self.contact_sum = vec![ContactSum::default(); n];
         self.wall_load.copy_from_slice(&wall_load);
         self.stats = StepStats {
