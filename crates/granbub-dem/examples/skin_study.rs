@@ -1,5 +1,5 @@
 //! Times the DEM step at several Verlet skins on one settled bed, all in turns in one process
-//! (as `benchmark::time_interleaved`), and prints per skin the candidates and contacts per
+//! (`benchmark::time_interleaved_as_set`), and prints per skin the candidates and contacts per
 //! particle, the list builds and the throughput per CPU-second (docs/performance.md, "The
 //! neighbour skin").
 //!
@@ -9,7 +9,7 @@
 //! e.g. `... bed_20k.data 1 8 250 4 box 0.3 0.15 0.1`: `box` vibrates the bed in the box frame
 //! (walls at rest, as the coupled runs), `lab` moves the walls (as the benchmark), `static`
 //! does not vibrate.
-use granbub_dem::benchmark::{bed_from_data, process_cpu_seconds};
+use granbub_dem::benchmark::{bed_from_data, time_interleaved_as_set};
 use granbub_dem::container::{Vibration, VibrationFrame};
 use granbub_dem::io::lammps_data::LammpsData;
 use granbub_dem::neighbour::NeighbourList;
@@ -66,35 +66,23 @@ fn main() {
         sys.container.frame = frame.unwrap_or_default();
         systems.push(sys);
     }
-    let stopped = |e: granbub_dem::error::DemError| -> ! {
+    let blocks = vec![block; skins.len()];
+    let reports = time_interleaved_as_set(&mut systems, 300, turns, &blocks).unwrap_or_else(|e| {
         eprintln!("error: the run stopped: {e}");
         std::process::exit(1)
-    };
-    for sys in systems.iter_mut() {
-        sys.run(300).unwrap_or_else(|e| stopped(e));
-    }
-    let builds0: Vec<u64> = systems.iter().map(|s| s.neighbours.builds).collect();
-    let mut cpu = vec![0.0; systems.len()];
-    let mut wall = vec![0.0; systems.len()];
-    for _ in 0..turns {
-        for (k, sys) in systems.iter_mut().enumerate() {
-            let c0 = process_cpu_seconds().unwrap_or(f64::NAN);
-            let t0 = std::time::Instant::now();
-            sys.run(block).unwrap_or_else(|e| stopped(e));
-            wall[k] += t0.elapsed().as_secs_f64();
-            cpu[k] += process_cpu_seconds().unwrap_or(f64::NAN) - c0;
-        }
-    }
-    for (k, (s, sys)) in skins.iter().zip(&systems).enumerate() {
-        let work = sys.particles.len() as f64 * (turns * block) as f64;
+    });
+    for (s, r) in skins.iter().zip(&reports) {
+        let per_cpu = r
+            .cpu_seconds
+            .map_or(f64::NAN, |c| r.particles as f64 * r.steps as f64 / c);
         println!(
             "skin {:.3} mm  candidates/particle {:.2}  contacts/particle {:.2}  builds {}  {:.3e} per CPU-second  {:.3e} per wall second",
             s * 1e3,
-            sys.neighbours_per_particle(),
-            2.0 * sys.stats.contacts as f64 / sys.particles.len() as f64,
-            sys.neighbours.builds - builds0[k],
-            work / cpu[k],
-            work / wall[k],
+            r.neighbours_per_particle,
+            r.contacts_per_particle,
+            r.neighbour_builds,
+            per_cpu,
+            r.particle_steps_per_second,
         );
     }
 }

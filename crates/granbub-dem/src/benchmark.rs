@@ -220,7 +220,7 @@ pub fn time_steps(
     sys.run(steps)?;
     let wall = t.elapsed().as_secs_f64();
     let cpu = cpu0.zip(process_cpu_seconds()).map(|(a, b)| b - a);
-    Ok(report(sys, steps, wall, cpu, b0, vibrate))
+    Ok(report(sys, steps, wall, cpu, b0))
 }
 
 /// CPU time of this process so far (user + system, all threads) from `/proc/self/stat`, in
@@ -247,10 +247,23 @@ pub fn time_interleaved(
     blocks: &[u64],
     vibrate: bool,
 ) -> Result<Vec<BenchReport>, DemError> {
+    for sys in systems.iter_mut() {
+        set_vibration(sys, vibrate);
+    }
+    time_interleaved_as_set(systems, warm, turns, blocks)
+}
+
+/// [`time_interleaved`] with each system's container as the caller set it (vibration and its
+/// frame, e.g. the box frame of the coupled runs).
+pub fn time_interleaved_as_set(
+    systems: &mut [DemSystem],
+    warm: u64,
+    turns: u64,
+    blocks: &[u64],
+) -> Result<Vec<BenchReport>, DemError> {
     assert_eq!(blocks.len(), systems.len(), "one block size per system");
     let mut builds = Vec::with_capacity(systems.len());
     for sys in systems.iter_mut() {
-        set_vibration(sys, vibrate);
         sys.run(warm)?;
         builds.push(sys.neighbours.builds);
     }
@@ -273,7 +286,7 @@ pub fn time_interleaved(
         .zip(cpu)
         .zip(builds)
         .zip(blocks)
-        .map(|((((sys, w), c), b0), &k)| report(sys, turns * k, w, c, b0, vibrate))
+        .map(|((((sys, w), c), b0), &k)| report(sys, turns * k, w, c, b0))
         .collect())
 }
 
@@ -292,7 +305,6 @@ fn report(
     wall: f64,
     cpu: Option<f64>,
     builds_before: u64,
-    vibrate: bool,
 ) -> BenchReport {
     let n = sys.particles.len();
     BenchReport {
@@ -309,6 +321,6 @@ fn report(
         contacts_per_particle: 2.0 * sys.stats.contacts as f64 / n.max(1) as f64,
         bytes_per_particle: sys.bytes_per_particle(),
         neighbour_builds: sys.neighbours.builds - builds_before,
-        vibrated: vibrate,
+        vibrated: sys.container.vibration.is_some(),
     }
 }

@@ -16,9 +16,9 @@ use crate::vec3::Vec3;
 /// evaluation (its history may then be nonzero); the other bits are the partner index j.
 pub const TOUCHING: u32 = 1 << 31;
 
-/// The default Verlet skin \[m\]: the benchmark inputs' (`bench/peers/`), and the fastest of
-/// 0.1-0.4 mm in a coupled run of the reduced W* = 0.15 case (docs/performance.md, "The
-/// neighbour skin").
+/// The default Verlet skin \[m\]: the benchmark inputs' (`bench/peers/`); in coupled runs of the
+/// reduced W* = 0.15 case no skin of 0.1-0.4 mm ran faster beyond the noise (docs/performance.md,
+/// "The neighbour skin").
 pub const DEFAULT_SKIN: f64 = 0.3e-3;
 
 /// Verlet half list with history.

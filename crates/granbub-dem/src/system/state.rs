@@ -10,9 +10,9 @@ use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
 
-/// The skin of every list in a checkpoint that does not record it: before the skin was a
-/// setting, all lists had the default \[m\].
-const LEGACY_SKIN: f64 = crate::neighbour::DEFAULT_SKIN;
+/// The skin of every list in a checkpoint that does not record it \[m\]: before the skin was a
+/// setting, all lists had 0.3 mm (a fact of the past, kept apart from the default, which may move).
+const LEGACY_SKIN: f64 = 0.3e-3;
 
 impl DemSystem {
     /// The complete dynamic state as a checkpoint section (`dem`): particles (all arrays), contact
