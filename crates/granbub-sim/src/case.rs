@@ -426,7 +426,9 @@ pub struct StopSpec {
     pub min_time: f64,
     /// Stop when the regime is decided beyond doubt: the classifier's verdict on the frames so
     /// far has been the same regime with high confidence for `decided_hold` seconds, after
-    /// `decided_after` seconds (never for a stagnant cone); `stop_reason = "decided"`.
+    /// `decided_after` seconds (never for a stagnant cone, nor for a rising bubble with d* < 1 and
+    /// Δρ* > 1, which may still disintegrate: `classifier::may_still_change`);
+    /// `stop_reason = "decided"`.
     #[serde(default = "default_true")]
     pub when_decided: bool,
     /// Earliest time of a decided stop \[s\].

@@ -110,11 +110,32 @@ pub fn decisions(frames: &[FrameMetrics], w_c: f64) -> Vec<Decision> {
         .collect()
 }
 
-/// Whether a run has shown its regime beyond doubt: from `after` seconds on, the verdict on the
-/// frames so far has been the same regime with confidence "high" on every frame of the last
-/// `hold` seconds. A stagnant cone is never decided early (it must be shown not to sink slowly
-/// over the whole run), nor is "ambiguous".
-pub fn decided(history: &[Decision], after: f64, hold: f64) -> Option<Regime> {
+/// Whether a verdict of regime `r` on a cluster of d* = `d_star`, Δρ* = `drho_star` may still
+/// turn into another regime later in the run, however clear it is now (section 5 of the paper):
+/// - a stagnant cone must be shown not to sink slowly over the whole run;
+/// - a rising bubble of particles smaller than the bulk's and heavier than it (d* < 1, Δρ* > 1:
+///   where the paper finds disintegrating bubbles, which "rise first as a coherent granular
+///   bubble" until "disturbances during its rise induce its disintegration") may still fall
+///   apart before it reaches the surface.
+pub fn may_still_change(r: Regime, d_star: f64, drho_star: f64) -> bool {
+    match r {
+        Regime::StagnantCone => true,
+        Regime::RisingBubble => d_star < 1.0 && drho_star > 1.0,
+        _ => false,
+    }
+}
+
+/// Whether a run of a cluster of d* = `d_star`, Δρ* = `drho_star` has shown its regime beyond
+/// doubt: from `after` seconds on, the verdict on the frames so far has been the same regime with
+/// confidence "high" on every frame of the last `hold` seconds, and that regime cannot turn into
+/// another later ([`may_still_change`]: never a stagnant cone, nor a rising bubble with d* < 1
+/// and Δρ* > 1). "Ambiguous" is never decided.
+pub fn decided(
+    history: &[Decision],
+    after: f64,
+    hold: f64,
+    (d_star, drho_star): (f64, f64),
+) -> Option<Regime> {
     let last = history.last()?;
     if last.time + 1e-9 < after {
         return None;
@@ -125,7 +146,7 @@ pub fn decided(history: &[Decision], after: f64, hold: f64) -> Option<Regime> {
     }
     let window = history.iter().filter(|d| d.time >= from - 1e-9);
     let r = last.regime?;
-    if r == Regime::StagnantCone {
+    if may_still_change(r, d_star, drho_star) {
         return None;
     }
     window

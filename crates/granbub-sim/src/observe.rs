@@ -261,6 +261,7 @@ impl Observer for StopRules<'_> {
                 &self.verdicts,
                 case.stop.decided_after,
                 case.stop.decided_hold,
+                (case.d_star(), case.drho_star()),
             )
             .is_some()
         {

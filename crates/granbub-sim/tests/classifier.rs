@@ -166,14 +166,7 @@ fn rising_finger_out_of_a_wide_remnant() {
 
 #[test]
 fn disintegrating_bubble() {
-    let n = rect(WC, WC, 0.03).len() / 3;
-    let h = history(|f| {
-        if f < 0.5 {
-            rect(WC, WC, 0.03 + 3.0 * WC * f)
-        } else {
-            scattered(n, 0.03 + 1.5 * WC + 0.5 * WC + WC * (f - 0.5))
-        }
-    });
+    let h = rise_then_break_up();
     let v = classify(&h, WC, StopReason::EndTime);
     check(&v, Some(Regime::DisintegratingBubble));
     assert!(h.last().unwrap().coherence < 0.05, "{:?}", h.last());
@@ -384,12 +377,21 @@ fn cluster_csv_round_trips_and_reads_older_files() {
         .contains("unknown column `nonsense`"));
 }
 
-/// The decided stop on a history: the first frame at which `decided` fires (None: never).
-fn first_decided(h: &[FrameMetrics], after: f64, hold: f64) -> Option<(f64, Regime)> {
+/// A cluster of d* > 1 and Δρ* < 1, whose verdicts are final once clear.
+const BIG_LIGHT: (f64, f64) = (1.75, 0.5);
+
+/// The decided stop on a history of a cluster of (d*, Δρ*) = `cluster`: the first frame at which
+/// `decided` fires (None: never).
+fn first_decided(
+    h: &[FrameMetrics],
+    after: f64,
+    hold: f64,
+    cluster: (f64, f64),
+) -> Option<(f64, Regime)> {
     let mut verdicts = Vec::new();
     for k in 1..=h.len() {
         verdicts.push(decision(&h[..k], WC));
-        if let Some(r) = decided(&verdicts, after, hold) {
+        if let Some(r) = decided(&verdicts, after, hold, cluster) {
             return Some((h[k - 1].time, r));
         }
     }
@@ -401,7 +403,7 @@ fn decided_stop_fires_once_a_high_verdict_has_held() {
     // A bubble rising 3 W_c over the run: rising_bubble with high confidence from Δȳ ≥ 0.75 W_c
     // (a quarter of the run) on; held for 0.2 of the run, after 0.1 of it.
     let h = history(|f| rect(WC, WC, 0.03 + 3.0 * WC * f));
-    let (t, r) = first_decided(&h, 0.1, 0.2).expect("decided");
+    let (t, r) = first_decided(&h, 0.1, 0.2, BIG_LIGHT).expect("decided");
     assert_eq!(r, Regime::RisingBubble);
     assert!(t > 0.3 && t < 0.6, "{t}");
     assert_eq!(
@@ -410,13 +412,13 @@ fn decided_stop_fires_once_a_high_verdict_has_held() {
         "the full run gives the same regime"
     );
     // Not before `after`, and not before the verdict held for `hold`.
-    assert!(first_decided(&h, 0.9, 0.2).unwrap().0 >= 0.9);
-    let late = first_decided(&h, 0.0, 0.5).unwrap().0;
+    assert!(first_decided(&h, 0.9, 0.2, BIG_LIGHT).unwrap().0 >= 0.9);
+    let late = first_decided(&h, 0.0, 0.5, BIG_LIGHT).unwrap().0;
     assert!(late >= t + 0.25, "{late} vs {t}");
     // A sinking droplet too.
     let h = history(|f| rect(WC, WC, 0.08 - 2.5 * WC * f));
     assert_eq!(
-        first_decided(&h, 0.1, 0.2).map(|d| d.1),
+        first_decided(&h, 0.1, 0.2, BIG_LIGHT).map(|d| d.1),
         Some(Regime::SinkingDroplet)
     );
     // A stagnant cone never stops early (it must be shown not to sink slowly), nor does an
@@ -426,7 +428,66 @@ fn decided_stop_fires_once_a_high_verdict_has_held() {
         classify(&h, WC, StopReason::EndTime).regime,
         Some(Regime::StagnantCone)
     );
-    assert_eq!(first_decided(&h, 0.0, 0.0), None);
+    assert_eq!(first_decided(&h, 0.0, 0.0, BIG_LIGHT), None);
     let h = history(|f| rect(WC, WC, 0.03 + 0.35 * WC * f));
-    assert_eq!(first_decided(&h, 0.0, 0.0), None);
+    assert_eq!(first_decided(&h, 0.0, 0.0, BIG_LIGHT), None);
+}
+
+/// The history of [`disintegrating_bubble`]: a coherent bubble rises 1.5 W_c in the first half
+/// of the run (a rising bubble of high confidence from Δȳ = 0.75 W_c on), then falls apart.
+fn rise_then_break_up() -> Vec<FrameMetrics> {
+    let n = rect(WC, WC, 0.03).len() / 3;
+    history(|f| {
+        if f < 0.5 {
+            rect(WC, WC, 0.03 + 3.0 * WC * f)
+        } else {
+            scattered(n, 0.03 + 1.5 * WC + 0.5 * WC + WC * (f - 0.5))
+        }
+    })
+}
+
+#[test]
+fn a_bubble_that_may_still_disintegrate_is_not_decided_early() {
+    let h = rise_then_break_up();
+    assert_eq!(
+        classify(&h, WC, StopReason::EndTime).regime,
+        Some(Regime::DisintegratingBubble)
+    );
+    // Elsewhere the coherent rise stops the run as a rising bubble before the break-up...
+    for cluster in [BIG_LIGHT, (0.5, 0.9), (1.5, 1.1), (1.0, 1.1)] {
+        let (t, r) = first_decided(&h, 0.1, 0.1, cluster).expect("decided");
+        assert_eq!(r, Regime::RisingBubble, "{cluster:?}");
+        assert!(t < 0.5, "{cluster:?}: {t}");
+    }
+    // ...but not where the paper finds disintegrating bubbles (d* < 1, Δρ* > 1): there the run
+    // goes on through the break-up, and stops once the disintegration is clear, with the regime
+    // of the whole run.
+    for cluster in [(0.5, 1.1), (0.75, 1.03), (0.99, 1.01)] {
+        let (t, r) = first_decided(&h, 0.1, 0.1, cluster).expect("decided");
+        assert_eq!(r, Regime::DisintegratingBubble, "{cluster:?}");
+        assert!(t > 0.5, "{cluster:?}: {t}");
+    }
+    // Before the break-up it is not decided at all.
+    assert_eq!(first_decided(&h[..h.len() / 2], 0.1, 0.1, (0.5, 1.1)), None);
+    // A sinking droplet of small, heavy particles is decided early as before.
+    let h = history(|f| rect(WC, WC, 0.08 - 2.5 * WC * f));
+    assert_eq!(
+        first_decided(&h, 0.1, 0.2, (0.5, 1.1)).map(|d| d.1),
+        Some(Regime::SinkingDroplet)
+    );
+}
+
+#[test]
+fn which_verdicts_may_still_change() {
+    use granbub_sim::classifier::may_still_change;
+    for (d, r) in [(0.5, 1.1), (1.75, 1.2), (2.0, 0.9), (1.75, 0.5)] {
+        assert!(may_still_change(Regime::StagnantCone, d, r));
+        assert!(!may_still_change(Regime::SinkingDroplet, d, r));
+        assert!(!may_still_change(Regime::RisingFinger, d, r));
+        assert!(!may_still_change(Regime::DisintegratingBubble, d, r));
+    }
+    assert!(may_still_change(Regime::RisingBubble, 0.5, 1.1));
+    assert!(!may_still_change(Regime::RisingBubble, 0.5, 1.0));
+    assert!(!may_still_change(Regime::RisingBubble, 1.0, 1.1));
+    assert!(!may_still_change(Regime::RisingBubble, 1.75, 0.5));
 }

@@ -46,6 +46,7 @@ fn first_decided(r: &RealRun) -> Option<(f64, Regime)> {
             &verdicts,
             r.case.stop.decided_after,
             r.case.stop.decided_hold,
+            (r.case.d_star(), r.case.drho_star()),
         ) {
             return Some((r.frames[k - 1].time, g));
         }
