@@ -622,3 +622,63 @@ fn bad_figure_scale_out_and_jobs_exit_2() {
         );
     }
 }
+
+/// A point planned again with a longer end time continues its finished run from the run's last
+/// checkpoint (`granbub resume --end-time`), and ends in the state of a run made straight to the
+/// longer end time; the point keeps its folder when the end time is swept (its name changes).
+#[test]
+fn a_longer_end_time_continues_a_finished_sweep_point_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let tiny = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/tiny.toml");
+    std::fs::copy(&tiny, tmp.path().join("tiny.toml")).unwrap();
+    let sweep = tmp.path().join("sweep.toml");
+    let write_sweep = |t: &str| {
+        let text = format!(
+            "base = \"tiny.toml\"\nmode = \"points\"\npoints = [ {{ \"cluster.d_star\" = 1.5, \"time.end_time\" = {t} }} ]\n"
+        );
+        std::fs::write(&sweep, text).unwrap();
+    };
+    let s = sweep.to_str().unwrap();
+    let dir = tmp.path().join("sw");
+    let d = dir.to_str().unwrap();
+    write_sweep("0.02");
+    ok(&granbub(&["sweep", "plan", s, "--out", d]));
+    ok(&granbub(&["sweep", "run", d, "--threads-per-run", "1"]));
+    let short = dir.join("points/d_star=1.5__end_time=0.02/run");
+    let summary = |run: &Path| -> serde_json::Value {
+        serde_json::from_str(&read(&run.join("summary.json"))).unwrap()
+    };
+    let t_short = summary(&short)["simulated_time"].as_f64().unwrap();
+    assert!((0.02..0.021).contains(&t_short), "{t_short}");
+
+    write_sweep("0.03");
+    let o = granbub(&["sweep", "plan", s, "--out", d]);
+    ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("was d_star=1.5__end_time=0.02") && err.contains("run moved with it"),
+        "{err}"
+    );
+    let long = dir.join("points/d_star=1.5__end_time=0.03/run");
+    assert!(!short.exists() && long.join("summary.json").exists());
+    ok(&granbub(&["sweep", "run", d, "--threads-per-run", "1"]));
+    let extended = summary(&long);
+    assert_eq!(extended["resumes"].as_u64(), Some(1), "{extended}");
+    let t_long = extended["simulated_time"].as_f64().unwrap();
+    assert!((0.03..0.031).contains(&t_long), "{t_long}");
+
+    // the same point run straight to 0.03 s (the same settled bed, from the sweep's cache)
+    let straight = tmp.path().join("straight");
+    let case = dir.join("points/d_star=1.5__end_time=0.03/case.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_granbub"))
+        .args(["run", case.to_str().unwrap(), "--out"])
+        .arg(&straight)
+        .args(["--threads", "1"])
+        .env("GRANBUB_CACHE", dir.join("bed-cache"))
+        .output()
+        .unwrap();
+    ok(&o);
+    let s2 = summary(&straight);
+    assert_eq!(extended["state_hash"], s2["state_hash"], "{extended}\n{s2}");
+    assert_eq!(extended["steps"], s2["steps"]);
+}

@@ -133,7 +133,13 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
                 r.u_c_star_model = v.u_c_star_model.or(r.u_c_star_model);
                 r.analytic_regime = v.analytic_regime.or(r.analytic_regime);
                 r.wall_seconds = finite(v.wall_seconds);
-                if lacks.is_empty() {
+                if let Some(t) = crate::exec::extend_to(&pdir) {
+                    r.status = state.name().into();
+                    r.note = Some(format!(
+                        "ran to t = {:.3} s; to be continued to the planned {t} s",
+                        v.simulated_time
+                    ));
+                } else if lacks.is_empty() {
                     r.status = "done".into();
                 } else {
                     r.status = "partial".into();

@@ -2,7 +2,10 @@
 //! at a time as a subprocess `EXE run POINT/case.toml --out POINT/run`) and `granbub sweep
 //! run-one` (one point, what a Slurm array task calls).
 //!
-//! A point is **finished** when `POINT/run/summary.json` exists; finished points are skipped.
+//! A point is **finished** when `POINT/run/summary.json` exists, unless its run ended at its own
+//! end time before the `time.end_time` the point's plan now asks for (a re-plan with a longer
+//! end time keeps the run): such a run is continued from its last checkpoint with `EXE resume
+//! POINT/run --end-time T`, like an interrupted one ([`extend_to`]). Finished points are skipped.
 //! `POINT/status.json` records the state of the last attempt: `running`, `done`, `failed` (with
 //! the error: the run's last `error:` line, or its last log lines), `interrupted` (stopped by
 //! Ctrl-C/SIGTERM, to the pool or to the run alone; the run got the signal or the pool's
@@ -124,7 +127,11 @@ pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
         return PointState::Invalid(p.error.clone().unwrap_or_default());
     }
     if pdir.join(RUN_DIR).join(SUMMARY_JSON).exists() {
-        return PointState::Done;
+        return if extend_to(&pdir).is_some() {
+            PointState::Interrupted
+        } else {
+            PointState::Done
+        };
     }
     match Status::load(&pdir) {
         None => PointState::Pending,
@@ -136,6 +143,35 @@ pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
             _ => PointState::Pending,
         },
     }
+}
+
+/// How far a finished run may fall short of its point's planned `time.end_time` and still count
+/// as finished \[s\]: far above one DEM step (≤ 2e-5 s) and the end-time rounding of a run, far
+/// below any planned change of an end time.
+pub const END_TIME_TOLERANCE: f64 = 1e-3;
+
+/// `time.end_time` of the case file at `path` \[s\].
+fn end_time_of(path: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let case = granbub_sim::Case::from_toml_str(&text, &[]).ok()?;
+    Some(case.time.end_time)
+}
+
+/// The point's planned `time.end_time` (`POINT/case.toml`) \[s\].
+fn planned_end_time(pdir: &Path) -> Option<f64> {
+    end_time_of(&pdir.join("case.toml"))
+}
+
+/// The time a finished run of the point in `pdir` is to be extended to, if any: the run ended
+/// at its own end time (`stop_reason = "end_time"`) more than [`END_TIME_TOLERANCE`] before the
+/// point's planned `time.end_time` (a re-plan with a longer end time, which keeps the run: see
+/// [`crate::plan::plan_with`]). A run that stopped at the surface, at the bottom or as decided
+/// is finished whatever the plan's end time.
+pub fn extend_to(pdir: &Path) -> Option<f64> {
+    let planned = planned_end_time(pdir)?;
+    let s = granbub_sim::output::Summary::read(&pdir.join(RUN_DIR).join(SUMMARY_JSON)).ok()?;
+    let ran_to_end = s.summary.stop_reason == granbub_sim::classifier::StopReason::EndTime;
+    (ran_to_end && planned > s.summary.simulated_time + END_TIME_TOLERANCE).then_some(planned)
 }
 
 /// How points are run.
@@ -331,7 +367,8 @@ pub fn run_point(
         }
         Err(e) => return Err(SweepError(e.to_string())),
     };
-    if summary.exists() {
+    let extend = extend_to(&pdir);
+    if summary.exists() && extend.is_none() {
         return Ok(Outcome::AlreadyDone);
     }
     let case = pdir.join("case.toml");
@@ -356,6 +393,15 @@ pub fn run_point(
     // a run stopped by a signal (or killed) continues from its checkpoint, bit for bit
     let resume = granbub_sim::restart::newest(&run).is_some()
         && run.join(granbub_sim::output::CASE_FILE).exists();
+    if let (Some(t), false) = (extend, resume) {
+        // a finished run is never deleted to be run longer
+        let msg = format!(
+            "{}: finished at its own end time, and the plan asks for t = {t} s, but it has no checkpoint to continue from; run the point anew by removing {}",
+            pdir.display(),
+            run.display()
+        );
+        return Ok(Outcome::Failed(msg));
+    }
     if run.exists() && !resume {
         std::fs::remove_dir_all(&run).map_err(|e| io(&run, e))?;
     }
@@ -386,6 +432,12 @@ pub fn run_point(
     let mut cmd = Command::new(&runner.exe);
     if resume {
         cmd.arg("resume").arg(&run);
+        // the plan's end time rules: a re-plan may have moved it (see `extend_to`)
+        let planned = planned_end_time(&pdir);
+        let own = end_time_of(&run.join(granbub_sim::output::CASE_FILE));
+        if let Some(t) = extend.or(planned.filter(|&t| Some(t) != own)) {
+            cmd.arg("--end-time").arg(format!("{t}"));
+        }
     } else {
         cmd.arg("run").arg(&case).arg("--out").arg(&run);
     }

@@ -213,6 +213,11 @@ pub struct PlanReport {
     pub written: usize,
     /// Points whose case changed and whose previous run was moved to `run.old`.
     pub stale: Vec<String>,
+    /// Points whose case changed in `time.end_time` alone: their runs are kept (continued to
+    /// a later end time, finished at an earlier one).
+    pub end_time_changed: Vec<String>,
+    /// Point folders moved to a new name because their swept `time.end_time` changed (old, new).
+    pub renamed: Vec<(String, String)>,
 }
 
 fn csv_field(s: &str) -> String {
@@ -234,14 +239,85 @@ pub fn plan(sweep_path: &Path, out: &Path) -> Result<(Manifest, PlanReport), Swe
     plan_with(sweep_path, out, false)
 }
 
+/// The case key whose change keeps a point's run (the run is continued to the new end time,
+/// or stays finished if it already went past it: [`crate::exec::extend_to`]).
+pub const END_TIME_KEY: &str = "time.end_time";
+
+/// A point's parameters without its end time.
+fn params_but_end_time(p: &PointEntry) -> BTreeMap<&str, &str> {
+    p.params
+        .iter()
+        .filter(|(k, _)| k.as_str() != END_TIME_KEY)
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect()
+}
+
+/// The points of the old manifest in `out` that the new plan renames only because their swept
+/// `time.end_time` changed: (old name, new name), for each new point without a folder that has
+/// exactly one such old point with a run folder. Their folders move to the new names, runs
+/// included, so a longer end time continues a run instead of starting it anew.
+fn end_time_renames(out: &Path, abs: &Path, new: &[PointEntry]) -> Vec<(String, String)> {
+    let Ok(old) = Manifest::load(out) else {
+        return Vec::new();
+    };
+    if old.sweep_file != abs.display().to_string() {
+        return Vec::new();
+    }
+    let names: HashSet<&str> = new.iter().map(|p| p.name.as_str()).collect();
+    let dropped: Vec<&PointEntry> = old
+        .points
+        .iter()
+        .filter(|p| !names.contains(p.name.as_str()))
+        .filter(|p| Manifest::point_dir(out, p).join("run").exists())
+        .collect();
+    let mut renames = Vec::new();
+    for e in new.iter().filter(|e| !Manifest::point_dir(out, e).exists()) {
+        let key = params_but_end_time(e);
+        let same: Vec<&&PointEntry> = dropped
+            .iter()
+            .filter(|o| params_but_end_time(o) == key)
+            .collect();
+        if let [o] = same.as_slice() {
+            if !renames.iter().any(|(n, _): &(String, String)| n == &o.name) {
+                renames.push((o.name.clone(), e.name.clone()));
+            }
+        }
+    }
+    renames
+}
+
+/// Whether two cases differ in `time.end_time` alone (and in the name, which holds the end
+/// time where that is swept).
+fn differ_in_end_time_only(old_text: &str, new: &Case) -> bool {
+    match Case::from_toml_str(old_text, &[]) {
+        Ok(mut old) => {
+            old.time.end_time = new.time.end_time;
+            old.name.clone_from(&new.name);
+            old == *new
+        }
+        Err(_) => false,
+    }
+}
+
 /// Refuses to re-plan `out` (unless `force`) when its manifest comes from another sweep file or
-/// when points that have a run (finished or not) would leave the manifest.
-fn check_replan(out: &Path, abs: &Path, new: &[PointEntry], force: bool) -> Result<(), SweepError> {
+/// when points that have a run (finished or not) would leave the manifest (a point renamed only
+/// by a new end time, in `renamed`, keeps its run and does not count).
+fn check_replan(
+    out: &Path,
+    abs: &Path,
+    new: &[PointEntry],
+    renamed: &[(String, String)],
+    force: bool,
+) -> Result<(), SweepError> {
     if force || !out.join(MANIFEST_JSON).exists() {
         return Ok(());
     }
     let old = Manifest::load(out)?;
-    let keep: HashSet<&str> = new.iter().map(|p| p.name.as_str()).collect();
+    let keep: HashSet<&str> = new
+        .iter()
+        .map(|p| p.name.as_str())
+        .chain(renamed.iter().map(|(o, _)| o.as_str()))
+        .collect();
     let with_run = |p: &&PointEntry| Manifest::point_dir(out, p).join("run").exists();
     let dropped: Vec<&PointEntry> = old
         .points
@@ -350,13 +426,34 @@ pub fn plan_with(
         threads: sweep.file.run.threads,
         points: entries,
     };
-    check_replan(out, &abs, &manifest.points, force)?;
+    let renames = if force {
+        Vec::new()
+    } else {
+        end_time_renames(out, &abs, &manifest.points)
+    };
+    check_replan(out, &abs, &manifest.points, &renames, force)?;
     let io = |p: &Path, e: std::io::Error| SweepError(format!("{}: {e}", p.display()));
     std::fs::create_dir_all(out.join(POINTS_DIR)).map_err(|e| io(out, e))?;
     let mut report = PlanReport {
         points: manifest.points.len(),
         ..Default::default()
     };
+    for (from, to) in &renames {
+        let (a, b) = (
+            out.join(POINTS_DIR).join(from),
+            out.join(POINTS_DIR).join(to),
+        );
+        // never under a process that runs the point now
+        let lock = granbub_sim::lock::lock_dir(&a).map_err(|er| {
+            SweepError(format!(
+                "{}: its end time changed ({to}), but it is running now ({er}); plan again once it has stopped",
+                a.display()
+            ))
+        })?;
+        std::fs::rename(&a, &b).map_err(|er| io(&a, er))?;
+        drop(lock);
+        report.renamed.push((from.clone(), to.clone()));
+    }
     for (e, case) in manifest.points.iter().zip(&cases) {
         let pdir = Manifest::point_dir(out, e);
         std::fs::create_dir_all(&pdir).map_err(|er| io(&pdir, er))?;
@@ -365,7 +462,15 @@ pub fn plan_with(
                 let path = pdir.join("case.toml");
                 let old = std::fs::read_to_string(&path).ok();
                 let text = c.to_toml();
-                if old.as_deref() != Some(text.as_str()) {
+                let end_time_only = old
+                    .as_deref()
+                    .is_some_and(|o| o != text && differ_in_end_time_only(o, c));
+                if end_time_only {
+                    // the run is kept: continued to a later end time, finished at an earlier one
+                    write_if_changed(&path, &text)?;
+                    report.written += 1;
+                    report.end_time_changed.push(e.name.clone());
+                } else if old.as_deref() != Some(text.as_str()) {
                     let run = pdir.join("run");
                     if old.is_some() && run.exists() {
                         let old_run = pdir.join("run.old");

@@ -526,3 +526,145 @@ fn sbatch_script_passes_bash_n_with_array_range_and_logs() {
     )
     .is_err());
 }
+
+/// A grid of two points over d* at the end time `t`.
+fn two_points_ending_at(t: f64) -> String {
+    format!(
+        r#"
+base = "demo"
+[set]
+time.end_time = {t:?}
+[axes]
+cluster.d_star = [0.5, 1.5]
+"#
+    )
+}
+
+#[test]
+fn a_longer_end_time_continues_a_finished_run_and_a_decided_one_stays_finished() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(tmp.path(), &two_points_ending_at(0.1));
+    let dir = tmp.path().join("sw");
+    let (m, _) = plan::plan(&sweep, &dir).unwrap();
+    let runner = Runner {
+        exe: extending_runner(tmp.path()),
+        threads: None,
+    };
+    // the second point stops as decided
+    std::fs::write(dir.join("decided"), &m.points[1].name).unwrap();
+    assert_eq!(pool(&dir, &runner, 1, false).done, vec![0, 1]);
+    let (a, b) = (&m.points[0].name, &m.points[1].name);
+    assert_eq!(
+        runs_logged(&dir),
+        vec![format!("run {a} 0.1"), format!("run {b} 0.1")]
+    );
+
+    // Twice the end time: both runs are kept; the one that ran to its end continues from its
+    // checkpoint, the decided one is finished.
+    sweep_file(tmp.path(), &two_points_ending_at(0.2));
+    let (m2, r) = plan::plan(&sweep, &dir).unwrap();
+    assert!(r.stale.is_empty(), "{r:?}");
+    assert_eq!(r.end_time_changed, vec![a.clone(), b.clone()]);
+    assert_eq!(point_state(&dir, &m2.points[0]), PointState::Interrupted);
+    assert_eq!(point_state(&dir, &m2.points[1]), PointState::Done);
+    let table = collect::collect(&dir).unwrap();
+    assert_eq!(table.rows[0].status, "interrupted");
+    assert!(
+        table.rows[0]
+            .note
+            .as_deref()
+            .unwrap()
+            .contains("continued to the planned 0.2 s"),
+        "{:?}",
+        table.rows[0].note
+    );
+    assert_eq!(table.rows[1].status, "done");
+    let rep = pool(&dir, &runner, 1, false);
+    assert_eq!((rep.done, rep.skipped_done), (vec![0], vec![1]));
+    assert_eq!(runs_logged(&dir)[2], format!("resume {a} 0.2"));
+    assert_eq!(point_state(&dir, &m2.points[0]), PointState::Done);
+
+    // A shorter end time than the run went: finished, nothing runs.
+    sweep_file(tmp.path(), &two_points_ending_at(0.15));
+    plan::plan(&sweep, &dir).unwrap();
+    let rep = pool(&dir, &runner, 1, false);
+    assert_eq!(rep.skipped_done, vec![0, 1], "{rep:?}");
+    assert_eq!(runs_logged(&dir).len(), 3);
+
+    // A run without a checkpoint is never deleted to be run longer.
+    let run0 = Manifest::point_dir(&dir, &m2.points[0]).join("run");
+    std::fs::remove_dir_all(run0.join("checkpoints")).unwrap();
+    sweep_file(tmp.path(), &two_points_ending_at(0.3));
+    plan::plan(&sweep, &dir).unwrap();
+    let rep = pool(&dir, &runner, 1, true);
+    assert_eq!(rep.failed, vec![0], "{rep:?}");
+    assert!(run0.join("summary.json").exists());
+    assert_eq!(runs_logged(&dir).len(), 3);
+}
+
+/// Two explicit points with their own end times (as `granbub reproduce fig5` plans them).
+fn points_with_end_times(t0: f64, t1: f64) -> String {
+    format!(
+        r#"
+base = "demo"
+mode = "points"
+points = [
+  {{ "cluster.d_star" = 1.5, "time.end_time" = {t0:?} }},
+  {{ "cluster.d_star" = 0.5, "time.end_time" = {t1:?} }},
+]
+"#
+    )
+}
+
+#[test]
+fn a_swept_end_time_renames_the_point_and_its_run_moves_with_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(tmp.path(), &points_with_end_times(0.1, 0.1));
+    let dir = tmp.path().join("sw");
+    let (m, _) = plan::plan(&sweep, &dir).unwrap();
+    let runner = Runner {
+        exe: extending_runner(tmp.path()),
+        threads: None,
+    };
+    assert_eq!(pool(&dir, &runner, 1, false).done, vec![0, 1]);
+    let old = m.points[0].name.clone();
+    assert_eq!(old, "d_star=1.5__end_time=0.1");
+
+    // While a process runs the point (its lock held), the rename is refused.
+    sweep_file(tmp.path(), &points_with_end_times(0.25, 0.1));
+    let held = granbub_sim::lock::lock_dir(&dir.join("points").join(&old)).unwrap();
+    let e = plan::plan(&sweep, &dir).unwrap_err();
+    assert!(e.0.contains("running now"), "{}", e.0);
+    drop(held);
+
+    let (m2, r) = plan::plan(&sweep, &dir).unwrap();
+    let new = m2.points[0].name.clone();
+    assert_eq!(new, "d_star=1.5__end_time=0.25");
+    assert_eq!(r.renamed, vec![(old.clone(), new.clone())]);
+    assert!(r.stale.is_empty(), "{r:?}");
+    assert!(!dir.join("points").join(&old).exists());
+    assert!(dir
+        .join("points")
+        .join(&new)
+        .join("run/summary.json")
+        .exists());
+    let rep = pool(&dir, &runner, 1, false);
+    assert_eq!((rep.done, rep.skipped_done), (vec![0], vec![1]));
+    assert_eq!(
+        runs_logged(&dir).last().unwrap(),
+        &format!("resume {new} 0.25")
+    );
+
+    // A change beyond the end time is another point: the old one with its run is not adopted.
+    let other = r#"
+base = "demo"
+mode = "points"
+points = [
+  { "cluster.d_star" = 1.25, "time.end_time" = 0.25 },
+  { "cluster.d_star" = 0.5, "time.end_time" = 0.1 },
+]
+"#;
+    sweep_file(tmp.path(), other);
+    let e = plan::plan(&sweep, &dir).unwrap_err();
+    assert!(e.0.contains("would leave the manifest"), "{}", e.0);
+}

@@ -75,11 +75,27 @@ impl Scale {
         }
     }
 
-    /// Lengths (and hence the times of a rise) relative to the paper's.
+    /// Lengths relative to the paper's.
     fn length_ratio(self) -> f64 {
         match self {
             Scale::Paper => 1.0,
             Scale::Reduced => 0.6,
+            Scale::Tiny => 0.0,
+        }
+    }
+
+    /// Simulated times relative to the paper's (the end time of a point). The reduced scale
+    /// runs the paper's times, not times × 0.6: its clusters move as many cluster widths per
+    /// second as the paper scale's, not as many millimetres. Measured on the rising bubble
+    /// (1.75, 0.5) at both scales (2026-12-20, the cluster.csv files of
+    /// docs/reproduction/fig5-reduced and fig5-paper): once moving it rises 1.2 W_c/s at both
+    /// (0.58-0.98 s at the reduced scale, 0.98-1.38 s at the paper's: 22 against 37 mm/s), and
+    /// it has risen 0.99 W_c by 1.18 s at the reduced scale, 0.85 W_c by 1.58 s at the paper's.
+    /// Times × 0.6 would end the reduced runs before the regime the paper describes has had its
+    /// time.
+    fn time_ratio(self) -> f64 {
+        match self {
+            Scale::Paper | Scale::Reduced => 1.0,
             Scale::Tiny => 0.0,
         }
     }
@@ -253,13 +269,15 @@ pub fn end_time(figure: FigureName, scale: Scale, p: &FigPoint) -> f64 {
     match figure {
         FigureName::Fig3a | FigureName::Fig2d => gas_shift_end_time(&scale.case()),
         _ => {
-            let t = p.paper_end * scale.length_ratio();
+            let t = p.paper_end * scale.time_ratio();
             (t * 100.0).round() / 100.0
         }
     }
 }
 
-/// Strip interval of a figure at a scale \[s\] (the time strip shows six of them).
+/// Strip interval of a figure at a scale \[s\]: the cadence of the strip snapshots, of which the
+/// time strip shows six picked evenly over the run (kept at 0.25 s × the length ratio, so that
+/// the runs planned with it stay the same runs).
 fn strip_interval(figure: FigureName, scale: Scale) -> f64 {
     match (figure, scale) {
         (_, Scale::Tiny) => 0.01,
@@ -456,7 +474,7 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "         paper's description needs (paper scale; reduced: × 0.6), a decided stop ending clear ones early:"
+        "         paper's description needs (the same at both scales), a decided stop ending clear ones early:"
     );
     for p in FIG5 {
         let _ = writeln!(
@@ -510,7 +528,7 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "         the three transition regions, 8 s each at paper scale (reduced 4.8 s):"
+        "         the three transition regions, 8 s each (at both scales):"
     );
     let _ = writeln!(
         s,
@@ -1155,7 +1173,7 @@ fn scale_note(scale: Scale) -> &'static str {
     match scale {
         Scale::Paper => "Scale: paper (W = 200 mm, W_c = 30 mm, H = 250 mm, W* = 0.15).\n",
         Scale::Reduced => {
-            "Scale: reduced (cases/reduced.toml: W = 120 mm, W_c = 18 mm, H = 150 mm, W* = 0.15; times × 0.6).\n"
+            "Scale: reduced (cases/reduced.toml: W = 120 mm, W_c = 18 mm, H = 150 mm, W* = 0.15; the paper's times).\n"
         }
         Scale::Tiny => {
             "Scale: tiny (cases/tiny.toml: W = 30 mm, W_c = 10 mm, W* = 0.33, 0.03 s per point): a check of the command, not a reproduction; its regimes mean nothing.\n"
@@ -1760,7 +1778,7 @@ mod tests {
         }
         let rb = FIG5[0];
         assert_eq!(end_time(FigureName::Fig5, Scale::Paper, &rb), 2.0);
-        assert!((end_time(FigureName::Fig5, Scale::Reduced, &rb) - 1.2).abs() < 1e-12);
+        assert_eq!(end_time(FigureName::Fig5, Scale::Reduced, &rb), 2.0);
         assert_eq!(end_time(FigureName::Fig5, Scale::Tiny, &rb), TINY_END);
     }
 

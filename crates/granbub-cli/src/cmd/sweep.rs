@@ -172,6 +172,14 @@ pub(crate) fn report_plan(m: &Manifest, r: &plan::PlanReport) {
     for s in &r.stale {
         eprintln!("point {s}: case changed; its previous run moved to run.old");
     }
+    for (from, to) in &r.renamed {
+        eprintln!("point {to}: was {from} (only its end time changed); its run moved with it");
+    }
+    for s in &r.end_time_changed {
+        eprintln!(
+            "point {s}: its end time changed; its run is kept (continued to the new end time, or finished if already past it)"
+        );
+    }
 }
 
 /// The sweep folder given as DIR must hold a plan (a usage error otherwise).

@@ -77,3 +77,51 @@ pub fn runs_logged(dir: &Path) -> Vec<String> {
         .map(str::to_string)
         .collect()
 }
+
+/// A stand-in for `granbub run` and `granbub resume` that keeps checkpoints:
+/// `SCRIPT run CASE --out DIR` copies the case to `DIR/case.toml`, writes
+/// `DIR/checkpoints/checkpoint-000000000001.ckpt` and a summary.json of a run that reached its
+/// `time.end_time` (or, when `SWEEP/decided` holds the point's name, one stopped as decided);
+/// `SCRIPT resume DIR [--end-time T]` sets `DIR/case.toml`'s end time to T and writes the
+/// summary of a run that reached it. Each call appends `run NAME T` or `resume NAME T` to
+/// `SWEEP/runs.log`.
+pub fn extending_runner(dir: &Path) -> PathBuf {
+    let p = dir.join("fake-granbub-extending.sh");
+    std::fs::write(
+        &p,
+        r#"#!/bin/bash
+set -eu
+end_of() { awk '/^\[/ { sec = $0 } /^end_time = / { if (sec == "[time]") print $3 }' "$1"; }
+summary() {
+  cat > "$1/summary.json" <<JSON
+{"case": "$2", "regime": "rising_bubble", "confidence": "high", "stop_reason": "$3",
+ "simulated_time": $4, "wall_seconds": 0.1, "d_star": 1, "drho_star": 0.5, "w_star": 0.33}
+JSON
+}
+case "$1" in
+  run)
+    case_file="$2"; out="$4"
+    point="$(dirname "$case_file")"; name="$(basename "$point")"; sweep="$(dirname "$(dirname "$point")")"
+    t=$(end_of "$case_file")
+    echo "run $name $t" >> "$sweep/runs.log"
+    mkdir -p "$out/checkpoints"; cp "$case_file" "$out/case.toml"
+    touch "$out/checkpoints/checkpoint-000000000001.ckpt"
+    stop=end_time
+    if [ -f "$sweep/decided" ] && [ "$(cat "$sweep/decided")" = "$name" ]; then stop=decided; fi
+    summary "$out" "$name" "$stop" "$t" ;;
+  resume)
+    out="$2"; point="$(dirname "$out")"; name="$(basename "$point")"; sweep="$(dirname "$(dirname "$point")")"
+    t=$(end_of "$out/case.toml")
+    if [ "${3:-}" = --end-time ]; then
+      t="$4"; sed -i "s/^end_time = .*/end_time = $t/" "$out/case.toml"
+    fi
+    echo "resume $name $t" >> "$sweep/runs.log"
+    summary "$out" "$name" end_time "$t" ;;
+  *) echo "error: fake runner: expected run or resume" >&2; exit 2 ;;
+esac
+"#,
+    )
+    .unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
