@@ -175,7 +175,11 @@ pub(crate) fn report_plan(m: &Manifest, r: &plan::PlanReport) {
     for (from, to) in &r.renamed {
         eprintln!("point {to}: was {from} (only its end time changed); its run moved with it");
     }
-    for s in &r.end_time_changed {
+    for s in r
+        .end_time_changed
+        .iter()
+        .filter(|s| !r.renamed.iter().any(|(_, to)| to == *s))
+    {
         eprintln!(
             "point {s}: its end time changed; its run is kept (continued to the new end time, or finished if already past it)"
         );
