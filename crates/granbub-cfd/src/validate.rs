@@ -4,8 +4,13 @@
 //! - `packed-bed`: fixed beds; dynamic pressure gradient −dp/dy − ρ_g g against the drag law's
 //!   homogeneous value K U/ε² (a lattice aligned with the cells at uniform ε, within 2 %; a random
 //!   settled packing against its mean ε, within 10 %);
-//! - `fluidization`: a free bed of the paper's bulk particles, U ramped 0.2 → 1.6 U_mf: plateau
-//!   equal to the bed weight per area (3 %), measured U_mf against the law's homogeneous U_mf (10 %);
+//! - `fluidization`: a free bed of the paper's bulk particles, U ramped 0.2 → 1.6 U_mf: the
+//!   particles' vertical momentum balance (gas force + wall support − dP_y/dt = bed weight, 1 %)
+//!   at every step of the ramp, the gas carrying at least 85 % of the bed's weight at and above
+//!   1.2 U_mf (the side walls of the narrow bed carry the rest), the measured U_mf (from the
+//!   pressure-drop curve) against the law's homogeneous U_mf (10 %); reported beside them: the
+//!   pressure-drop plateau over the bed weight, the walls' share, and the pressure drop over the
+//!   gas force on the particles (see `docs/physics.md` §4 on the bottom cell row);
 //! - `gas-shift`: the paper's full-width bed (W = 200 mm, W* = 0.15, height cut) with a cluster of
 //!   d* = 1.5 and 0.5 held fixed: mean U_c* in the cluster against the analytic model (paper
 //!   Eqs. 3.1, 3.3: 1.293 and 0.532) within 10 %, and the sensitivity to halving the gas step (2 %);
@@ -401,11 +406,51 @@ fn vertical_momentum(s: &CfdDem) -> f64 {
     p.mass.iter().zip(&p.velocity).map(|(m, v)| m * v[1]).sum()
 }
 
+/// Vertical force of the walls on the particles at the last force evaluation \[N\]: the share of
+/// the bed's weight the bottom and the side walls carry (by contact and friction).
+fn wall_support(s: &CfdDem) -> f64 {
+    -s.dem.wall_load.iter().map(|l| l[1]).sum::<f64>()
+}
+
+/// Vertical force of the gas on the particles over the last coupling interval \[N\]: drag
+/// (the interval's drag impulses over its length) plus the pressure-gradient and correction
+/// forces.
+fn gas_force_on_particles(s: &CfdDem) -> f64 {
+    let p = &s.dem.particles;
+    let drag: f64 = p.drag_impulse.iter().map(|i| i[1]).sum::<f64>() / s.gas_dt();
+    let other: f64 = p.external_force.iter().map(|f| f[1]).sum();
+    drag + other
+}
+
 fn bed_pressure_drop(s: &CfdDem) -> f64 {
     inlet_pressure(s) - s.solver.bc.outlet_pressure - s.config.gas.density * G * s.grid.height()
 }
 
+/// One step of the fluidization ramp, per unit of the bed's cross-section \[Pa\], averaged over
+/// the second half of the step's hold.
+struct RampPoint {
+    /// Superficial inlet velocity \[m/s\].
+    u: f64,
+    /// Bed pressure drop (inlet, extrapolated, to outlet) less the heave term.
+    dp: f64,
+    /// The particles' change of vertical momentum over the window, ΔP_y/(T A).
+    heave: f64,
+    /// Vertical force of the walls (bottom and sides) on the particles.
+    wall_support: f64,
+    /// Vertical force of the gas on the particles (drag and pressure gradient).
+    gas_force: f64,
+}
+
+/// Seed of the bed that `validate fluidization` settles.
+pub const FLUIDIZATION_SEED: u64 = 5;
+
 fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
+    fluidization_of_bed(size, FLUIDIZATION_SEED)
+}
+
+/// The fluidization case on the bed settled with `seed` (the validation uses
+/// [`FLUIDIZATION_SEED`]; other seeds show the spread of its estimates over beds).
+pub fn fluidization_of_bed(size: Size, seed: u64) -> Result<CaseReport, CfdError> {
     let gas = Gas::paper();
     let law = DragModel::KochHill.law();
     let h = 5e-3;
@@ -415,7 +460,7 @@ fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
         Size::Test => (0.015, 0.040, 0.020, 0.04, 0.15),
         Size::Full => (0.030, 0.070, 0.030, 0.08, 0.40),
     };
-    let mut dem = settled_bed(w, hgt, fill, 5)?;
+    let mut dem = settled_bed(w, hgt, fill, seed)?;
     dem.particles
         .velocity
         .iter_mut()
@@ -433,13 +478,14 @@ fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
     let classes = bulk_classes();
     let u_mf_law = mixture_u_mf(law, &classes, eps_bed, RHO_B, gas);
     let fracs = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6];
-    let mut ramp = Vec::new();
+    let area = w * 0.010;
+    let mut ramp: Vec<RampPoint> = Vec::new();
     for &fr in &fracs {
         let u = fr * u_mf_law;
         let hold = if fr < 1.0 { hold_lo } else { hold_hi };
         let steps = (hold / s.gas_dt()).round() as usize;
         s.solver.bc.inlet_velocity = u;
-        let mut acc = 0.0;
+        let (mut dp, mut support, mut gas_force) = (0.0, 0.0, 0.0);
         let mut m = 0;
         let (mut p0, mut t0) = (0.0, 0.0);
         for k in 0..steps {
@@ -448,25 +494,55 @@ fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
             }
             s.step()?;
             if k >= steps / 2 {
-                acc += bed_pressure_drop(&s);
+                dp += bed_pressure_drop(&s);
+                support += wall_support(&s);
+                gas_force += gas_force_on_particles(&s);
                 m += 1;
             }
         }
-        // particles' momentum balance over the window: ⟨Δp⟩ A = W' + ΔP_y/T (+ wall support);
+        // the particles' momentum balance over the window: ⟨F_gas⟩ + ⟨F_walls⟩ = W' + ΔP_y/T;
         // a fluidized bed heaves, and over a window of a few heaves ΔP_y/T is several % of W'
-        let heave = (vertical_momentum(&s) - p0) / ((s.dem.time() - t0) * w * 0.010);
-        ramp.push((u, acc / m as f64 - heave));
+        let heave = (vertical_momentum(&s) - p0) / ((s.dem.time() - t0) * area);
+        let m = m as f64;
+        ramp.push(RampPoint {
+            u,
+            dp: dp / m - heave,
+            heave,
+            wall_support: support / m / area,
+            gas_force: gas_force / m / area,
+        });
     }
-    // plateau: mean above 1.2 U_mf,law; the law's slope from the points clearly below
-    let above: Vec<f64> = ramp
+    // plateau: the points at and above 1.2 U_mf,law; the law's slope from the points clearly below
+    let above: Vec<&RampPoint> = ramp
         .iter()
-        .filter(|(u, _)| *u >= 1.2 * u_mf_law - 1e-12)
-        .map(|r| r.1)
+        .filter(|r| r.u >= 1.2 * u_mf_law - 1e-12)
         .collect();
-    let plateau = above.iter().sum::<f64>() / above.len() as f64;
+    let mean = |f: &dyn Fn(&RampPoint) -> f64| {
+        above.iter().map(|r| f(r)).sum::<f64>() / above.len() as f64
+    };
+    let plateau = mean(&|r| r.dp);
+    // the share of the bed's weight the gas carries (the walls carry the rest)
+    let gas_share = mean(&|r| (r.gas_force - r.heave) / weight_per_area);
+    let wall_share = mean(&|r| r.wall_support / weight_per_area);
+    // the worst closure of the balance over the whole ramp
+    let closure = ramp
+        .iter()
+        .map(|r| (r.gas_force + r.wall_support - r.heave) / weight_per_area)
+        .fold(1.0, |worst: f64, c| {
+            if (c - 1.0).abs() > (worst - 1.0).abs() {
+                c
+            } else {
+                worst
+            }
+        });
+    let dp_over_gas_force = ramp
+        .iter()
+        .map(|r| (r.dp + r.heave) / r.gas_force)
+        .sum::<f64>()
+        / ramp.len() as f64;
     let below: Vec<(f64, f64)> = ramp
         .iter()
-        .cloned()
+        .map(|r| (r.u, r.dp))
         .filter(|(_, dp)| *dp < 0.85 * plateau)
         .collect();
     // least squares Δp = a U + b U²
@@ -493,10 +569,15 @@ fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
     let dp_fit_half = a * u_half + b * u_half * u_half;
     let checks = vec![
         Check::relative(
-            "plateau Δp / (bed weight per area)",
-            plateau / weight_per_area,
+            "particle momentum balance: (gas force + wall support − dP_y/dt) / bed weight, worst ramp point",
+            closure,
             1.0,
-            0.03,
+            0.01,
+        ),
+        Check::at_least(
+            "share of the bed weight the gas carries at U ≥ 1.2 U_mf (fluidized; the walls carry the rest)",
+            gas_share,
+            0.85,
         ),
         Check::relative(
             "measured U_mf [m/s] vs the law's homogeneous U_mf",
@@ -515,10 +596,20 @@ fn fluidization(size: Size) -> Result<CaseReport, CfdError> {
         "u_mf_measured": u_mf_measured,
         "u_mf_law": u_mf_law,
         "plateau_ratio": plateau / weight_per_area,
+        "gas_share": gas_share,
+        "wall_share": wall_share,
+        "balance_closure": closure,
+        "dp_over_gas_force": dp_over_gas_force,
         "eps_bed": eps_bed,
         "weight_per_area": weight_per_area,
         "particles": s.dem.particles.len(),
-        "ramp": ramp.iter().map(|(u, dp)| json!({"u": u, "dp": dp})).collect::<Vec<_>>(),
+        "ramp": ramp.iter().map(|r| json!({
+            "u": r.u,
+            "dp": r.dp,
+            "heave": r.heave,
+            "wall_support": r.wall_support,
+            "gas_force": r.gas_force,
+        })).collect::<Vec<_>>(),
     });
     Ok(CaseReport {
         name: "fluidization".into(),

@@ -29,8 +29,28 @@ fn packed_bed() {
 #[test]
 fn fluidization() {
     let v = run("fluidization");
-    for key in ["u_mf_measured", "u_mf_law", "plateau_ratio"] {
+    for key in [
+        "u_mf_measured",
+        "u_mf_law",
+        "plateau_ratio",
+        "gas_share",
+        "wall_share",
+        "balance_closure",
+    ] {
         assert!(v[0][key].as_f64().is_some(), "{key}");
+    }
+    // The pressure drop (inlet extrapolated from the first two cell rows) exceeds the gas force
+    // on the particles by 6.4-6.9 % in this four-row bed (12 settled beds, docs/physics.md §4):
+    // the bottom row's drag and pressure force act through the first interior face. A change
+    // of the bottom row's coupling shows here first.
+    let r = v[0]["dp_over_gas_force"].as_f64().unwrap();
+    assert!((1.03..1.10).contains(&r), "{r}");
+    // every ramp point: the gas and the walls carry the bed (less its change of momentum)
+    let w = v[0]["weight_per_area"].as_f64().unwrap();
+    for p in v[0]["ramp"].as_array().unwrap() {
+        let f = |k: &str| p[k].as_f64().unwrap();
+        let c = (f("gas_force") + f("wall_support") - f("heave")) / w;
+        assert!((c - 1.0).abs() < 0.01, "{p}");
     }
 }
 
