@@ -20,7 +20,7 @@ pub struct DragInput {
 
 impl DragInput {
     fn volume(&self) -> f64 {
-        std::f64::consts::PI / 6.0 * self.diameter.powi(3)
+        std::f64::consts::PI / 6.0 * (self.diameter * self.diameter * self.diameter)
     }
 }
 
@@ -48,14 +48,16 @@ impl KochHill {
         if phi < 0.4 {
             let ln = if phi > 0.0 { phi * phi.ln() } else { 0.0 };
             (1.0 + 3.0 * (0.5 * phi).sqrt() + 135.0 / 64.0 * ln + 16.14 * phi)
-                / (1.0 + 0.681 * phi - 8.48 * phi * phi + 8.16 * phi.powi(3))
+                / (1.0 + 0.681 * phi - 8.48 * phi * phi + 8.16 * (phi * phi * phi))
         } else {
-            10.0 * phi / eps.powi(3)
+            10.0 * phi / (eps * eps * eps)
         }
     }
     /// F3(φ) of cfdemCoupling.
     pub fn f3(phi: f64) -> f64 {
-        0.0673 + 0.212 * phi + 0.0232 / (1.0 - phi).powi(5)
+        let eps = 1.0 - phi;
+        let eps2 = eps * eps;
+        0.0673 + 0.212 * phi + 0.0232 / (eps2 * eps2 * eps)
     }
     /// β = 18 μ ε² (F0 + F3 Re_p/2)/d² \[kg/(m³ s)\].
     pub fn beta(q: &DragInput) -> f64 {
@@ -223,7 +225,7 @@ pub fn homogeneous_pressure_gradient(law: &dyn DragLaw, d: f64, eps: f64, u: f64
         slip: u / eps,
         gas,
     };
-    let vp = std::f64::consts::PI / 6.0 * d.powi(3);
+    let vp = std::f64::consts::PI / 6.0 * (d * d * d);
     (1.0 - eps) * law.coefficient(&q) / vp * u / (eps * eps)
 }
 

@@ -314,7 +314,7 @@ fn packed_bed(size: Size) -> Result<CaseReport, CfdError> {
     });
     let c = BoxContainer::open_top(nx as f64 * h, ny as f64 * h, 2.0 * h, 0);
     let dem = DemSystem::new(p, materials(), c, DemConfig::default())?;
-    let eps_lat = 1.0 - 64.0 * std::f64::consts::PI / 6.0 * D_B.powi(3) / (h * h * h);
+    let eps_lat = 1.0 - 64.0 * std::f64::consts::PI / 6.0 * (D_B * D_B * D_B) / (h * h * h);
     let umf_lat = mixture_u_mf(law, &[(D_B, 1.0)], eps_lat, RHO_B, gas);
     let mut s = CfdDem::new(dem, CouplingConfig::default())?;
     let mut lattice = Vec::new();
@@ -624,7 +624,8 @@ pub fn fluidization_of_bed(size: Size, seed: u64) -> Result<CaseReport, CfdError
 /// assumes. Overlapping spheres are allowed: the bed is held fixed and only its void fraction and
 /// drag matter (the drag law is isotropic, so the lattice's anisotropy does not).
 fn cluster_lattice(d_star: f64) -> [usize; 3] {
-    let n = (0.6 / (std::f64::consts::PI / 6.0 * (d_star * D_B).powi(3) / 125e-9))
+    let d = d_star * D_B;
+    let n = (0.6 / (std::f64::consts::PI / 6.0 * (d * d * d) / 125e-9))
         .cbrt()
         .round() as usize;
     [n, n, n]

@@ -254,7 +254,7 @@ pub fn packed_height(p: &Particles, c: &BoxContainer) -> (f64, f64) {
     let vol: f64 = p
         .radius
         .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r * r * r))
         .sum();
     (h, vol / (w * t * h))
 }
@@ -305,7 +305,7 @@ mod tests {
         let v: f64 = p
             .radius
             .iter()
-            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r * r * r))
             .sum();
         let phi = v / (0.02 * 0.01 * 0.02);
         assert!(

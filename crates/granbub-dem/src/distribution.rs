@@ -69,7 +69,7 @@ impl SizeDistribution {
 
     /// Number fractions: n_k ∝ ΔQ₃,k / d_k³ (the paper's 60/20/20 % by mass gives 0.5856, 0.2677, 0.1467).
     pub fn number_fractions(&self) -> Vec<f64> {
-        let raw: Vec<f64> = self.classes.iter().map(|&(d, w)| w / d.powi(3)).collect();
+        let raw: Vec<f64> = self.classes.iter().map(|&(d, w)| w / (d * d * d)).collect();
         let s: f64 = raw.iter().sum();
         raw.iter().map(|r| r / s).collect()
     }
@@ -79,7 +79,7 @@ impl SizeDistribution {
         self.number_fractions()
             .iter()
             .zip(&self.classes)
-            .map(|(n, &(d, _))| n * std::f64::consts::PI / 6.0 * d.powi(3))
+            .map(|(n, &(d, _))| n * std::f64::consts::PI / 6.0 * (d * d * d))
             .sum()
     }
 
@@ -145,9 +145,9 @@ mod tests {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(n as u64);
             let ds = dist.sample(n, &mut rng);
             assert_eq!(ds.len(), n);
-            let total: f64 = ds.iter().map(|d| d.powi(3)).sum();
+            let total: f64 = ds.iter().map(|d| d * d * d).sum();
             for &(d, w) in &dist.classes {
-                let m: f64 = ds.iter().filter(|&&x| x == d).map(|x| x.powi(3)).sum();
+                let m: f64 = ds.iter().filter(|&&x| x == d).map(|x| x * x * x).sum();
                 let frac = m / total;
                 assert!(
                     (frac - w).abs() / w < 0.01,

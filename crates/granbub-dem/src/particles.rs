@@ -67,7 +67,7 @@ impl Particles {
         material: u8,
         phase: u8,
     ) -> usize {
-        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * (radius * radius * radius);
         let inertia = 0.4 * mass * radius * radius;
         let id = self.position.len() as u32;
         self.position.push(position);

@@ -296,8 +296,8 @@ mod tests {
                     ];
                     let nd = crate::vec3::norm(dir);
                     let d = dir.map(|c| c / nd * dist);
-                    let mi = 6000.0 * 4.19 * ri.powi(3);
-                    let mj = 6000.0 * 4.19 * rj.powi(3);
+                    let mi = 6000.0 * 4.19 * (ri * ri * ri);
+                    let mj = 6000.0 * 4.19 * (rj * rj * rj);
                     let vr: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(-0.5..0.5));
                     let wi: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(-300.0..300.0));
                     let wj: [f64; 3] = [0, 1, 2].map(|_| rng.gen_range(-300.0..300.0));
