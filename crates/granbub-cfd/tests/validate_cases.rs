@@ -40,7 +40,7 @@ fn fluidization() {
         assert!(v[0][key].as_f64().is_some(), "{key}");
     }
     // The pressure drop (inlet extrapolated from the first two cell rows) exceeds the gas force
-    // on the particles by 6.4-6.9 % in this four-row bed (12 settled beds, docs/physics.md §4):
+    // on the particles by 6.4-6.8 % in this four-row bed (12 settled beds, docs/physics.md §4):
     // the bottom row's drag and pressure force act through the first interior face. A change
     // of the bottom row's coupling shows here first.
     let r = v[0]["dp_over_gas_force"].as_f64().unwrap();
