@@ -1306,9 +1306,14 @@ fn draw_fig5(
                 },
             ];
             md.extend(vals.iter().map(|v| f3(*v)));
+            // a run that a longer planned end time continues (its summary is of the shorter run)
+            let sim_md = match exec::extend_to(&Manifest::point_dir(dir, p)) {
+                Some(te) => format!("{} (continues to {te})", f3(sim_t)),
+                None => f3(sim_t),
+            };
             md.extend([
                 scale.name().to_string(),
-                f3(sim_t),
+                sim_md,
                 stop.clone(),
                 wall.map_or("–".into(), |w| format!("{w:.0}")),
                 if agrees {
