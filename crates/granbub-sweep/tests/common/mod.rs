@@ -13,9 +13,8 @@ use std::path::{Path, PathBuf};
 /// summary.json whose regime follows (d*, Δρ*): Δρ* < 1 rising bubble, d* > 1 and Δρ* ≤ 1.5
 /// stagnant cone, else sinking droplet.
 pub fn fake_runner(dir: &Path) -> PathBuf {
-    let p = dir.join("fake-granbub.sh");
-    std::fs::write(
-        &p,
+    executable(
+        &dir.join("fake-granbub.sh"),
         r#"#!/bin/bash
 set -eu
 [ "$1" = run ] || { echo "error: fake runner: expected run" >&2; exit 2; }
@@ -48,9 +47,13 @@ cat > "$out/summary.json" <<JSON
 JSON
 "#,
     )
-    .unwrap();
-    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
-    p
+}
+
+/// Writes an executable script to `path` and returns the path.
+fn executable(path: &Path, script: &str) -> PathBuf {
+    std::fs::write(path, script).unwrap();
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    path.to_path_buf()
 }
 
 /// Writes a sweep file into `dir` and returns its path.
@@ -86,9 +89,8 @@ pub fn runs_logged(dir: &Path) -> Vec<String> {
 /// summary of a run that reached it. Each call appends `run NAME T` or `resume NAME T` to
 /// `SWEEP/runs.log`.
 pub fn extending_runner(dir: &Path) -> PathBuf {
-    let p = dir.join("fake-granbub-extending.sh");
-    std::fs::write(
-        &p,
+    executable(
+        &dir.join("fake-granbub-extending.sh"),
         r#"#!/bin/bash
 set -eu
 end_of() { awk '/^\[/ { sec = $0 } /^end_time = / { if (sec == "[time]") print $3 }' "$1"; }
@@ -121,7 +123,4 @@ case "$1" in
 esac
 "#,
     )
-    .unwrap();
-    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
-    p
 }
