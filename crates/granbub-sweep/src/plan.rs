@@ -443,15 +443,23 @@ pub fn plan_with(
             out.join(POINTS_DIR).join(from),
             out.join(POINTS_DIR).join(to),
         );
-        // never under a process that runs the point now
-        let lock = granbub_sim::lock::lock_dir(&a).map_err(|er| {
+        // never under a process that runs the point now: a sweep (the point's lock) or a
+        // `granbub resume` of its run folder (the run's lock)
+        let busy = |er: granbub_sim::lock::LockError| {
             SweepError(format!(
                 "{}: its end time changed ({to}), but it is running now ({er}); plan again once it has stopped",
                 a.display()
             ))
-        })?;
+        };
+        let lock = granbub_sim::lock::lock_dir(&a).map_err(busy)?;
+        let run = a.join("run");
+        let run_lock = if run.is_dir() {
+            Some(granbub_sim::lock::lock_dir(&run).map_err(busy)?)
+        } else {
+            None
+        };
         std::fs::rename(&a, &b).map_err(|er| io(&a, er))?;
-        drop(lock);
+        drop((run_lock, lock));
         report.renamed.push((from.clone(), to.clone()));
     }
     for (e, case) in manifest.points.iter().zip(&cases) {

@@ -630,12 +630,15 @@ fn a_swept_end_time_renames_the_point_and_its_run_moves_with_it() {
     let old = m.points[0].name.clone();
     assert_eq!(old, "d_star=1.5__end_time=0.1");
 
-    // While a process runs the point (its lock held), the rename is refused.
+    // While a process runs the point (a sweep holds the point's lock, `granbub resume` the
+    // run's), the rename is refused.
     sweep_file(tmp.path(), &points_with_end_times(0.25, 0.1));
-    let held = granbub_sim::lock::lock_dir(&dir.join("points").join(&old)).unwrap();
-    let e = plan::plan(&sweep, &dir).unwrap_err();
-    assert!(e.0.contains("running now"), "{}", e.0);
-    drop(held);
+    for held in ["", "run"] {
+        let held = granbub_sim::lock::lock_dir(&dir.join("points").join(&old).join(held)).unwrap();
+        let e = plan::plan(&sweep, &dir).unwrap_err();
+        assert!(e.0.contains("running now"), "{}", e.0);
+        drop(held);
+    }
 
     let (m2, r) = plan::plan(&sweep, &dir).unwrap();
     let new = m2.points[0].name.clone();
