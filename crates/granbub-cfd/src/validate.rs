@@ -383,19 +383,22 @@ pub fn bed_height(dem: &DemSystem) -> f64 {
     h
 }
 
-/// Pressure at the inlet, linearly extrapolated from the first two rows (mean over the row).
-fn inlet_pressure(s: &CfdDem) -> f64 {
+/// Mean pressure of row `j` of gas cells \[Pa\].
+pub fn row_pressure(s: &CfdDem, j: usize) -> f64 {
     let g = &s.grid;
-    let row = |j: usize| -> f64 {
-        let mut p = 0.0;
-        for k in 0..g.n[2] {
-            for i in 0..g.n[0] {
-                p += s.fields.p[g.cell(i, j, k)];
-            }
+    let mut p = 0.0;
+    for k in 0..g.n[2] {
+        for i in 0..g.n[0] {
+            p += s.fields.p[g.cell(i, j, k)];
         }
-        p / (g.n[0] * g.n[2]) as f64
-    };
-    let (p0, p1) = (row(0), row(1));
+    }
+    p / (g.n[0] * g.n[2]) as f64
+}
+
+/// Pressure at the inlet, linearly extrapolated from the first two rows (mean over the row)
+/// \[Pa\].
+pub fn inlet_pressure(s: &CfdDem) -> f64 {
+    let (p0, p1) = (row_pressure(s, 0), row_pressure(s, 1));
     p0 + 0.5 * (p0 - p1)
 }
 

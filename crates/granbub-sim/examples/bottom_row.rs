@@ -8,6 +8,7 @@
 //! (the bulk bed comes from `$GRANBUB_CACHE` or is settled and cached first).
 
 use granbub_cfd::coupling::CfdDem;
+use granbub_cfd::validate;
 use granbub_dem::system::DemSystem;
 use granbub_sim::{prepare, run, Case};
 
@@ -56,18 +57,9 @@ fn main() {
         weight[row] += (p.mass[j] - rho_g * vp) * gravity;
     }
     let area = g.inlet_area();
-    let row_p = |j: usize| -> f64 {
-        let mut q = 0.0;
-        for k in 0..g.n[2] {
-            for i in 0..g.n[0] {
-                q += s.fields.p[g.cell(i, j, k)];
-            }
-        }
-        q / (g.n[0] * g.n[2]) as f64
-    };
-    let (p0, p1) = (row_p(0), row_p(1));
+    let p0 = validate::row_pressure(&s, 0);
     let p_out = s.solver.bc.outlet_pressure;
-    let dp_extrapolated = p0 + 0.5 * (p0 - p1) - p_out - rho_g * gravity * g.height();
+    let dp_extrapolated = validate::inlet_pressure(&s) - p_out - rho_g * gravity * g.height();
     let total_force: f64 = force.iter().sum();
     let total_weight: f64 = weight.iter().sum();
     println!(
