@@ -432,10 +432,10 @@ pub fn run_point(
     let mut cmd = Command::new(&runner.exe);
     if resume {
         cmd.arg("resume").arg(&run);
-        // the plan's end time rules: a re-plan may have moved it (see `extend_to`)
-        let planned = planned_end_time(&pdir);
+        // the plan's end time rules: a re-plan may have moved it (an extension, see
+        // `extend_to`, is such a move)
         let own = end_time_of(&run.join(granbub_sim::output::CASE_FILE));
-        if let Some(t) = extend.or(planned.filter(|&t| Some(t) != own)) {
+        if let Some(t) = planned_end_time(&pdir).filter(|&t| Some(t) != own) {
             cmd.arg("--end-time").arg(format!("{t}"));
         }
     } else {

@@ -256,10 +256,12 @@ fn params_but_end_time(p: &PointEntry) -> BTreeMap<&str, &str> {
 /// `time.end_time` changed: (old name, new name), for each new point without a folder that has
 /// exactly one such old point with a run folder. Their folders move to the new names, runs
 /// included, so a longer end time continues a run instead of starting it anew.
-fn end_time_renames(out: &Path, abs: &Path, new: &[PointEntry]) -> Vec<(String, String)> {
-    let Ok(old) = Manifest::load(out) else {
-        return Vec::new();
-    };
+fn end_time_renames(
+    old: &Manifest,
+    out: &Path,
+    abs: &Path,
+    new: &[PointEntry],
+) -> Vec<(String, String)> {
     if old.sweep_file != abs.display().to_string() {
         return Vec::new();
     }
@@ -299,20 +301,16 @@ fn differ_in_end_time_only(old_text: &str, new: &Case) -> bool {
     }
 }
 
-/// Refuses to re-plan `out` (unless `force`) when its manifest comes from another sweep file or
+/// Refuses to re-plan `out`, whose manifest is `old`, when that comes from another sweep file or
 /// when points that have a run (finished or not) would leave the manifest (a point renamed only
 /// by a new end time, in `renamed`, keeps its run and does not count).
 fn check_replan(
+    old: &Manifest,
     out: &Path,
     abs: &Path,
     new: &[PointEntry],
     renamed: &[(String, String)],
-    force: bool,
 ) -> Result<(), SweepError> {
-    if force || !out.join(MANIFEST_JSON).exists() {
-        return Ok(());
-    }
-    let old = Manifest::load(out)?;
     let keep: HashSet<&str> = new
         .iter()
         .map(|p| p.name.as_str())
@@ -426,12 +424,18 @@ pub fn plan_with(
         threads: sweep.file.run.threads,
         points: entries,
     };
-    let renames = if force {
-        Vec::new()
+    // the plan this one replaces (`force` re-plans as if there were none)
+    let replaced = if force || !out.join(MANIFEST_JSON).exists() {
+        None
     } else {
-        end_time_renames(out, &abs, &manifest.points)
+        Some(Manifest::load(out)?)
     };
-    check_replan(out, &abs, &manifest.points, &renames, force)?;
+    let renames = replaced.as_ref().map_or_else(Vec::new, |o| {
+        end_time_renames(o, out, &abs, &manifest.points)
+    });
+    if let Some(o) = &replaced {
+        check_replan(o, out, &abs, &manifest.points, &renames)?;
+    }
     let io = |p: &Path, e: std::io::Error| SweepError(format!("{}: {e}", p.display()));
     std::fs::create_dir_all(out.join(POINTS_DIR)).map_err(|e| io(out, e))?;
     let mut report = PlanReport {
