@@ -5,7 +5,7 @@
 use crate::container::BoxContainer;
 use crate::distribution::SizeDistribution;
 use crate::error::DemError;
-use crate::particles::Particles;
+use crate::particles::{sphere_volume, Particles};
 use crate::system::DemSystem;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -251,11 +251,7 @@ pub fn packed_height(p: &Particles, c: &BoxContainer) -> (f64, f64) {
     }
     let filled: Vec<f64> = top.into_iter().filter(|v| v.is_finite()).collect();
     let h = filled.iter().sum::<f64>() / filled.len() as f64;
-    let vol: f64 = p
-        .radius
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r * r * r))
-        .sum();
+    let vol: f64 = p.radius.iter().map(|&r| sphere_volume(r)).sum();
     (h, vol / (w * t * h))
 }
 
@@ -302,11 +298,7 @@ mod tests {
     fn fill_height_gives_the_expected_count() {
         let c = BoxContainer::open_top(0.02, 0.1, 0.01, 0);
         let p = insert_lattice(&spec(Fill::Height(0.02)), &c).unwrap();
-        let v: f64 = p
-            .radius
-            .iter()
-            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r * r * r))
-            .sum();
+        let v: f64 = p.radius.iter().map(|&r| sphere_volume(r)).sum();
         let phi = v / (0.02 * 0.01 * 0.02);
         assert!(
             (phi - 0.6).abs() < 0.01,

@@ -42,6 +42,12 @@ pub struct Particles {
     pub id: Vec<u32>,
 }
 
+/// Volume of a sphere of radius r \[m³\]: V = 4/3 π r³, with r³ as r·r·r (the rounding the
+/// measurements of packing and void fraction have always used).
+pub fn sphere_volume(r: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * (r * r * r)
+}
+
 impl Particles {
     /// No particles.
     pub fn new() -> Self {

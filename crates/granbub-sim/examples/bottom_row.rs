@@ -50,8 +50,7 @@ fn main() {
     let (mut force, mut weight) = (vec![0.0; rows], vec![0.0; rows]);
     for j in 0..p.len() {
         let row = g.locate(p.position[j])[1];
-        let r = p.radius[j];
-        let vp = 4.0 / 3.0 * std::f64::consts::PI * (r * r * r);
+        let vp = granbub_dem::particles::sphere_volume(p.radius[j]);
         // at rest: drag C_d u_f plus the pressure-gradient (and correction) force
         force[row] += p.drag_coefficient[j] * p.fluid_velocity[j][1] + p.external_force[j][1];
         weight[row] += (p.mass[j] - rho_g * vp) * gravity;

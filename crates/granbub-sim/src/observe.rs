@@ -399,8 +399,7 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
     for i in 0..p.len() {
         let ijk = g.locate(p.position[i]);
         let cell = g.cell(ijk[0], ijk[1], ijk[2]);
-        let r = p.radius[i];
-        let v = 4.0 / 3.0 * std::f64::consts::PI * (r * r * r);
+        let v = granbub_dem::particles::sphere_volume(p.radius[i]);
         solid[cell] += v;
         if p.phase[i] == CLUSTER {
             clus[cell] += v;
