@@ -664,6 +664,8 @@ fn a_longer_end_time_continues_a_finished_sweep_point_bit_for_bit() {
     ok(&granbub(&["sweep", "run", d, "--threads-per-run", "1"]));
     let extended = summary(&long);
     assert_eq!(extended["resumes"].as_u64(), Some(1), "{extended}");
+    // the continued run carries the point's new name
+    assert_eq!(extended["case"], "d_star=1.5__end_time=0.03", "{extended}");
     let t_long = extended["simulated_time"].as_f64().unwrap();
     assert!((0.03..0.031).contains(&t_long), "{t_long}");
 

@@ -372,8 +372,10 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     let r = restart::load_where(&dir, &mut |r| {
         let mut same = Case::from_toml_str(&r.case_text, &[])
             .map_err(|e| format!("its case does not validate: {e}"))?;
-        // the end time may differ (a run extended with --end-time, or case.toml edited for it)
+        // the end time may differ (a run extended with --end-time, or case.toml edited for it),
+        // and so may the name, a label (a sweep point renamed for a longer end time)
         same.time.end_time = case.time.end_time;
+        same.name.clone_from(&case.name);
         if same == case {
             Ok(())
         } else {

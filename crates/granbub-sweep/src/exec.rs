@@ -174,6 +174,26 @@ pub fn extend_to(pdir: &Path) -> Option<f64> {
     (ran_to_end && planned > s.summary.simulated_time + END_TIME_TOLERANCE).then_some(planned)
 }
 
+/// Gives the run in `pdir` the point's case name where the two differ: a point whose swept
+/// end time changed was renamed with its run (see [`crate::plan::plan_with`]), and the
+/// continued run's summary.json is to carry the new name. The name is a label; `resume`
+/// accepts the run's checkpoints under either.
+fn adopt_point_name(pdir: &Path) -> Result<(), SweepError> {
+    let read = |path: &Path| -> Option<granbub_sim::Case> {
+        let text = std::fs::read_to_string(path).ok()?;
+        granbub_sim::Case::from_toml_str(&text, &[]).ok()
+    };
+    let run_case = pdir.join(RUN_DIR).join(granbub_sim::output::CASE_FILE);
+    if let (Some(point), Some(mut run)) = (read(&pdir.join("case.toml")), read(&run_case)) {
+        if point.name != run.name {
+            run.name = point.name;
+            granbub_sim::output::write_text(&run_case, &run.to_toml())
+                .map_err(|e| SweepError(format!("{}: {e}", run_case.display())))?;
+        }
+    }
+    Ok(())
+}
+
 /// How points are run.
 #[derive(Debug, Clone)]
 pub struct Runner {
@@ -404,6 +424,9 @@ pub fn run_point(
     }
     if run.exists() && !resume {
         std::fs::remove_dir_all(&run).map_err(|e| io(&run, e))?;
+    }
+    if resume {
+        adopt_point_name(&pdir)?;
     }
     let prev = Status::load(&pdir).unwrap_or_default();
     let mut status = Status {
