@@ -150,11 +150,15 @@ pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
 /// below any planned change of an end time.
 pub const END_TIME_TOLERANCE: f64 = 1e-3;
 
+/// The case in the file at `path`, if it reads and validates.
+fn case_at(path: &Path) -> Option<granbub_sim::Case> {
+    let text = std::fs::read_to_string(path).ok()?;
+    granbub_sim::Case::from_toml_str(&text, &[]).ok()
+}
+
 /// `time.end_time` of the case file at `path` \[s\].
 fn end_time_of(path: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let case = granbub_sim::Case::from_toml_str(&text, &[]).ok()?;
-    Some(case.time.end_time)
+    case_at(path).map(|c| c.time.end_time)
 }
 
 /// The point's planned `time.end_time` (`POINT/case.toml`) \[s\].
@@ -179,12 +183,8 @@ pub fn extend_to(pdir: &Path) -> Option<f64> {
 /// continued run's summary.json is to carry the new name. The name is a label; `resume`
 /// accepts the run's checkpoints under either.
 fn adopt_point_name(pdir: &Path) -> Result<(), SweepError> {
-    let read = |path: &Path| -> Option<granbub_sim::Case> {
-        let text = std::fs::read_to_string(path).ok()?;
-        granbub_sim::Case::from_toml_str(&text, &[]).ok()
-    };
     let run_case = pdir.join(RUN_DIR).join(granbub_sim::output::CASE_FILE);
-    if let (Some(point), Some(mut run)) = (read(&pdir.join("case.toml")), read(&run_case)) {
+    if let (Some(point), Some(mut run)) = (case_at(&pdir.join("case.toml")), case_at(&run_case)) {
         if point.name != run.name {
             run.name = point.name;
             granbub_sim::output::write_text(&run_case, &run.to_toml())
