@@ -415,6 +415,85 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
         files.iter().any(|f| f.ends_with("time_strip.png")),
         "{files:?}"
     );
+    // each exported point carries its resolved case
+    for f in files.iter().filter(|f| f.ends_with("summary.json")) {
+        let case = f.replace("/summary.json", "/case.toml");
+        let planned = dir.join(&case);
+        assert_eq!(read(&root.join(&case)), read(&planned), "{case}");
+    }
+    // --seed-from: a fresh folder takes the exported points as finished and runs nothing
+    let seed = |out: &Path, from: &Path, draw_only: bool| {
+        let mut args = vec![
+            "reproduce",
+            "fig4",
+            "--out",
+            out.to_str().unwrap(),
+            "--seed-from",
+            from.to_str().unwrap(),
+        ];
+        if draw_only {
+            args.push("--draw-only");
+        }
+        args.extend(RUN);
+        granbub(&args)
+    };
+    let fresh = tmp.path().join("fresh");
+    let out = ok(&seed(&fresh, &docs, true));
+    assert!(
+        out.contains("seeded 2 finished point(s)") && out.contains("2 of the 2 points finished"),
+        "{out}"
+    );
+    assert_eq!(read(&fresh.join("table.md")), md);
+    assert_eq!(summaries(&fresh), summaries(&dir));
+    for p in std::fs::read_dir(fresh.join("points")).unwrap() {
+        let run = p.unwrap().path().join("run");
+        assert!(run.join("seeded_from.txt").is_file() && !run.join("checkpoints").exists());
+    }
+    // ... the same command without --draw-only runs none; seeding again changes nothing
+    let out = ok(&seed(&fresh, &docs, false));
+    assert!(
+        out.contains("seeded 0 finished point(s)") && out.contains("0 done now, 2 already done"),
+        "{out}"
+    );
+    // a point exported from another case is not seeded (and says why); the other is
+    let other = tmp.path().join("other-docs");
+    let copy_tree = |from: &Path, to: &Path| {
+        let mut stack = vec![from.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                let t = to.join(p.strip_prefix(from).unwrap());
+                if p.is_dir() {
+                    std::fs::create_dir_all(&t).unwrap();
+                    stack.push(p);
+                } else {
+                    std::fs::copy(&p, &t).unwrap();
+                }
+            }
+        }
+    };
+    std::fs::create_dir_all(&other).unwrap();
+    copy_tree(&docs, &other);
+    let changed = other.join("fig4-tiny/points/d_star=1.5__drho_star=0.8/case.toml");
+    let text = read(&changed);
+    assert!(text.contains("seed = 1"), "{text}");
+    std::fs::write(&changed, text.replace("seed = 1", "seed = 2")).unwrap();
+    let half = tmp.path().join("half");
+    let out = ok(&seed(&half, &other, true));
+    assert!(
+        out.contains("seeded 1 finished point(s)")
+            && out.contains("not seeded: d_star=1.5__drho_star=0.8: the exported run is of another case (`seed` differs")
+            && out.contains("1 of the 2 points finished"),
+        "{out}"
+    );
+    // an export of another figure or none at all: exit 2, naming the option
+    let o = seed(&tmp.path().join("none"), &tmp.path().join("nothing"), true);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--seed-from"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // --with-fig5: a fig5 folder's finished example (one of its five) joins the map and tables
     let f5 = tmp.path().join("fig5");
     let mut args = vec![

@@ -10,10 +10,13 @@
 //! - [`plan`]: stable point names, resolved cases, `manifest.json`/`manifest.csv`;
 //! - [`exec`]: point state, one point as a subprocess, the worker pool, `run-one`;
 //! - [`slurm`]: the sbatch job-array script and its submission;
-//! - [`collect`]: results.csv, regime map(s), agreement table, cone band estimate.
+//! - [`collect`]: results.csv, regime map(s), agreement table, cone band estimate;
+//! - [`archive`]: the small results of finished points, exported (to ship them) and seeded back
+//!   into a fresh folder (to carry on from them).
 
 #![warn(missing_docs)]
 
+pub mod archive;
 pub mod collect;
 pub mod exec;
 pub mod plan;

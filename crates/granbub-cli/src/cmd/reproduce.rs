@@ -16,6 +16,7 @@ use clap::{Args, ValueEnum};
 use granbub_model::{ModelInputs, Regime, RegimeMap};
 use granbub_sim::case::Case;
 use granbub_sim::output::Summary;
+use granbub_sweep::archive;
 use granbub_sweep::exec::{self, PoolOptions};
 use granbub_sweep::plan::{self, Manifest, PointEntry};
 use granbub_sweep::{collect, write_if_changed};
@@ -407,6 +408,13 @@ pub struct ReproduceArgs {
     /// to DEST/FIGURE-SCALE/, e.g. --export docs/reproduction.
     #[arg(long, value_name = "DEST")]
     export: Option<PathBuf>,
+    /// Take the finished points of an export (`--export DEST` of the same figure and scale,
+    /// e.g. docs/reproduction of the repository) as finished here: a fresh --out carries on
+    /// from them and runs only the others. A point is seeded only where its exported case is
+    /// the planned one (but for its end time) and its run did not stop short of the plan's end
+    /// time (an export holds no checkpoint); a point with a run here is kept.
+    #[arg(long, value_name = "DEST")]
+    seed_from: Option<PathBuf>,
 }
 
 /// The rate for cost estimates: the last run's on this machine, else the benchmark's.
@@ -631,6 +639,10 @@ fn help_text() -> String {
     );
     let _ = writeln!(
         s,
+        "`--seed-from docs/reproduction` on a fresh --out takes those finished points as done (a new machine\nor a clean clone carries on from the repository's results and runs only the rest)."
+    );
+    let _ = writeln!(
+        s,
         "\nSLURM: plan with `granbub reproduce FIGURE --scale S --out DIR --plan-only`, run the points with"
     );
     let _ = writeln!(
@@ -777,7 +789,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
                 want.scale
             )))
         }
-        None if a.draw_only => {
+        None if a.draw_only && a.seed_from.is_none() => {
             return Err(CliError::usage(format!(
                 "--draw-only: {} holds no reproduction to draw; run `granbub reproduce {} --scale {} --out {}` (or with --plan-only) first",
                 dir.display(),
@@ -813,6 +825,30 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         );
     }
     let manifest = Manifest::load(&dir).map_err(|e| CliError::usage(e.0))?;
+    if let Some(dest) = &a.seed_from {
+        let figure = if reuse_fig3a {
+            "fig3a"
+        } else {
+            a.figure.name()
+        };
+        let root = dest.join(format!("{figure}-{}", a.scale.name()));
+        if !root.join(plan::POINTS_DIR).is_dir() {
+            return Err(CliError::usage(format!(
+                "--seed-from {}: holds no {figure}-{}/points; give the folder that `--export` wrote to (e.g. docs/reproduction)",
+                dest.display(),
+                a.scale.name()
+            )));
+        }
+        let s = archive::seed(&dir, &manifest, &root).map_err(|e| CliError::failure(e.0))?;
+        println!(
+            "--seed-from: seeded {} finished point(s) from {}",
+            s.seeded.len(),
+            root.display()
+        );
+        for (name, why) in &s.skipped {
+            println!("  not seeded: {name}: {why}");
+        }
+    }
     print_plan(&dir, &manifest, a.scale);
     if a.plan_only {
         println!(
@@ -907,14 +943,6 @@ const EXPORTED: [&str; 12] = [
     "fig4.png",
 ];
 
-/// Files of a finished point that [`export`] copies.
-const EXPORTED_RUN: [&str; 4] = [
-    granbub_sim::output::SUMMARY_JSON,
-    granbub_sim::output::CLUSTER_CSV,
-    granbub_sim::output::PROFILE_CSV,
-    "time_strip.png",
-];
-
 /// Copies the small results of the reproduction in `dir` to `dest/FIGURE-SCALE/` (files
 /// unchanged are not rewritten); returns the folder and the number of files.
 fn export(
@@ -929,13 +957,7 @@ fn export(
         .map_err(|e| CliError::usage(format!("--export {}: {e}", dest.display())))?;
     let mut n = 0;
     let mut copy = |from: &Path, to: &Path| -> CliResult {
-        let bytes = std::fs::read(from).map_err(|e| io_err(from, e))?;
-        if std::fs::read(to).ok().as_deref() != Some(bytes.as_slice()) {
-            if let Some(d) = to.parent() {
-                std::fs::create_dir_all(d).map_err(|e| io_err(d, e))?;
-            }
-            granbub_dem::io::write_atomic_bytes(to, &bytes).map_err(|e| io_err(to, e))?;
-        }
+        archive::copy_if_changed(from, to).map_err(|e| CliError::failure(e.0))?;
         n += 1;
         Ok(())
     };
@@ -954,20 +976,7 @@ fn export(
             copy(p, &root.join("fig5").join(p.file_name().expect("a file")))?;
         }
     }
-    for p in &m.points {
-        let run = Manifest::point_dir(dir, p).join(exec::RUN_DIR);
-        if !run.join(exec::SUMMARY_JSON).exists() {
-            continue;
-        }
-        for f in EXPORTED_RUN {
-            if run.join(f).is_file() {
-                copy(
-                    &run.join(f),
-                    &root.join(plan::POINTS_DIR).join(&p.name).join(f),
-                )?;
-            }
-        }
-    }
+    n += archive::export_points(dir, m, &root).map_err(|e| CliError::failure(e.0))?;
     Ok((root, n))
 }
 
