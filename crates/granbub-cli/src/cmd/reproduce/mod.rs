@@ -10,7 +10,7 @@
 //! `DIR/table.csv`) are then drawn from the points' `summary.json`, `cluster.csv` and
 //! `gas_profile.csv`.
 //!
-//! - [`points`]: each figure's points at each scale, their end times and the sweep file;
+//! - [`points`](mod@points): each figure's points at each scale, their end times and the sweep file;
 //! - `help`: the long help, with the points and their cost on this machine;
 //! - `draw`: the figures and the tables from the finished points;
 //! - here: the command (plan, seed, run or resume, draw, export).
