@@ -62,6 +62,23 @@ fn csv_line(l: &str) -> Vec<String> {
     out
 }
 
+/// The files (not folders) under `root`, at any depth.
+fn files_under(root: &Path) -> Vec<std::path::PathBuf> {
+    let mut files = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                files.push(p);
+            }
+        }
+    }
+    files
+}
+
 fn summaries(dir: &Path) -> Vec<(String, String)> {
     let mut v: Vec<(String, String)> = std::fs::read_dir(dir.join("points"))
         .unwrap()
@@ -383,18 +400,10 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     let root = docs.join("fig4-tiny");
     assert_eq!(read(&root.join("table.md")), md);
     assert!(root.join("fig4.png").is_file() && root.join("case.toml").is_file());
-    let mut files = Vec::new();
-    let mut stack = vec![root.clone()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                files.push(p.strip_prefix(&root).unwrap().display().to_string());
-            }
-        }
-    }
+    let mut files: Vec<String> = files_under(&root)
+        .iter()
+        .map(|p| p.strip_prefix(&root).unwrap().display().to_string())
+        .collect();
     files.sort();
     for f in &files {
         assert!(
@@ -457,23 +466,11 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     );
     // a point exported from another case is not seeded (and says why); the other is
     let other = tmp.path().join("other-docs");
-    let copy_tree = |from: &Path, to: &Path| {
-        let mut stack = vec![from.to_path_buf()];
-        while let Some(d) = stack.pop() {
-            for e in std::fs::read_dir(&d).unwrap() {
-                let p = e.unwrap().path();
-                let t = to.join(p.strip_prefix(from).unwrap());
-                if p.is_dir() {
-                    std::fs::create_dir_all(&t).unwrap();
-                    stack.push(p);
-                } else {
-                    std::fs::copy(&p, &t).unwrap();
-                }
-            }
-        }
-    };
-    std::fs::create_dir_all(&other).unwrap();
-    copy_tree(&docs, &other);
+    for f in files_under(&docs) {
+        let to = other.join(f.strip_prefix(&docs).unwrap());
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(&f, &to).unwrap();
+    }
     let changed = other.join("fig4-tiny/points/d_star=1.5__drho_star=0.8/case.toml");
     let text = read(&changed);
     assert!(text.contains("seed = 1"), "{text}");
