@@ -12,7 +12,7 @@
 //!   from: such a point runs again from the start). A point with a run folder here is left
 //!   alone: the local run wins.
 
-use crate::exec::{END_TIME_TOLERANCE, RUN_DIR, SUMMARY_JSON};
+use crate::exec::{planned_end_time, stopped_short, RUN_DIR, SUMMARY_JSON};
 use crate::plan::{Manifest, POINTS_DIR};
 use crate::SweepError;
 use std::path::Path;
@@ -113,13 +113,9 @@ pub fn seed(dir: &Path, m: &Manifest, root: &Path) -> Result<Seeded, SweepError>
         let summary = granbub_sim::output::Summary::read(&src.join(SUMMARY_JSON))
             .map_err(|e| SweepError(format!("{}: {e}", src.join(SUMMARY_JSON).display())))?
             .summary;
-        let end_time = granbub_sim::Case::from_toml_str(&read(&planned)?, &[])
-            .map_err(|e| SweepError(format!("{}: {e}", planned.display())))?
-            .time
-            .end_time;
-        if summary.stop_reason == granbub_sim::classifier::StopReason::EndTime
-            && end_time > summary.simulated_time + END_TIME_TOLERANCE
-        {
+        let end_time = planned_end_time(&pdir)
+            .ok_or_else(|| SweepError(format!("{}: not a valid case file", planned.display())))?;
+        if stopped_short(&summary, end_time) {
             skip(format!(
                 "its run ended at {:.3} s of the planned {end_time} s and an export holds no checkpoint to continue from; it runs here from the start",
                 summary.simulated_time

@@ -162,7 +162,7 @@ fn end_time_of(path: &Path) -> Option<f64> {
 }
 
 /// The point's planned `time.end_time` (`POINT/case.toml`) \[s\].
-fn planned_end_time(pdir: &Path) -> Option<f64> {
+pub(crate) fn planned_end_time(pdir: &Path) -> Option<f64> {
     end_time_of(&pdir.join("case.toml"))
 }
 
@@ -174,8 +174,14 @@ fn planned_end_time(pdir: &Path) -> Option<f64> {
 pub fn extend_to(pdir: &Path) -> Option<f64> {
     let planned = planned_end_time(pdir)?;
     let s = granbub_sim::output::Summary::read(&pdir.join(RUN_DIR).join(SUMMARY_JSON)).ok()?;
-    let ran_to_end = s.summary.stop_reason == granbub_sim::classifier::StopReason::EndTime;
-    (ran_to_end && planned > s.summary.simulated_time + END_TIME_TOLERANCE).then_some(planned)
+    stopped_short(&s.summary, planned).then_some(planned)
+}
+
+/// Whether the run of summary `s` ended at its own end time (`stop_reason = "end_time"`) more
+/// than [`END_TIME_TOLERANCE`] before `planned` \[s\].
+pub(crate) fn stopped_short(s: &granbub_sim::output::Summary, planned: f64) -> bool {
+    s.stop_reason == granbub_sim::classifier::StopReason::EndTime
+        && planned > s.simulated_time + END_TIME_TOLERANCE
 }
 
 /// Gives the run in `pdir` the point's case name where the two differ: a point whose swept
