@@ -193,6 +193,22 @@ pub fn write_text(path: &Path, text: &str) -> std::io::Result<()> {
     write_atomic_bytes(path, text.as_bytes())
 }
 
+/// Reads the rows of a numeric CSV written by this module ([`PROFILE_CSV`]: x, u*, cluster
+/// share; [`GAS_MAP_CSV`]: x, y, ux*, uy*) after its header line, keeping the rows of exactly
+/// `N` numbers; `None` when the file cannot be read or holds no such row.
+pub fn read_table<const N: usize>(path: &Path) -> Option<Vec<[f64; N]>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let rows: Vec<[f64; N]> = text
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let v: Vec<f64> = line.split(',').filter_map(|c| c.parse().ok()).collect();
+            v.try_into().ok()
+        })
+        .collect();
+    (!rows.is_empty()).then_some(rows)
+}
+
 /// A strip snapshot: the particles of the central cut-out at one time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
@@ -489,6 +505,22 @@ mod tests {
         assert!(r.summary.u_over_umf_drag.is_nan());
         assert_eq!(serde_json::to_string_pretty(&r.summary).unwrap(), json);
         assert_eq!(r.summary.stop_reason, StopReason::ReachedSurface);
+    }
+
+    #[test]
+    fn a_table_reads_back_its_full_rows_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(PROFILE_CSV);
+        assert_eq!(read_table::<3>(&p), None, "no file");
+        write_text(&p, "x,u_star,cluster_share\n").unwrap();
+        assert_eq!(read_table::<3>(&p), None, "header only");
+        write_text(
+            &p,
+            "x,u_star,cluster_share\n1.5e-3,1.25e0,0\n2.5e-3,nope,1\n3.5e-3,1.0\n4.5e-3,0.5,1,7\n",
+        )
+        .unwrap();
+        assert_eq!(read_table::<3>(&p), Some(vec![[1.5e-3, 1.25, 0.0]]));
+        assert_eq!(read_table::<4>(&p), Some(vec![[4.5e-3, 0.5, 1.0, 7.0]]));
     }
 
     #[test]

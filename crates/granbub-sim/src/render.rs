@@ -64,63 +64,43 @@ pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
     )
     .map_err(msg)?;
     written.push(path);
-    if let Ok(text) = std::fs::read_to_string(dir.join(output::PROFILE_CSV)) {
-        let rows: Vec<[f64; 3]> = text
-            .lines()
-            .skip(1)
-            .filter_map(|l| {
-                let v: Vec<f64> = l.split(',').filter_map(|c| c.parse().ok()).collect();
-                (v.len() == 3).then(|| [v[0], v[1], v[2]])
-            })
-            .collect();
-        if !rows.is_empty() {
-            let path = dir.join("u_star_profile.png");
-            let model = case
-                .model_inputs()
-                .and_then(|i| i.gas_shift(case.d_star(), case.w_star()))
-                .ok();
-            let w = case.geometry.width;
-            let profile = granbub_plot::Profile {
-                label: format!("d* = {:.2}", case.d_star()),
-                points: rows.iter().map(|r| (r[0] / w, r[1])).collect(),
-                u_c_model: model.map(|g| g.u_c_star),
-                u_b_model: model.map(|g| g.u_b_star),
-            };
-            granbub_plot::profiles_figure(
-                &path,
-                &[profile],
-                case.w_star(),
-                &format!(
-                    "U* through the cluster centre, d* = {:.2}, W* = {:.2}",
-                    case.d_star(),
-                    case.w_star()
-                ),
-            )
-            .map_err(msg)?;
-            written.push(path);
-        }
+    if let Some(rows) = output::read_table::<3>(&dir.join(output::PROFILE_CSV)) {
+        let path = dir.join("u_star_profile.png");
+        let model = case
+            .model_inputs()
+            .and_then(|i| i.gas_shift(case.d_star(), case.w_star()))
+            .ok();
+        let w = case.geometry.width;
+        let profile = granbub_plot::Profile {
+            label: format!("d* = {:.2}", case.d_star()),
+            points: rows.iter().map(|r| (r[0] / w, r[1])).collect(),
+            u_c_model: model.map(|g| g.u_c_star),
+            u_b_model: model.map(|g| g.u_b_star),
+        };
+        granbub_plot::profiles_figure(
+            &path,
+            &[profile],
+            case.w_star(),
+            &format!(
+                "U* through the cluster centre, d* = {:.2}, W* = {:.2}",
+                case.d_star(),
+                case.w_star()
+            ),
+        )
+        .map_err(msg)?;
+        written.push(path);
     }
-    if let Ok(text) = std::fs::read_to_string(dir.join(output::GAS_MAP_CSV)) {
-        let cells: Vec<[f64; 4]> = text
-            .lines()
-            .skip(1)
-            .filter_map(|l| {
-                let v: Vec<f64> = l.split(',').filter_map(|c| c.parse().ok()).collect();
-                (v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
-            })
-            .collect();
-        if !cells.is_empty() {
-            let path = dir.join("gas_map.png");
-            render(
-                &path,
-                &GasMapFigure {
-                    cells: &cells,
-                    case: &case,
-                },
-            )
-            .map_err(msg)?;
-            written.push(path);
-        }
+    if let Some(cells) = output::read_table::<4>(&dir.join(output::GAS_MAP_CSV)) {
+        let path = dir.join("gas_map.png");
+        render(
+            &path,
+            &GasMapFigure {
+                cells: &cells,
+                case: &case,
+            },
+        )
+        .map_err(msg)?;
+        written.push(path);
     }
     let inputs = case.model_inputs().map_err(msg)?;
     let map = RegimeMap::new(inputs, case.w_star(), None).map_err(msg)?;

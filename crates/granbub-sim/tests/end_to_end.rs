@@ -134,6 +134,9 @@ fn short_coupled_run_writes_every_output() {
     // figures
     let figs = granbub_sim::render::render_dir(&out).unwrap();
     assert!(figs.len() >= 5, "{figs:?}");
+    for name in ["u_star_profile.png", "gas_map.png"] {
+        assert!(figs.contains(&out.join(name)), "{name} not drawn: {figs:?}");
+    }
     for f in &figs {
         let b = std::fs::read(f).unwrap();
         assert_eq!(&b[..4], b"\x89PNG", "{}", f.display());

@@ -53,13 +53,10 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
         r.analytic_regime.as_deref().unwrap_or("-")
     );
     println!("  {}", r.verdict.reason);
-    println!(
-        "  d* = {:.3}, Δρ* = {:.3}, W* = {:.3}; U_c* simulated {}, model {}",
-        r.d_star,
-        r.drho_star,
-        r.w_star,
-        r.u_c_star_sim.map_or("-".into(), |u| format!("{u:.3}")),
-        r.u_c_star_model.map_or("-".into(), |u| format!("{u:.3}"))
+    super::run::print_point_line(
+        [r.d_star, r.drho_star, r.w_star],
+        r.u_c_star_sim,
+        r.u_c_star_model,
     );
     Ok(())
 }

@@ -242,13 +242,24 @@ pub fn report(s: &Summary, out: &std::path::Path) {
         s.analytic_regime.as_deref().unwrap_or("-")
     );
     println!("  {}", s.reason);
-    println!(
-        "  d* = {:.3}, Δρ* = {:.3}, W* = {:.3}; U_c* simulated {}, model {}",
-        s.d_star,
-        s.drho_star,
-        s.w_star,
-        s.u_c_star_sim.map_or("-".into(), |u| format!("{u:.3}")),
-        s.u_c_star_model.map_or("-".into(), |u| format!("{u:.3}"))
+    print_point_line(
+        [s.d_star, s.drho_star, s.w_star],
+        s.u_c_star_sim,
+        s.u_c_star_model,
     );
     println!("outputs in {}", out.display());
+}
+
+/// Prints a run's point and its U_c* (simulated, model), as `run` and `analyze` report them.
+pub fn print_point_line(
+    [d_star, drho_star, w_star]: [f64; 3],
+    u_c_star_sim: Option<f64>,
+    u_c_star_model: Option<f64>,
+) {
+    let or_dash = |u: Option<f64>| u.map_or("-".into(), |u| format!("{u:.3}"));
+    println!(
+        "  d* = {d_star:.3}, Δρ* = {drho_star:.3}, W* = {w_star:.3}; U_c* simulated {}, model {}",
+        or_dash(u_c_star_sim),
+        or_dash(u_c_star_model)
+    );
 }

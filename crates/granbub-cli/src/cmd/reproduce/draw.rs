@@ -402,16 +402,7 @@ pub(super) fn profile(dir: &Path, p: &PointEntry) -> Option<Vec<[f64; 3]>> {
     let path = Manifest::point_dir(dir, p)
         .join(exec::RUN_DIR)
         .join(granbub_sim::output::PROFILE_CSV);
-    let text = std::fs::read_to_string(path).ok()?;
-    let rows: Vec<[f64; 3]> = text
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let v: Vec<f64> = l.split(',').filter_map(|c| c.parse().ok()).collect();
-            (v.len() == 3).then(|| [v[0], v[1], v[2]])
-        })
-        .collect();
-    (!rows.is_empty()).then_some(rows)
+    granbub_sim::output::read_table::<3>(&path)
 }
 
 /// Fig. 2d: two U* profiles with the model's levels.
