@@ -40,6 +40,55 @@ fn str_err(e: String) -> PyErr {
     PyValueError::new_err(e)
 }
 
+/// The gas-side arrays of the model functions (ε, and Re_b, Ar_b where given), owned.
+struct PhysicsArrays {
+    eps: Vec<f64>,
+    re_b: Option<Vec<f64>>,
+    ar_b: Option<Vec<f64>>,
+}
+
+impl PhysicsArrays {
+    fn new(
+        eps: &Bound<'_, PyBytes>,
+        re_b: &Option<Bound<'_, PyBytes>>,
+        ar_b: &Option<Bound<'_, PyBytes>>,
+    ) -> Self {
+        PhysicsArrays {
+            eps: f64s(eps),
+            re_b: opt_f64s(re_b),
+            ar_b: opt_f64s(ar_b),
+        }
+    }
+
+    fn view(&self) -> Physics<'_> {
+        Physics {
+            eps: &self.eps,
+            re_b: self.re_b.as_deref(),
+            ar_b: self.ar_b.as_deref(),
+        }
+    }
+}
+
+/// The bed's arrays d_b, ρ_b, ρ_g, ν, g, owned.
+struct BedArrays([Vec<f64>; 5]);
+
+impl BedArrays {
+    fn new(v: [&Bound<'_, PyBytes>; 5]) -> Self {
+        BedArrays(v.map(f64s))
+    }
+
+    fn view(&self) -> Bed<'_> {
+        let [d_b, rho_b, rho_g, nu, g] = &self.0;
+        Bed {
+            d_b,
+            rho_b,
+            rho_g,
+            nu,
+            g,
+        }
+    }
+}
+
 #[pyfunction]
 #[pyo3(signature = (d_star, w_star, eps, re_b=None, ar_b=None))]
 fn gas_shift<'py>(
@@ -50,18 +99,8 @@ fn gas_shift<'py>(
     re_b: Option<Bound<'py, PyBytes>>,
     ar_b: Option<Bound<'py, PyBytes>>,
 ) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
-    let (d, w, e, r, a) = (
-        f64s(&d_star),
-        f64s(&w_star),
-        f64s(&eps),
-        opt_f64s(&re_b),
-        opt_f64s(&ar_b),
-    );
-    let ph = Physics {
-        eps: &e,
-        re_b: r.as_deref(),
-        ar_b: a.as_deref(),
-    };
+    let (d, w) = (f64s(&d_star), f64s(&w_star));
+    let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
     let (uc, ub) = py
         .detach(|| crate::gas_shift(&d, &w, ph))
         .map_err(value_err)?;
@@ -78,18 +117,8 @@ fn neutral_buoyancy<'py>(
     re_b: Option<Bound<'py, PyBytes>>,
     ar_b: Option<Bound<'py, PyBytes>>,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let (d, w, e, r, a) = (
-        f64s(&d_star),
-        f64s(&w_star),
-        f64s(&eps),
-        opt_f64s(&re_b),
-        opt_f64s(&ar_b),
-    );
-    let ph = Physics {
-        eps: &e,
-        re_b: r.as_deref(),
-        ar_b: a.as_deref(),
-    };
+    let (d, w) = (f64s(&d_star), f64s(&w_star));
+    let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
     let nb = py
         .detach(|| crate::neutral_buoyancy(&d, &w, ph))
         .map_err(value_err)?;
@@ -107,14 +136,9 @@ fn regime<'py>(
     re_b: Option<Bound<'py, PyBytes>>,
     ar_b: Option<Bound<'py, PyBytes>>,
 ) -> PyResult<Vec<&'static str>> {
-    let (d, r, w, e) = (f64s(&d_star), f64s(&drho_star), f64s(&w_star), f64s(&eps));
-    let (re, a) = (opt_f64s(&re_b), opt_f64s(&ar_b));
-    let ph = Physics {
-        eps: &e,
-        re_b: re.as_deref(),
-        ar_b: a.as_deref(),
-    };
-    py.detach(|| crate::regime(&d, &r, &w, ph))
+    let (d, r, w) = (f64s(&d_star), f64s(&drho_star), f64s(&w_star));
+    let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
+    py.detach(|| crate::regime(&d, &r, &w, ph.view()))
         .map_err(value_err)
 }
 
@@ -127,15 +151,8 @@ fn archimedes<'py>(
     nu: Bound<'py, PyBytes>,
     g: Bound<'py, PyBytes>,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let v = [f64s(&d_b), f64s(&rho_b), f64s(&rho_g), f64s(&nu), f64s(&g)];
-    let bed = Bed {
-        d_b: &v[0],
-        rho_b: &v[1],
-        rho_g: &v[2],
-        nu: &v[3],
-        g: &v[4],
-    };
-    let ar = crate::archimedes(bed).map_err(value_err)?;
+    let bed = BedArrays::new([&d_b, &rho_b, &rho_g, &nu, &g]);
+    let ar = crate::archimedes(bed.view()).map_err(value_err)?;
     Ok(to_bytes(py, &ar))
 }
 
@@ -150,22 +167,8 @@ fn u_mf<'py>(
     g: Bound<'py, PyBytes>,
     eps: Bound<'py, PyBytes>,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let v = [
-        f64s(&d_b),
-        f64s(&rho_b),
-        f64s(&rho_g),
-        f64s(&nu),
-        f64s(&g),
-        f64s(&eps),
-    ];
-    let bed = Bed {
-        d_b: &v[0],
-        rho_b: &v[1],
-        rho_g: &v[2],
-        nu: &v[3],
-        g: &v[4],
-    };
-    let u = crate::u_mf(bed, &v[5]).map_err(value_err)?;
+    let bed = BedArrays::new([&d_b, &rho_b, &rho_g, &nu, &g]);
+    let u = crate::u_mf(bed.view(), &f64s(&eps)).map_err(value_err)?;
     Ok(to_bytes(py, &u))
 }
 
