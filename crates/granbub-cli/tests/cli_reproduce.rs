@@ -364,6 +364,33 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     assert!(!first.join("run/summary.json").exists());
     let st: serde_json::Value = serde_json::from_str(&read(&first.join("status.json"))).unwrap();
     assert_eq!(st["state"], "interrupted", "{st}");
+    // --plan-only tells how far the interrupted point got: its newest checkpoint's time
+    let mut args = vec![
+        "reproduce",
+        "fig4",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plan-only",
+    ];
+    args.extend(RUN);
+    let o = granbub(&args);
+    ok(&o);
+    let plan = String::from_utf8_lossy(&o.stderr);
+    let line = plan
+        .lines()
+        .find(|l| l.contains("d_star=1.5__drho_star=0.8:"))
+        .unwrap_or_else(|| panic!("{plan}"));
+    let t: f64 = line
+        .split("interrupted (newest checkpoint at t = ")
+        .nth(1)
+        .and_then(|r| r.strip_suffix(" s of 0.03 s)"))
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!((0.0..=0.03).contains(&t), "{line}");
+    let other = plan
+        .lines()
+        .find(|l| l.contains("d_star=2__drho_star=1.7:"));
+    assert!(other.is_some_and(|l| l.ends_with("pending")), "{plan}");
     // the same command continues the point from its checkpoint and runs the other
     let out = ok(&reproduce("fig4", &dir));
     assert!(out.contains("2 points: 2 done now"), "{out}");

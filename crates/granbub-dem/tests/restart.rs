@@ -26,6 +26,13 @@ fn restart_is_bit_exact_for_1_and_2_threads() {
         drop(first);
         let loaded = checkpoint::load_newest_valid(dir.path()).unwrap();
         assert_eq!(loaded.path, path);
+        let dem = checkpoint::section(&loaded.sections, "dem").unwrap();
+        let t = DemSystem::saved_time(dem).unwrap();
+        assert_eq!(
+            t,
+            1500.0 * straight.dt,
+            "the section's head gives the time of step 1500"
+        );
         let mut resumed = fresh(threads);
         resumed
             .load_state(checkpoint::section(&loaded.sections, "dem").unwrap())

@@ -302,6 +302,13 @@ pub fn load_where(
     })
 }
 
+/// The simulated time a resume of the run folder `dir` would start from: that of its newest
+/// valid checkpoint \[s\] (read and checked whole, as [`load`] does); `None` without one.
+pub fn resumes_from(dir: &Path) -> Option<f64> {
+    let r = load(dir).ok()?;
+    granbub_dem::system::DemSystem::saved_time(&r.dem).ok()
+}
+
 /// The newest checkpoint file of a run folder, if any (valid or not).
 pub fn newest(dir: &Path) -> Option<PathBuf> {
     checkpoint::list(&dir.join(CHECKPOINT_DIR)).ok()?.pop()

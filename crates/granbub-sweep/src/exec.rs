@@ -162,7 +162,7 @@ fn end_time_of(path: &Path) -> Option<f64> {
 }
 
 /// The point's planned `time.end_time` (`POINT/case.toml`) \[s\].
-pub(crate) fn planned_end_time(pdir: &Path) -> Option<f64> {
+pub fn planned_end_time(pdir: &Path) -> Option<f64> {
     end_time_of(&pdir.join("case.toml"))
 }
 

@@ -74,6 +74,16 @@ impl DemSystem {
         e.0
     }
 
+    /// The simulated time t = step · dt of a `dem` section written by [`Self::save_state`] \[s\],
+    /// read from its head alone.
+    pub fn saved_time(data: &[u8]) -> Result<f64, CheckpointError> {
+        let mut head = Decoder::new("dem", data);
+        let _n = head.u64()?;
+        let step = head.u64()?;
+        let dt = head.f64()?;
+        Ok(step as f64 * dt)
+    }
+
     /// Builds a system from a state written by [`DemSystem::save_state`] alone (no bed needed):
     /// the particles come from the state, materials, container and configuration from the case.
     pub fn restore(

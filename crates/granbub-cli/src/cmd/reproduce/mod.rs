@@ -61,7 +61,8 @@ pub struct ReproduceArgs {
     /// Threads per run (default: the run's default).
     #[arg(long)]
     threads_per_run: Option<usize>,
-    /// Write the plan (case.toml, sweep.toml, the points) and print the cost, run nothing.
+    /// Write the plan (case.toml, sweep.toml, the points) and print the cost and each point's
+    /// state (a running or interrupted point with its newest checkpoint's time), run nothing.
     #[arg(long)]
     plan_only: bool,
     /// Draw the figure and the table (and --export) from the points finished so far and run
@@ -484,6 +485,23 @@ fn run_first(
     Ok(r)
 }
 
+/// How far a point that is running, interrupted or failed has got: its newest valid checkpoint's
+/// time against the planned end time (empty for the other states, or without a checkpoint).
+fn progress(dir: &Path, p: &PointEntry, state: &exec::PointState) -> String {
+    use exec::PointState::{Failed, Interrupted, Running};
+    if !matches!(state, Running | Interrupted | Failed(_)) {
+        return String::new();
+    }
+    let pdir = Manifest::point_dir(dir, p);
+    let Some(t) = granbub_sim::restart::resumes_from(&pdir.join(exec::RUN_DIR)) else {
+        return String::new();
+    };
+    match exec::planned_end_time(&pdir) {
+        Some(end) => format!(" (newest checkpoint at t = {t:.3} s of {end} s)"),
+        None => format!(" (newest checkpoint at t = {t:.3} s)"),
+    }
+}
+
 /// Prints the points with their estimated cost.
 fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
     let cache = dir.join(exec::CACHE_DIR);
@@ -512,11 +530,12 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
             format!("{n} particles, ~{}", human(ps / r))
         });
         eprintln!(
-            "  {} {}: {}, {}",
+            "  {} {}: {}, {}{}",
             p.index,
             p.name,
             est.unwrap_or_else(|| "invalid".into()),
-            state.name()
+            state.name(),
+            progress(dir, p, &state)
         );
     }
     eprintln!("  in all ~{} of runs ({scope})", human(total));
