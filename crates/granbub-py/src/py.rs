@@ -102,7 +102,7 @@ fn gas_shift<'py>(
     let (d, w) = (f64s(&d_star), f64s(&w_star));
     let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
     let (uc, ub) = py
-        .detach(|| crate::gas_shift(&d, &w, ph))
+        .detach(|| crate::gas_shift(&d, &w, ph.view()))
         .map_err(value_err)?;
     Ok((to_bytes(py, &uc), to_bytes(py, &ub)))
 }
@@ -120,7 +120,7 @@ fn neutral_buoyancy<'py>(
     let (d, w) = (f64s(&d_star), f64s(&w_star));
     let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
     let nb = py
-        .detach(|| crate::neutral_buoyancy(&d, &w, ph))
+        .detach(|| crate::neutral_buoyancy(&d, &w, ph.view()))
         .map_err(value_err)?;
     Ok(to_bytes(py, &nb))
 }
