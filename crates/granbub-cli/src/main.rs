@@ -41,7 +41,8 @@ enum Command {
     Run(cmd::run::RunArgs),
     /// Continue a run folder from its newest valid checkpoint (after Ctrl-C, SIGTERM, a crash).
     Resume(cmd::resume::ResumeArgs),
-    /// Classify the cluster of a run folder into a regime (updates summary.json).
+    /// Classify the cluster of a run folder into a regime (updates summary.json; a run not yet
+    /// finished: from its newest checkpoint so far, writing nothing).
     Analyze(cmd::analyze::AnalyzeArgs),
     /// Draw the figures of a run folder.
     Render(cmd::render::RenderArgs),

@@ -305,6 +305,23 @@ fn sigterm_and_sigint_write_a_checkpoint_and_exit_143_and_130() {
         );
         let after = checkpoints(&dir).last().map(|p| step_of(p)).unwrap();
         assert!(after >= before, "a checkpoint at the stop");
+        // analyze looks at the stopped run so far: the newest checkpoint's time and frames, the
+        // reference's frames up to that time; it writes nothing
+        let o = ok({
+            let mut c = Command::new(exe());
+            c.args(["analyze", dir.to_str().unwrap(), "--json"]);
+            c
+        });
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["finished"], false, "{v}");
+        let t = v["checkpoint_time"].as_f64().unwrap();
+        assert_eq!(t, after as f64 * summary(&r.dir)["dt"].as_f64().unwrap());
+        let frames_to_t = granbub_sim::analysis::from_csv(&r.cluster_csv)
+            .unwrap()
+            .iter()
+            .filter(|f| f.time <= t + 1e-9)
+            .count();
+        assert_eq!(v["frames"], frames_to_t, "{v}");
         assert!(!dir.join("summary.json").exists());
         ok(resume_cmd(&dir, 2));
         assert_same_outputs(&dir, r);

@@ -424,6 +424,24 @@ pub fn u_c_star_volume(frames: &[FrameMetrics], case: &Case) -> Option<f64> {
     window_mean(frames, gas_shift_window(case), |f| f.u_c_star)
 }
 
+/// Classifies and measures the metric frames of a run of `case` that ended with `stop`.
+pub fn analyze_frames(case: &Case, frames: &[FrameMetrics], stop: StopReason) -> RunAnalysis {
+    let d = case.derived();
+    RunAnalysis {
+        case: case.name.clone(),
+        frames: frames.len(),
+        d_star: d.d_star,
+        drho_star: d.drho_star,
+        w_star: d.w_star,
+        u_c_star_sim: u_c_star_volume(frames, case),
+        u_c_star_model: d.u_c_star_model,
+        analytic_regime: d.analytic_regime.clone(),
+        measured: measure(frames, case),
+        last: frames.last().copied(),
+        verdict: classify(frames, case.cluster.width, stop),
+    }
+}
+
 /// Re-analyses a run folder: reads `case.toml`, `cluster.csv` and the stop reason of
 /// `summary.json` (end time if absent), classifies, and updates `summary.json` if it exists.
 pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
@@ -447,21 +465,7 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
         Some("decided") => StopReason::Decided,
         _ => StopReason::EndTime,
     };
-    let verdict = classify(&frames, case.cluster.width, stop);
-    let d = case.derived();
-    let a = RunAnalysis {
-        case: case.name.clone(),
-        frames: frames.len(),
-        d_star: d.d_star,
-        drho_star: d.drho_star,
-        w_star: d.w_star,
-        u_c_star_sim: u_c_star_volume(&frames, &case),
-        u_c_star_model: d.u_c_star_model,
-        analytic_regime: d.analytic_regime.clone(),
-        measured: measure(&frames, &case),
-        last: frames.last().copied(),
-        verdict,
-    };
+    let a = analyze_frames(&case, &frames, stop);
     if let Some(s) = summary.as_mut().and_then(|s| s.as_object_mut()) {
         s.insert("regime".into(), a.verdict.name().into());
         s.insert("confidence".into(), a.verdict.confidence.into());

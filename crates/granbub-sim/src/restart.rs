@@ -309,6 +309,35 @@ pub fn resumes_from(dir: &Path) -> Option<f64> {
     granbub_dem::system::DemSystem::saved_time(&r.dem).ok()
 }
 
+/// A run that has not finished, analysed from its newest valid checkpoint.
+pub struct PartialAnalysis {
+    /// The checkpoint's simulated time \[s\].
+    pub time: f64,
+    /// The run's planned end time (`time.end_time` of the checkpoint's case) \[s\].
+    pub end_time: f64,
+    /// The frames so far classified and measured as if the run ended now at its end time.
+    pub analysis: crate::output::RunAnalysis,
+}
+
+/// Analyses the frames of the newest valid checkpoint of the unfinished run folder `dir` (read
+/// only: nothing in `dir` changes, and a running run can be looked at).
+pub fn analyze_partial(dir: &Path) -> Result<PartialAnalysis, String> {
+    let r = load(dir).map_err(|e| e.to_string())?;
+    let case = Case::from_toml_str(&r.case_text, &[])
+        .map_err(|e| format!("{}: its case: {e}", r.path.display()))?;
+    let time = granbub_dem::system::DemSystem::saved_time(&r.dem).map_err(|e| e.to_string())?;
+    let analysis = crate::output::analyze_frames(
+        &case,
+        &r.state.frames,
+        crate::classifier::StopReason::EndTime,
+    );
+    Ok(PartialAnalysis {
+        time,
+        end_time: case.time.end_time,
+        analysis,
+    })
+}
+
 /// The newest checkpoint file of a run folder, if any (valid or not).
 pub fn newest(dir: &Path) -> Option<PathBuf> {
     checkpoint::list(&dir.join(CHECKPOINT_DIR)).ok()?.pop()

@@ -1,6 +1,7 @@
 //! `granbub analyze DIR [--json]`: re-reads a run folder (case.toml, cluster.csv), classifies the
 //! cluster's history into a regime (thresholds: `granbub_sim::classifier`) and updates
-//! summary.json.
+//! summary.json. A run that has not finished (running, or stopped with a checkpoint) is
+//! classified from the frames of its newest checkpoint, as if it ended now, and nothing is written.
 
 use crate::error::{CliError, CliResult};
 use clap::Args;
@@ -23,8 +24,11 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
         )));
     }
     // the classification is written into summary.json: a run without one (not finished, or the
-    // file damaged) has nothing to update
+    // file damaged) has nothing to update; an unfinished one with a checkpoint is looked at so far
     let sp = a.dir.join(granbub_sim::output::SUMMARY_JSON);
+    if !sp.exists() && granbub_sim::restart::newest(&a.dir).is_some() {
+        return so_far(&a);
+    }
     let text = std::fs::read_to_string(&sp).map_err(|e| {
         CliError::usage(format!(
             "{}: {e} (the run has not finished: `granbub resume {}` completes it and writes it)",
@@ -57,6 +61,49 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
         [r.d_star, r.drho_star, r.w_star],
         r.u_c_star_sim,
         r.u_c_star_model,
+    );
+    Ok(())
+}
+
+/// An unfinished run (running, or stopped with a checkpoint): the frames of its newest valid
+/// checkpoint classified as if it ended now; nothing is written.
+fn so_far(a: &AnalyzeArgs) -> CliResult {
+    let p = granbub_sim::restart::analyze_partial(&a.dir).map_err(|e| {
+        CliError::usage(format!(
+            "{}: not finished and its checkpoints do not read ({e})",
+            a.dir.display()
+        ))
+    })?;
+    let r = &p.analysis;
+    if a.json {
+        let mut v = serde_json::to_value(r).map_err(|e| CliError::failure(e.to_string()))?;
+        if let Some(m) = v.as_object_mut() {
+            m.insert("finished".into(), false.into());
+            m.insert("checkpoint_time".into(), p.time.into());
+            m.insert("end_time".into(), p.end_time.into());
+        }
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "{}: not finished; newest checkpoint at t = {:.3} s of {} s, {} frames so far; regime so far {} ({} confidence); analytic model {}",
+        r.case,
+        p.time,
+        p.end_time,
+        r.frames,
+        r.verdict.name(),
+        r.verdict.confidence,
+        r.analytic_regime.as_deref().unwrap_or("-")
+    );
+    println!("  {}", r.verdict.reason);
+    super::run::print_point_line(
+        [r.d_star, r.drho_star, r.w_star],
+        r.u_c_star_sim,
+        r.u_c_star_model,
+    );
+    println!(
+        "  nothing written; `granbub resume {}` continues the run (if it is not running)",
+        a.dir.display()
     );
     Ok(())
 }
