@@ -25,6 +25,13 @@ fn ok(o: &Output) -> String {
     out
 }
 
+/// Asserts exit 2 (bad input) with `needle` in the one-line error.
+fn usage_error(o: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(needle), "{needle:?} not in: {err}");
+}
+
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -242,12 +249,7 @@ fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
         .starts_with(b"\x89PNG"));
     // ... and refuses a folder without a reproduction
     let o = draw(&tmp.path().join("empty"));
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("holds no reproduction to draw"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    usage_error(&o, "holds no reproduction to draw");
 }
 
 #[test]
@@ -512,12 +514,7 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     );
     // an export of another figure or none at all: exit 2, naming the option
     let o = seed(&tmp.path().join("none"), &tmp.path().join("nothing"), true);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("--seed-from"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    usage_error(&o, "--seed-from");
     // --with-fig5: a fig5 folder's finished example (one of its five) joins the map and tables
     let f5 = tmp.path().join("fig5");
     let mut args = vec![
@@ -567,12 +564,7 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
         with(&tmp.path().join("none"), "fig4"),
         with(&f5, "fig5"),
     ] {
-        assert_eq!(o.status.code(), Some(2));
-        assert!(
-            String::from_utf8_lossy(&o.stderr).contains("--with-fig5"),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        usage_error(&o, "--with-fig5");
     }
 }
 
@@ -717,12 +709,7 @@ fn bad_figure_scale_out_and_jobs_exit_2() {
         ["reproduce", "fig4", "--scale", "reduced", "--out", ds],
     ] {
         let o = granbub(&args);
-        assert_eq!(o.status.code(), Some(2));
-        let e = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            e.contains("holds the reproduction of fig4 at scale tiny"),
-            "{e}"
-        );
+        usage_error(&o, "holds the reproduction of fig4 at scale tiny");
     }
 }
 
