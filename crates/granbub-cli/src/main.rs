@@ -54,7 +54,18 @@ enum Command {
     Demo(cmd::demo::DemoArgs),
 }
 
+/// Restores the default action of SIGPIPE (end the process quietly), which the Rust runtime
+/// sets to "ignore": `granbub model curve --csv | head` then stops like any Unix filter
+/// instead of panicking on the first write after `head` has gone.
+fn quiet_on_closed_pipe() {
+    // SAFETY: signal(2) with SIG_DFL, before any thread exists; no handler code runs.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(args) => cmd::model::run(args),

@@ -407,3 +407,37 @@ fn existing_output_survives_a_failed_run() {
     assert!(o.stderr.contains("line 2"), "{}", o.stderr);
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
 }
+
+#[test]
+fn a_reader_that_goes_away_ends_the_output_quietly() {
+    // `granbub model curve --csv | head -1`: 1.6 MB of rows into a pipe whose reader leaves after
+    // the first bytes; the process ends by SIGPIPE, as Unix filters do, and does not panic
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("granbub"))
+        .args([
+            "model",
+            "curve",
+            "--d-star-range",
+            "0.5:2.5:0.0001",
+            "--csv",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let mut head = [0u8; 32];
+    child.stdout.take().unwrap().read_exact(&mut head).unwrap();
+    assert!(head.starts_with(b"d_star,U_c_star"));
+    // the pipe's read end is dropped here
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        o.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {err}",
+        o.status
+    );
+}
