@@ -54,19 +54,36 @@ enum Command {
     Demo(cmd::demo::DemoArgs),
 }
 
+impl Command {
+    /// Whether the command only computes and prints (no run, no sweep, no folder it keeps
+    /// writing to): such a command may simply end when its reader goes away.
+    fn prints_only(&self) -> bool {
+        !matches!(
+            self,
+            Command::Run(_)
+                | Command::Resume(_)
+                | Command::Demo(_)
+                | Command::Sweep(_)
+                | Command::Reproduce(_)
+        )
+    }
+}
+
 /// Restores the default action of SIGPIPE (end the process quietly), which the Rust runtime
 /// sets to "ignore": `granbub model curve --csv | head` then stops like any Unix filter
-/// instead of panicking on the first write after `head` has gone.
+/// (shell status 141) instead of panicking on the first write after `head` has gone.
 fn quiet_on_closed_pipe() {
-    // SAFETY: signal(2) with SIG_DFL, before any thread exists; no handler code runs.
+    // SAFETY: signal(2) with SIG_DFL, before the command starts any thread; no handler runs.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
 fn main() -> ExitCode {
-    quiet_on_closed_pipe();
     let cli = Cli::parse();
+    if cli.command.prints_only() {
+        quiet_on_closed_pipe();
+    }
     let result = match cli.command {
         Command::Model(args) => cmd::model::run(args),
         Command::Map(args) => cmd::map::run(args),

@@ -407,6 +407,27 @@ fn resume_refuses_truncated_foreign_or_missing_checkpoints_and_finished_runs() {
     let o = resume_cmd(&ext, 2).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--end-time"));
+    // while an extension runs, case.toml has the longer end time and summary.json is the old
+    // run's: analyze looks at it as not finished and leaves summary.json alone
+    let during = root().join("extending");
+    copy_dir(&ext, &during);
+    let case = std::fs::read_to_string(during.join("case.toml")).unwrap();
+    let longer = case.replacen("end_time = 0.04", "end_time = 0.05", 1);
+    assert_ne!(case, longer);
+    std::fs::write(during.join("case.toml"), longer).unwrap();
+    let before = std::fs::read(during.join("summary.json")).unwrap();
+    let o = ok({
+        let mut c = Command::new(exe());
+        c.args(["analyze", during.to_str().unwrap(), "--json"]);
+        c
+    });
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        (&v["finished"], &v["end_time"]),
+        (&false.into(), &0.05.into()),
+        "{v}"
+    );
+    assert_eq!(std::fs::read(during.join("summary.json")).unwrap(), before);
     let mut c = resume_cmd(&ext, 2);
     c.args(["--end-time", "0.05"]);
     ok(c);

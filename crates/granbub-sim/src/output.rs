@@ -164,9 +164,23 @@ pub struct ReadSummary {
     pub lacks: Vec<&'static str>,
 }
 
+/// How far a run that ended at its end time may fall short of a later, longer end time and
+/// still count as finished \[s\]: far above one DEM step (≤ 2e-5 s) and the end-time rounding of
+/// a run, far below any planned change of an end time.
+pub const END_TIME_TOLERANCE: f64 = 1e-3;
+
 impl Summary {
     /// Keys a summary.json must have to count as the summary of a finished run.
     pub const REQUIRED: [&'static str; 4] = ["regime", "d_star", "drho_star", "w_star"];
+
+    /// Whether this run ended at its own end time (`stop_reason = "end_time"`) more than
+    /// [`END_TIME_TOLERANCE`] before `end_time` \[s\]: a run to be continued (a plan or a
+    /// `resume --end-time` with a longer end time), not a finished one. A run that stopped at the
+    /// surface, at the bottom or as decided is finished whatever the end time.
+    pub fn ended_short_of(&self, end_time: f64) -> bool {
+        self.stop_reason == StopReason::EndTime
+            && end_time > self.simulated_time + END_TIME_TOLERANCE
+    }
 
     /// Reads a summary.json; the error (the file cannot be read, is not JSON, or a field has
     /// the wrong type) is the reader's message, without the path.
@@ -193,16 +207,20 @@ pub fn write_text(path: &Path, text: &str) -> std::io::Result<()> {
     write_atomic_bytes(path, text.as_bytes())
 }
 
-/// Reads the rows of a numeric CSV written by this module ([`PROFILE_CSV`]: x, u*, cluster
-/// share; [`GAS_MAP_CSV`]: x, y, ux*, uy*) after its header line, keeping the rows of exactly
-/// `N` numbers; `None` when the file cannot be read or holds no such row.
+/// Reads the rows of a numeric CSV of a run folder ([`PROFILE_CSV`]: x, u*, cluster share;
+/// [`GAS_MAP_CSV`]: x, y, ux*, uy*; written at the end of a run) after its header line, keeping
+/// the rows of exactly `N` cells that all parse as numbers; `None` when the file cannot be read
+/// or holds no such row.
 pub fn read_table<const N: usize>(path: &Path) -> Option<Vec<[f64; N]>> {
     let text = std::fs::read_to_string(path).ok()?;
     let rows: Vec<[f64; N]> = text
         .lines()
         .skip(1)
         .filter_map(|line| {
-            let v: Vec<f64> = line.split(',').filter_map(|c| c.parse().ok()).collect();
+            let v: Vec<f64> = line
+                .split(',')
+                .map(|c| c.parse().ok())
+                .collect::<Option<_>>()?;
             v.try_into().ok()
         })
         .collect();
@@ -520,7 +538,7 @@ mod tests {
         assert_eq!(read_table::<3>(&p), None, "header only");
         write_text(
             &p,
-            "x,u_star,cluster_share\n1.5e-3,1.25e0,0\n2.5e-3,nope,1\n3.5e-3,1.0\n4.5e-3,0.5,1,7\n",
+            "x,u_star,cluster_share\n1.5e-3,1.25e0,0\n2.5e-3,nope,1\n3.5e-3,1.0\n4.5e-3,0.5,1,7\n5.5e-3,x,0.5,1,7\n",
         )
         .unwrap();
         assert_eq!(read_table::<3>(&p), Some(vec![[1.5e-3, 1.25, 0.0]]));

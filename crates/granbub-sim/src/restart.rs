@@ -313,9 +313,10 @@ pub fn resumes_from(dir: &Path) -> Option<f64> {
 pub struct PartialAnalysis {
     /// The checkpoint's simulated time \[s\].
     pub time: f64,
-    /// The run's planned end time (`time.end_time` of the checkpoint's case) \[s\].
+    /// The run's end time \[s\]: `time.end_time` of the folder's case.toml (of the checkpoint's
+    /// case where that does not read).
     pub end_time: f64,
-    /// The frames so far classified and measured as if the run ended now at its end time.
+    /// The frames so far, classified and measured as if the run had ended at the checkpoint.
     pub analysis: crate::output::RunAnalysis,
 }
 
@@ -326,14 +327,22 @@ pub fn analyze_partial(dir: &Path) -> Result<PartialAnalysis, String> {
     let case = Case::from_toml_str(&r.case_text, &[])
         .map_err(|e| format!("{}: its case: {e}", r.path.display()))?;
     let time = granbub_dem::system::DemSystem::saved_time(&r.dem).map_err(|e| e.to_string())?;
-    let analysis = crate::output::analyze_frames(
-        &case,
-        &r.state.frames,
-        crate::classifier::StopReason::EndTime,
-    );
+    use crate::classifier::StopReason;
+    let stop = match r.state.stopped_early {
+        1 => StopReason::ReachedSurface,
+        2 => StopReason::ReachedBottom,
+        _ => StopReason::EndTime,
+    };
+    let analysis = crate::output::analyze_frames(&case, &r.state.frames, stop);
+    // the folder's case.toml holds the end time the run is heading for now (`resume --end-time`
+    // lengthens it before the first checkpoint of the longer run)
+    let end_time = std::fs::read_to_string(dir.join(crate::output::CASE_FILE))
+        .ok()
+        .and_then(|t| Case::from_toml_str(&t, &[]).ok())
+        .map_or(case.time.end_time, |c| c.time.end_time);
     Ok(PartialAnalysis {
         time,
-        end_time: case.time.end_time,
+        end_time,
         analysis,
     })
 }

@@ -12,7 +12,7 @@
 //!   from: such a point runs again from the start). A point with a run folder here is left
 //!   alone: the local run wins.
 
-use crate::exec::{planned_end_time, stopped_short, RUN_DIR, SUMMARY_JSON};
+use crate::exec::{planned_end_time, RUN_DIR, SUMMARY_JSON};
 use crate::plan::{Manifest, POINTS_DIR};
 use crate::SweepError;
 use std::path::Path;
@@ -115,7 +115,7 @@ pub fn seed(dir: &Path, m: &Manifest, root: &Path) -> Result<Seeded, SweepError>
             .summary;
         let end_time = planned_end_time(&pdir)
             .ok_or_else(|| SweepError(format!("{}: not a valid case file", planned.display())))?;
-        if stopped_short(&summary, end_time) {
+        if summary.ended_short_of(end_time) {
             skip(format!(
                 "its run ended at {:.3} s of the planned {end_time} s and an export holds no checkpoint to continue from; it runs here from the start",
                 summary.simulated_time

@@ -145,10 +145,7 @@ pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
     }
 }
 
-/// How far a finished run may fall short of its point's planned `time.end_time` and still count
-/// as finished \[s\]: far above one DEM step (≤ 2e-5 s) and the end-time rounding of a run, far
-/// below any planned change of an end time.
-pub const END_TIME_TOLERANCE: f64 = 1e-3;
+pub use granbub_sim::output::END_TIME_TOLERANCE;
 
 /// The case in the file at `path`, if it reads and validates.
 fn case_at(path: &Path) -> Option<granbub_sim::Case> {
@@ -174,14 +171,7 @@ pub fn planned_end_time(pdir: &Path) -> Option<f64> {
 pub fn extend_to(pdir: &Path) -> Option<f64> {
     let planned = planned_end_time(pdir)?;
     let s = granbub_sim::output::Summary::read(&pdir.join(RUN_DIR).join(SUMMARY_JSON)).ok()?;
-    stopped_short(&s.summary, planned).then_some(planned)
-}
-
-/// Whether the run of summary `s` ended at its own end time (`stop_reason = "end_time"`) more
-/// than [`END_TIME_TOLERANCE`] before `planned` \[s\].
-pub(crate) fn stopped_short(s: &granbub_sim::output::Summary, planned: f64) -> bool {
-    s.stop_reason == granbub_sim::classifier::StopReason::EndTime
-        && planned > s.simulated_time + END_TIME_TOLERANCE
+    s.summary.ended_short_of(planned).then_some(planned)
 }
 
 /// Gives the run in `pdir` the point's case name where the two differ: a point whose swept

@@ -26,7 +26,7 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
     // the classification is written into summary.json: a run without one (not finished, or the
     // file damaged) has nothing to update; an unfinished one with a checkpoint is looked at so far
     let sp = a.dir.join(granbub_sim::output::SUMMARY_JSON);
-    if !sp.exists() && granbub_sim::restart::newest(&a.dir).is_some() {
+    if granbub_sim::restart::newest(&a.dir).is_some() && !finished(&a.dir) {
         return so_far(&a);
     }
     let text = std::fs::read_to_string(&sp).map_err(|e| {
@@ -44,7 +44,10 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
     }
     let r = granbub_sim::output::analyze_dir(&a.dir).map_err(CliError::usage)?;
     if a.json {
-        let v = serde_json::to_value(&r).map_err(|e| CliError::failure(e.to_string()))?;
+        let mut v = serde_json::to_value(&r).map_err(|e| CliError::failure(e.to_string()))?;
+        if let Some(m) = v.as_object_mut() {
+            m.insert("finished".into(), true.into());
+        }
         println!("{v}");
         return Ok(());
     }
@@ -65,12 +68,32 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
     Ok(())
 }
 
+/// Whether the run folder `dir` holds a finished run: a summary.json of a run that did not end
+/// short of the end time of the folder's case.toml (`resume --end-time` lengthens that case and
+/// keeps the old summary until the longer run ends). A damaged summary counts as finished here,
+/// so that it is reported as damaged.
+fn finished(dir: &std::path::Path) -> bool {
+    use granbub_sim::output::{Summary, CASE_FILE, SUMMARY_JSON};
+    let sp = dir.join(SUMMARY_JSON);
+    if !sp.exists() {
+        return false;
+    }
+    let end = std::fs::read_to_string(dir.join(CASE_FILE))
+        .ok()
+        .and_then(|t| granbub_sim::Case::from_toml_str(&t, &[]).ok())
+        .map(|c| c.time.end_time);
+    match (Summary::read(&sp), end) {
+        (Ok(s), Some(end)) => !s.summary.ended_short_of(end),
+        _ => true,
+    }
+}
+
 /// An unfinished run (running, or stopped with a checkpoint): the frames of its newest valid
-/// checkpoint classified as if it ended now; nothing is written.
+/// checkpoint classified as if the run had ended at that checkpoint; nothing is written.
 fn so_far(a: &AnalyzeArgs) -> CliResult {
     let p = granbub_sim::restart::analyze_partial(&a.dir).map_err(|e| {
         CliError::usage(format!(
-            "{}: not finished and its checkpoints do not read ({e})",
+            "{}: not finished, and none of its checkpoints is readable ({e})",
             a.dir.display()
         ))
     })?;
@@ -86,7 +109,7 @@ fn so_far(a: &AnalyzeArgs) -> CliResult {
         return Ok(());
     }
     println!(
-        "{}: not finished; newest checkpoint at t = {:.3} s of {} s, {} frames so far; regime so far {} ({} confidence); analytic model {}",
+        "{}: not finished; newest checkpoint at t = {:.3} s of {} s, {} frames so far, classified as if the run ended there: regime {} ({} confidence); analytic model {}",
         r.case,
         p.time,
         p.end_time,

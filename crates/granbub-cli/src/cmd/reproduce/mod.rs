@@ -62,7 +62,8 @@ pub struct ReproduceArgs {
     #[arg(long)]
     threads_per_run: Option<usize>,
     /// Write the plan (case.toml, sweep.toml, the points) and print the cost and each point's
-    /// state (a running or interrupted point with its newest checkpoint's time), run nothing.
+    /// state (a running, interrupted or failed point with its newest checkpoint's time), run
+    /// nothing.
     #[arg(long)]
     plan_only: bool,
     /// Draw the figure and the table (and --export) from the points finished so far and run
