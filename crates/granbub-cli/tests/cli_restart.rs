@@ -437,6 +437,17 @@ fn resume_refuses_truncated_foreign_or_missing_checkpoints_and_finished_runs() {
     let interval = 30.0 * s["dt"].as_f64().unwrap();
     assert!((0.05 - 1e-9..0.05 + interval).contains(&t_end), "{s}");
     assert_ne!(hash(&ext), r.hash);
+    // the extended run has finished: analyze classifies all its frames and says so
+    let o = ok({
+        let mut c = Command::new(exe());
+        c.args(["analyze", ext.to_str().unwrap(), "--json"]);
+        c
+    });
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["finished"], true, "{v}");
+    let csv = std::fs::read_to_string(ext.join("cluster.csv")).unwrap();
+    assert_eq!(v["frames"], csv.lines().count() - 1, "{v}");
+    assert_eq!(v["verdict"]["regime"], summary(&ext)["regime"], "{v}");
     // a case edited after its checkpoint (other than time.end_time) is refused
     let case = std::fs::read_to_string(ext.join("case.toml")).unwrap();
     let edited = case.replace("friction = 0.15", "friction = 0.3");
