@@ -39,17 +39,7 @@ fn exe() -> &'static str {
 
 /// `granbub run --case demo --set TINY... --set extra... --out OUT --cache CACHE`.
 fn run_cmd(out: &Path, threads: usize, extra: &[&str]) -> Command {
-    let mut c = Command::new(exe());
-    c.args(["run", "--case", "demo"]);
-    for s in TINY.iter().chain(extra) {
-        c.args(["--set", s]);
-    }
-    c.arg("--out")
-        .arg(out)
-        .args(["--threads", &threads.to_string()])
-        .arg("--cache")
-        .arg(cache());
-    c
+    run_cmd_cache(out, threads, extra, &cache())
 }
 
 /// `run_cmd` with another bed cache.
@@ -281,6 +271,25 @@ fn sigkill_at_a_random_moment_then_resume_is_bit_exact_for_1_and_2_threads() {
 /// SIGTERM and SIGINT write a checkpoint and stop; so does SIGTERM followed at once by SIGUSR1
 /// (the sweep pool's stop request after a process group's SIGTERM): SIGUSR1 is never the
 /// "second signal" that ends a run at once.
+#[test]
+fn a_run_whose_output_pipes_close_at_once_still_finishes_the_same() {
+    // `granbub run ... 2>&1 | tee run.log` with tee gone at once: every log, progress and report
+    // line meets a closed pipe; the run goes on to the end and makes the reference's state
+    let r = reference();
+    let dir = root().join("closed-pipes");
+    let mut c = run_cmd(&dir, 1, &[]);
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "{status:?}");
+    assert_same_outputs(&dir, r);
+}
+
 #[test]
 fn sigterm_and_sigint_write_a_checkpoint_and_exit_143_and_130() {
     let r = reference();

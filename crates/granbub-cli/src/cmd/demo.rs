@@ -54,7 +54,7 @@ pub fn run(a: DemoArgs) -> CliResult {
     ] {
         let p = a.out.join(f);
         if p.exists() {
-            println!("  picture: {}", p.display());
+            say!("  picture: {}", p.display());
         }
     }
     Ok(())

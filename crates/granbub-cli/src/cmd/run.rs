@@ -143,7 +143,7 @@ pub fn execute(
     let mut last_line = -1.0f64;
     let mut log = |m: &str| match &bar {
         Some(b) => b.println(m),
-        None => eprintln!("[{:8.1} s] {m}", t0.elapsed().as_secs_f64()),
+        None => note!("[{:8.1} s] {m}", t0.elapsed().as_secs_f64()),
     };
     let bar2 = bar.clone();
     let mut progress = |p: &Progress| {
@@ -165,7 +165,7 @@ pub fn execute(
                 let wall = t0.elapsed().as_secs_f64();
                 if wall - last_line >= 10.0 || p.time == 0.0 {
                     last_line = wall;
-                    eprintln!("[{wall:8.1} s] {msg}");
+                    note!("[{wall:8.1} s] {msg}");
                 }
             }
         }
@@ -205,7 +205,7 @@ pub fn execute(
     let figs = granbub_sim::render::render_dir(&out)
         .map_err(|e| CliError::failure(format!("figures: {e}")))?;
     for f in figs {
-        eprintln!("wrote {}", f.display());
+        note!("wrote {}", f.display());
     }
     Ok(s)
 }
@@ -224,7 +224,7 @@ fn eta(s: f64) -> String {
 
 /// Prints the summary of a run.
 pub fn report(s: &Summary, out: &std::path::Path) {
-    println!(
+    say!(
         "{}: {} particles ({} cluster), simulated {:.3} s in {:.0} s wall ({:.2e} particle-steps/s), stop: {:?}{}",
         s.case,
         s.particles,
@@ -235,19 +235,19 @@ pub fn report(s: &Summary, out: &std::path::Path) {
         s.stop_reason,
         if s.gas { "" } else { ", gas OFF (DEM only)" }
     );
-    println!(
+    say!(
         "regime: {} ({} confidence); analytic model: {}",
         s.regime,
         s.confidence,
         s.analytic_regime.as_deref().unwrap_or("-")
     );
-    println!("  {}", s.reason);
+    say!("  {}", s.reason);
     print_point_line(
         [s.d_star, s.drho_star, s.w_star],
         s.u_c_star_sim,
         s.u_c_star_model,
     );
-    println!("outputs in {}", out.display());
+    say!("outputs in {}", out.display());
 }
 
 /// Prints a run's point and its U_c* (simulated, model), as `run` and `analyze` report them.
@@ -257,7 +257,7 @@ pub fn print_point_line(
     u_c_star_model: Option<f64>,
 ) {
     let or_dash = |u: Option<f64>| u.map_or("-".into(), |u| format!("{u:.3}"));
-    println!(
+    say!(
         "  d* = {d_star:.3}, Δρ* = {drho_star:.3}, W* = {w_star:.3}; U_c* simulated {}, model {}",
         or_dash(u_c_star_sim),
         or_dash(u_c_star_model)
