@@ -5,6 +5,7 @@
 
 use crate::error::{CliError, CliResult};
 use clap::Args;
+use granbub_sim::output::RunAnalysis;
 use std::path::PathBuf;
 
 #[derive(Debug, Args)]
@@ -43,18 +44,34 @@ pub fn run(a: AnalyzeArgs) -> CliResult {
         )));
     }
     let r = granbub_sim::output::analyze_dir(&a.dir).map_err(CliError::usage)?;
-    if a.json {
-        let mut v = serde_json::to_value(&r).map_err(|e| CliError::failure(e.to_string()))?;
+    print(&r, a.json, None)
+}
+
+/// Prints an analysis: one JSON object (with `finished`, and for a run not finished its
+/// newest checkpoint's time `checkpoint_time` and `end_time`) or the text lines.
+fn print(r: &RunAnalysis, json: bool, so_far: Option<(f64, f64)>) -> CliResult {
+    if json {
+        let mut v = serde_json::to_value(r).map_err(|e| CliError::failure(e.to_string()))?;
         if let Some(m) = v.as_object_mut() {
-            m.insert("finished".into(), true.into());
+            m.insert("finished".into(), so_far.is_none().into());
+            if let Some((t, end)) = so_far {
+                m.insert("checkpoint_time".into(), t.into());
+                m.insert("end_time".into(), end.into());
+            }
         }
         println!("{v}");
         return Ok(());
     }
+    let frames = match so_far {
+        None => format!("{} frames", r.frames),
+        Some((t, end)) => format!(
+            "not finished; newest checkpoint at t = {t:.3} s of {end} s, {} frames so far, classified as if the run ended there",
+            r.frames
+        ),
+    };
     println!(
-        "{}: {} frames; regime {} ({} confidence); analytic model {}",
+        "{}: {frames}; regime {} ({} confidence); analytic model {}",
         r.case,
-        r.frames,
         r.verdict.name(),
         r.verdict.confidence,
         r.analytic_regime.as_deref().unwrap_or("-")
@@ -97,36 +114,12 @@ fn so_far(a: &AnalyzeArgs) -> CliResult {
             a.dir.display()
         ))
     })?;
-    let r = &p.analysis;
-    if a.json {
-        let mut v = serde_json::to_value(r).map_err(|e| CliError::failure(e.to_string()))?;
-        if let Some(m) = v.as_object_mut() {
-            m.insert("finished".into(), false.into());
-            m.insert("checkpoint_time".into(), p.time.into());
-            m.insert("end_time".into(), p.end_time.into());
-        }
-        println!("{v}");
-        return Ok(());
+    print(&p.analysis, a.json, Some((p.time, p.end_time)))?;
+    if !a.json {
+        println!(
+            "  nothing written; `granbub resume {}` continues the run (if it is not running)",
+            a.dir.display()
+        );
     }
-    println!(
-        "{}: not finished; newest checkpoint at t = {:.3} s of {} s, {} frames so far, classified as if the run ended there: regime {} ({} confidence); analytic model {}",
-        r.case,
-        p.time,
-        p.end_time,
-        r.frames,
-        r.verdict.name(),
-        r.verdict.confidence,
-        r.analytic_regime.as_deref().unwrap_or("-")
-    );
-    println!("  {}", r.verdict.reason);
-    super::run::print_point_line(
-        [r.d_star, r.drho_star, r.w_star],
-        r.u_c_star_sim,
-        r.u_c_star_model,
-    );
-    println!(
-        "  nothing written; `granbub resume {}` continues the run (if it is not running)",
-        a.dir.display()
-    );
     Ok(())
 }
