@@ -90,7 +90,7 @@ pub(crate) fn fail(e: SweepError) -> CliError {
 }
 
 pub(crate) fn stop_flag() -> &'static AtomicBool {
-    let f = exec::stop_on_signals(&|e| eprintln!("warning: no Ctrl-C handler: {e}"));
+    let f = exec::stop_on_signals(&|e| note!("warning: no Ctrl-C handler: {e}"));
     let _ = stop_signal();
     f
 }
@@ -135,7 +135,7 @@ pub(crate) fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
         e => CliError::failure(e.to_string()),
     })?;
     if let Some(pid) = l.stale_pid {
-        eprintln!(
+        note!(
             "warning: {}: taking over the stale pool lock of pid {pid}, which ended without releasing it",
             dir.display()
         );
@@ -162,7 +162,7 @@ pub(crate) fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
 /// moved to run.old).
 pub(crate) fn report_plan(m: &Manifest, r: &plan::PlanReport) {
     for p in m.points.iter().filter(|p| !p.valid) {
-        eprintln!(
+        note!(
             "point {} ({}): invalid case: {}",
             p.index,
             p.name,
@@ -170,17 +170,17 @@ pub(crate) fn report_plan(m: &Manifest, r: &plan::PlanReport) {
         );
     }
     for s in &r.stale {
-        eprintln!("point {s}: case changed; its previous run moved to run.old");
+        note!("point {s}: case changed; its previous run moved to run.old");
     }
     for (from, to) in &r.renamed {
-        eprintln!("point {to}: was {from} (only its end time changed); its run moved with it");
+        note!("point {to}: was {from} (only its end time changed); its run moved with it");
     }
     for s in r
         .end_time_changed
         .iter()
         .filter(|s| !r.renamed.iter().any(|(_, to)| to == *s))
     {
-        eprintln!(
+        note!(
             "point {s}: its end time changed; its run is kept (continued to the new end time, or finished if already past it)"
         );
     }
@@ -222,12 +222,12 @@ pub fn run(a: SweepArgs) -> CliResult {
                 .iter()
                 .filter_map(|p| p.bulk_key.as_ref())
                 .collect();
-            eprintln!(
+            note!(
                 "{} distinct bulk bed(s); estimated {:.0} s of runs in all (DEM at the benchmark speed)",
                 beds.len(),
                 est
             );
-            println!(
+            say!(
                 "planned {} points ({} invalid) in {}: {} file(s) written, manifest {}",
                 r.points,
                 r.invalid,
@@ -251,7 +251,7 @@ pub fn run(a: SweepArgs) -> CliResult {
             let _lock = lock_pool(&dir)?;
             let runner = runner(&dir, threads_per_run)?;
             let stop = stop_flag();
-            let log = |s: &str| eprintln!("{s}");
+            let log = |s: &str| note!("{s}");
             let r = exec::run_pool(
                 &dir,
                 &runner,
@@ -260,7 +260,7 @@ pub fn run(a: SweepArgs) -> CliResult {
                 &log,
             )
             .map_err(fail)?;
-            println!("{}", r.line());
+            say!("{}", r.line());
             if stop.load(Ordering::SeqCst) {
                 return Err(interrupted(
                     "interrupted; run `granbub sweep run` again to resume".into(),
@@ -289,7 +289,7 @@ pub fn run(a: SweepArgs) -> CliResult {
                     wall_seconds,
                     regime,
                 } => {
-                    println!(
+                    say!(
                         "{index} {}: done in {wall_seconds:.1} s, regime {}",
                         p.name,
                         regime.as_deref().unwrap_or("?")
@@ -297,7 +297,7 @@ pub fn run(a: SweepArgs) -> CliResult {
                     Ok(())
                 }
                 Outcome::AlreadyDone => {
-                    println!("{index} {}: already done", p.name);
+                    say!("{index} {}: already done", p.name);
                     Ok(())
                 }
                 Outcome::Failed(e) => Err(CliError::failure(format!("{index} {}: {e}", p.name))),
@@ -332,7 +332,7 @@ pub fn run(a: SweepArgs) -> CliResult {
                 exe,
             };
             let (path, idx) = slurm::write_sbatch(&dir, &o).map_err(|e| CliError::usage(e.0))?;
-            eprintln!(
+            note!(
                 "wrote {} (array {}, {} task(s), logs in {})",
                 path.display(),
                 slurm::compress(&idx),
@@ -341,21 +341,21 @@ pub fn run(a: SweepArgs) -> CliResult {
             );
             if submit {
                 let id = slurm::submit(&path, wait, &|id| {
-                    println!("submitted job {id}");
+                    say!("submitted job {id}");
                 })
                 .map_err(fail)?;
                 if wait {
-                    eprintln!("job {id} finished");
+                    note!("job {id} finished");
                 }
             } else {
-                println!("{}", path.display());
+                say!("{}", path.display());
             }
             Ok(())
         }
         SweepCommand::Collect { dir, json } => {
             let c = collect::collect(&dir).map_err(fail)?;
             if json {
-                println!(
+                say!(
                     "{}",
                     serde_json::to_string_pretty(&c).expect("collect serialises")
                 );
@@ -369,13 +369,13 @@ pub fn run(a: SweepArgs) -> CliResult {
 
 fn print_report(c: &collect::Collected) {
     let done = c.with_status("done").len();
-    println!(
+    say!(
         "{} points: {done} done; results in {}",
         c.rows.len(),
         c.results_csv.display()
     );
     for r in c.rows.iter().filter(|r| r.status != "done") {
-        println!(
+        say!(
             "  {} {}: {}{}",
             r.index,
             r.name,
@@ -387,7 +387,7 @@ fn print_report(c: &collect::Collected) {
         );
     }
     for r in c.rows.iter().filter(|r| r.status == "done") {
-        println!(
+        say!(
             "  {} {}: simulated {}, analytic {}, U_c* sim {} model {}",
             r.index,
             r.name,
@@ -397,20 +397,25 @@ fn print_report(c: &collect::Collected) {
             r.u_c_star_model.map_or("-".into(), |u| format!("{u:.3}")),
         );
     }
-    println!("\nagreement (finished runs):");
-    print!("{}", collect::agreement_table(&c.agreement));
-    if !c.cone_band.is_empty() {
-        println!(
-            "\nstagnant cone band, upper bound per d* (largest Δρ* classified stagnant cone):"
+    say!("\nagreement (finished runs):");
+    {
+        use std::io::Write as _;
+        let _ = write!(
+            std::io::stdout(),
+            "{}",
+            collect::agreement_table(&c.agreement)
         );
+    }
+    if !c.cone_band.is_empty() {
+        say!("\nstagnant cone band, upper bound per d* (largest Δρ* classified stagnant cone):");
         for (d, up) in &c.cone_band {
-            println!("  d* = {d}: Δρ*_upper ≥ {up}");
+            say!("  d* = {d}: Δρ*_upper ≥ {up}");
         }
         if c.cone_band.len() < 2 {
-            println!("  (one d* only: not drawn; the band needs two)");
+            say!("  (one d* only: not drawn; the band needs two)");
         }
     }
     for m in &c.maps {
-        println!("map: {}", m.display());
+        say!("map: {}", m.display());
     }
 }

@@ -260,7 +260,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         let json = serde_json::to_string_pretty(&want).expect("marker serialises") + "\n";
         write_text(&dir.join(MARKER), &json)?;
     } else {
-        eprintln!(
+        note!(
             "{}: holds fig3a at scale {}; fig2d uses its runs at d* = 1.5 and 0.5",
             dir.display(),
             a.scale.name()
@@ -282,18 +282,18 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             )));
         }
         let s = archive::seed(&dir, &manifest, &root).map_err(|e| CliError::failure(e.0))?;
-        println!(
+        say!(
             "--seed-from: seeded {} finished point(s) from {}",
             s.seeded.len(),
             root.display()
         );
         for (name, why) in &s.skipped {
-            println!("  not seeded: {name}: {why}");
+            say!("  not seeded: {name}: {why}");
         }
     }
     print_plan(&dir, &manifest, a.scale);
     if a.plan_only {
-        println!(
+        say!(
             "planned {} points in {}; run them with `granbub reproduce {} --scale {} --out {}` or `granbub sweep slurm {} --submit`",
             manifest.points.len(),
             dir.display(),
@@ -310,7 +310,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             .iter()
             .filter(|p| exec::point_state(&dir, p) == exec::PointState::Done)
             .count();
-        println!(
+        say!(
             "--draw-only: {done} of the {} points finished; drawing from those",
             manifest.points.len()
         );
@@ -319,7 +319,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         let _lock = sweep::lock_pool(&dir)?;
         let runner = sweep::runner(&dir, a.threads_per_run)?;
         let stop = sweep::stop_flag();
-        let log = |s: &str| eprintln!("{s}");
+        let log = |s: &str| note!("{s}");
         let r = match a.points {
             None => exec::run_pool(
                 &dir,
@@ -334,7 +334,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             .map_err(sweep::fail)?,
             Some(n) => run_first(&dir, &manifest, n, a.jobs, &runner, stop)?,
         };
-        println!("{}", r.line());
+        say!("{}", r.line());
         if stop.load(Ordering::SeqCst) {
             return Err(sweep::interrupted(format!(
                 "interrupted; run `granbub reproduce {} --scale {} --out {}` again to resume",
@@ -352,11 +352,11 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         FigureName::Fig4 => draw_fig4(&dir, &manifest, a.scale, with_fig5.as_deref())?,
     };
     for w in &written {
-        println!("wrote {}", w.display());
+        say!("wrote {}", w.display());
     }
     if let Some(dest) = &a.export {
         let (root, n) = export(&dir, &manifest, a.figure, a.scale, dest)?;
-        println!("exported {n} file(s) to {}", root.display());
+        say!("exported {n} file(s) to {}", root.display());
     }
     if !report.failed.is_empty() || !report.skipped_failed.is_empty() {
         let mut idx = report.failed.clone();
@@ -445,9 +445,9 @@ fn run_first(
                         if i >= n || stop.load(Ordering::SeqCst) {
                             return Ok(());
                         }
-                        eprintln!("[{}/{n}] {}: started", i + 1, m.points[i].name);
+                        note!("[{}/{n}] {}: started", i + 1, m.points[i].name);
                         let (p, o) = exec::run_one(dir, i, runner, stop)?;
-                        eprintln!("[{}/{n}] {}: {o:?}", i + 1, p.name);
+                        note!("[{}/{n}] {}: {o:?}", i + 1, p.name);
                         results.lock().expect("results").push((i, o));
                     }
                 })
@@ -478,7 +478,7 @@ fn run_first(
             Outcome::Busy(_) => r.busy.push(i),
         }
     }
-    eprintln!(
+    note!(
         "--points {n}: {} of the {} points not run",
         m.points.len() - n,
         m.points.len()
@@ -517,7 +517,7 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
         rate_scope(&measured),
     );
     let mut total = 0.0;
-    eprintln!(
+    note!(
         "{} points at scale {} in {} (cost at {r:.3e} particle-steps/s, {source}):",
         m.points.len(),
         scale.name(),
@@ -530,7 +530,7 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
             total += ps / r;
             format!("{n} particles, ~{}", human(ps / r))
         });
-        eprintln!(
+        note!(
             "  {} {}: {}, {}{}",
             p.index,
             p.name,
@@ -539,5 +539,5 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
             progress(dir, p, &state)
         );
     }
-    eprintln!("  in all ~{} of runs ({scope})", human(total));
+    note!("  in all ~{} of runs ({scope})", human(total));
 }
