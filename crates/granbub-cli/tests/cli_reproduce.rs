@@ -393,6 +393,13 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
         .lines()
         .find(|l| l.contains("d_star=2__drho_star=1.7:"));
     assert!(other.is_some_and(|l| l.ends_with("pending")), "{plan}");
+    // analyze of the point's folder looks at its run so far, from the same checkpoint
+    let o = granbub(&["analyze", first.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&ok(&o)).unwrap();
+    assert_eq!(v["finished"], false, "{v}");
+    let tc = v["checkpoint_time"].as_f64().unwrap();
+    assert!((tc - t).abs() < 5e-4, "{tc} against the plan's {t:.3}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("a sweep point"));
     // the same command continues the point from its checkpoint and runs the other
     let out = ok(&reproduce("fig4", &dir));
     assert!(out.contains("2 points: 2 done now"), "{out}");

@@ -17,7 +17,20 @@ pub struct AnalyzeArgs {
     json: bool,
 }
 
-pub fn run(a: AnalyzeArgs) -> CliResult {
+pub fn run(mut a: AnalyzeArgs) -> CliResult {
+    // a sweep or reproduce point (POINT/case.toml, POINT/run/): its run folder is meant
+    let run = a.dir.join(granbub_sweep::exec::RUN_DIR);
+    if !a.dir.join(granbub_sim::output::SUMMARY_JSON).exists()
+        && granbub_sim::restart::newest(&a.dir).is_none()
+        && run.join("case.toml").exists()
+    {
+        eprintln!(
+            "{}: a sweep point; analysing its run folder {}",
+            a.dir.display(),
+            run.display()
+        );
+        a.dir = run;
+    }
     if !a.dir.join("case.toml").exists() {
         return Err(CliError::usage(format!(
             "DIR {}: not a run folder (no case.toml)",
