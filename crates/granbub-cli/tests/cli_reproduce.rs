@@ -105,8 +105,14 @@ fn summaries(dir: &Path) -> Vec<(String, String)> {
 const RUN: [&str; 4] = ["--scale", "tiny", "--threads-per-run", "1"];
 
 fn reproduce(figure: &str, dir: &Path) -> Output {
+    reproduce_with(figure, dir, &[])
+}
+
+/// `reproduce FIGURE --out DIR EXTRA...` at the tiny scale.
+fn reproduce_with(figure: &str, dir: &Path, extra: &[&str]) -> Output {
     let d = dir.to_str().unwrap();
     let mut args = vec!["reproduce", figure, "--out", d];
+    args.extend(extra);
     args.extend(RUN);
     granbub(&args)
 }
@@ -367,15 +373,7 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     let st: serde_json::Value = serde_json::from_str(&read(&first.join("status.json"))).unwrap();
     assert_eq!(st["state"], "interrupted", "{st}");
     // --plan-only tells how far the interrupted point got: its newest checkpoint's time
-    let mut args = vec![
-        "reproduce",
-        "fig4",
-        "--out",
-        dir.to_str().unwrap(),
-        "--plan-only",
-    ];
-    args.extend(RUN);
-    let o = granbub(&args);
+    let o = reproduce_with("fig4", &dir, &["--plan-only"]);
     ok(&o);
     let plan = String::from_utf8_lossy(&o.stderr);
     let line = plan
@@ -422,16 +420,11 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     assert_eq!(rows[1][3], "sinking droplet");
     // --export copies the small results only: no new runs, no checkpoints, beds or logs
     let docs = tmp.path().join("docs");
-    let mut args = vec![
-        "reproduce",
+    let out = ok(&reproduce_with(
         "fig4",
-        "--out",
-        dir.to_str().unwrap(),
-        "--export",
-        docs.to_str().unwrap(),
-    ];
-    args.extend(RUN);
-    let out = ok(&granbub(&args));
+        &dir,
+        &["--export", docs.to_str().unwrap()],
+    ));
     assert!(out.contains("0 done now, 2 already done"), "{out}");
     let root = docs.join("fig4-tiny");
     assert_eq!(read(&root.join("table.md")), md);
