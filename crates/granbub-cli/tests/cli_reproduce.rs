@@ -198,20 +198,11 @@ fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
     assert_eq!(summaries(&dir), sums);
     // --points 1 runs the rising bubble only; --compare puts the other folder's rows beside it
     let one = tmp.path().join("one");
-    let o = granbub(&[
-        "reproduce",
+    let o = reproduce_with(
         "fig5",
-        "--scale",
-        "tiny",
-        "--threads-per-run",
-        "1",
-        "--out",
-        one.to_str().unwrap(),
-        "--points",
-        "1",
-        "--compare",
-        dir.to_str().unwrap(),
-    ]);
+        &one,
+        &["--points", "1", "--compare", dir.to_str().unwrap()],
+    );
     let out = ok(&o);
     assert!(out.contains("5 points: 1 done now"), "{out}");
     assert!(String::from_utf8_lossy(&o.stderr).contains("--points 1: 4 of the 5 points not run"));
@@ -228,17 +219,7 @@ fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
         "{same} not in\n{t}"
     );
     // --draw-only draws from the finished point and runs none of the other four
-    let draw = |out: &Path| {
-        granbub(&[
-            "reproduce",
-            "fig5",
-            "--scale",
-            "tiny",
-            "--out",
-            out.to_str().unwrap(),
-            "--draw-only",
-        ])
-    };
+    let draw = |out: &Path| reproduce_with("fig5", out, &["--draw-only"]);
     let out = ok(&draw(&one));
     assert!(
         out.contains("--draw-only: 1 of the 5 points finished"),
@@ -311,16 +292,7 @@ fn fig3a_draws_the_simulated_gas_shift_and_fig2d_reuses_its_runs() {
     assert_eq!(summaries(&dir), sums);
     // fig2d on its own folder plans its two points (the same names as fig3a's)
     let own = tmp.path().join("fig2d");
-    let o = granbub(&[
-        "reproduce",
-        "fig2d",
-        "--scale",
-        "tiny",
-        "--out",
-        own.to_str().unwrap(),
-        "--plan-only",
-    ]);
-    ok(&o);
+    ok(&reproduce_with("fig2d", &own, &["--plan-only"]));
     let m: serde_json::Value = serde_json::from_str(&read(&own.join("manifest.json"))).unwrap();
     let names: Vec<&str> = m["points"]
         .as_array()
@@ -528,17 +500,11 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     args.extend(RUN);
     ok(&granbub(&args));
     let with = |from: &Path, figure: &str| {
-        granbub(&[
-            "reproduce",
+        reproduce_with(
             figure,
-            "--scale",
-            "tiny",
-            "--out",
-            dir.to_str().unwrap(),
-            "--draw-only",
-            "--with-fig5",
-            from.to_str().unwrap(),
-        ])
+            &dir,
+            &["--draw-only", "--with-fig5", from.to_str().unwrap()],
+        )
     };
     ok(&with(&f5, "fig4"));
     let md = read(&dir.join("table.md"));
