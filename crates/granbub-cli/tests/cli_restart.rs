@@ -821,6 +821,20 @@ fn read_stderr(c: &mut Child) -> String {
     s
 }
 
+/// Two processes on one folder: the first to exit must be refused (exit 2, naming `needle`
+/// and the other's PID); returns the other, still running.
+fn refused_one_of(mut a: Child, mut b: Child, needle: &str) -> Child {
+    let (i, status) = first_to_exit(&mut a, &mut b);
+    let (mut loser, winner) = if i == 0 { (a, b) } else { (b, a) };
+    let err = read_stderr(&mut loser);
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(needle) && err.contains(&format!("pid {}", winner.id())),
+        "{err}"
+    );
+    winner
+}
+
 /// Two runs (and two resumes) of one folder started together: one is refused with exit 2
 /// naming the other's PID; after the holder is killed, the next run takes the stale lock over
 /// with a warning. Two `sweep run` of one sweep: the second is refused the same way, and SIGTERM
@@ -829,20 +843,10 @@ fn read_stderr(c: &mut Child) -> String {
 fn concurrent_runs_resumes_and_sweeps_of_one_folder_are_refused() {
     let r = reference();
     let dir = root().join("race");
-    let mut a = spawn(run_cmd(&dir, 1, &[]));
-    let mut b = spawn(run_cmd(&dir, 1, &[]));
-    let (i, status) = first_to_exit(&mut a, &mut b);
-    let (loser, winner) = if i == 0 {
-        (&mut a, &mut b)
-    } else {
-        (&mut b, &mut a)
-    };
-    let err = read_stderr(loser);
-    assert_eq!(status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("in use by another granbub process")
-            && err.contains(&format!("pid {}", winner.id())),
-        "{err}"
+    let mut winner = refused_one_of(
+        spawn(run_cmd(&dir, 1, &[])),
+        spawn(run_cmd(&dir, 1, &[])),
+        "in use by another granbub process",
     );
     let holder = winner.id();
     winner.kill().unwrap();
@@ -871,16 +875,7 @@ fn concurrent_runs_resumes_and_sweeps_of_one_folder_are_refused() {
         c.args(["--end-time", "0.06"]);
         spawn(c)
     };
-    let (mut a, mut b) = (resume(), resume());
-    let (i, status) = first_to_exit(&mut a, &mut b);
-    let (loser, winner) = if i == 0 {
-        (&mut a, &mut b)
-    } else {
-        (&mut b, &mut a)
-    };
-    let err = read_stderr(loser);
-    assert_eq!(status.code(), Some(2), "{err}");
-    assert!(err.contains(&format!("pid {}", winner.id())), "{err}");
+    let mut winner = refused_one_of(resume(), resume(), "in use by another granbub process");
     winner.kill().unwrap();
     winner.wait().unwrap();
 
@@ -909,20 +904,7 @@ fn concurrent_runs_resumes_and_sweeps_of_one_folder_are_refused() {
             .env("GRANBUB_CACHE", cache());
         spawn(c)
     };
-    let (mut a, mut b) = (pool(), pool());
-    let (i, status) = first_to_exit(&mut a, &mut b);
-    let (loser, winner) = if i == 0 {
-        (&mut a, &mut b)
-    } else {
-        (&mut b, &mut a)
-    };
-    let err = read_stderr(loser);
-    assert_eq!(status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("another `granbub sweep run`")
-            && err.contains(&format!("pid {}", winner.id())),
-        "{err}"
-    );
+    let mut winner = refused_one_of(pool(), pool(), "another `granbub sweep run`");
     let point = sw.join("s/points/d_star=1.5");
     let t0 = Instant::now();
     while !point.join("run/case.toml").exists() {
@@ -932,9 +914,9 @@ fn concurrent_runs_resumes_and_sweeps_of_one_folder_are_refused() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    signal(winner, libc::SIGTERM);
-    let status = wait_timeout(winner, Duration::from_secs(60));
-    let err = read_stderr(winner);
+    signal(&winner, libc::SIGTERM);
+    let status = wait_timeout(&mut winner, Duration::from_secs(60));
+    let err = read_stderr(&mut winner);
     assert_eq!(status.code(), Some(143), "{err}");
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(point.join("status.json")).unwrap()).unwrap();
