@@ -332,6 +332,26 @@ fn sigterm_and_sigint_write_a_checkpoint_and_exit_143_and_130() {
             .count();
         assert_eq!(v["frames"], frames_to_t, "{v}");
         assert!(!dir.join("summary.json").exists());
+        // render of a run still going (its checkpoints and strip, no cluster.csv yet, as the
+        // stopped run's folder without the cluster.csv written at the stop) draws the figures
+        // so far from the newest checkpoint's frames
+        if code == 143 && sigs.len() == 1 {
+            let going = root().join("going");
+            copy_dir(&dir, &going);
+            std::fs::remove_file(going.join("cluster.csv")).unwrap();
+            let o = ok({
+                let mut c = Command::new(exe());
+                c.args(["render", going.to_str().unwrap()]);
+                c
+            });
+            let figs = String::from_utf8_lossy(&o.stdout).into_owned();
+            for f in ["time_strip.png", "centroid_height.png"] {
+                assert!(figs.contains(f), "{f} not drawn: {}", text(&o));
+                let png = std::fs::read(going.join(f)).unwrap();
+                assert!(png.starts_with(b"\x89PNG"));
+            }
+            assert!(String::from_utf8_lossy(&o.stderr).contains("not finished"));
+        }
         ok(resume_cmd(&dir, 2));
         assert_same_outputs(&dir, r);
     }

@@ -25,15 +25,21 @@ pub(crate) fn msg<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
-/// Draws every figure of a run folder; returns the files written.
+/// Draws every figure of a run folder; returns the files written. A run that has not written
+/// its cluster.csv yet (running, or stopped with a checkpoint) is drawn from the frames of its
+/// newest valid checkpoint and the strip snapshots so far.
 pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let case_text = std::fs::read_to_string(dir.join(output::CASE_FILE))
         .map_err(|e| format!("{}: {e}", dir.join(output::CASE_FILE).display()))?;
     let case = Case::from_toml_str(&case_text, &[]).map_err(|e| format!("case.toml: {e}"))?;
-    let frames = from_csv(
-        &std::fs::read_to_string(dir.join(output::CLUSTER_CSV))
-            .map_err(|e| format!("{}: {e}", dir.join(output::CLUSTER_CSV).display()))?,
-    )?;
+    let csv = dir.join(output::CLUSTER_CSV);
+    let frames = match std::fs::read_to_string(&csv) {
+        Ok(text) => from_csv(&text)?,
+        Err(e) => match crate::restart::load(dir) {
+            Ok(r) => r.state.frames,
+            Err(_) => return Err(format!("{}: {e}", csv.display())),
+        },
+    };
     let mut written = Vec::new();
     // Time strip.
     let mut snaps: Vec<Snapshot> = Vec::new();
@@ -258,7 +264,18 @@ impl Figure for HeightFigure<'_> {
                 .collect();
             labelled_line(&mut chart, pts, colour, name)?;
         }
-        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 24)
+        // the legend where the lines end up not: lower right under a cluster that rose, in the
+        // middle beside one that stayed low or sank
+        let low = self
+            .frames
+            .last()
+            .is_some_and(|f| 1e3 * f.centroid_y < 0.4 * ymax);
+        let position = if low {
+            SeriesLabelPosition::MiddleRight
+        } else {
+            SeriesLabelPosition::LowerRight
+        };
+        draw_legend(&mut chart, position, 24)
     }
 }
 

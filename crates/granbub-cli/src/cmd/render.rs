@@ -1,5 +1,6 @@
 //! `granbub render DIR`: the figures of a run folder (time strip, centroid height, U* profile
-//! through the cluster centre, regime map with this run's point).
+//! through the cluster centre, regime map with this run's point); of a run not finished, the
+//! figures so far (from its newest checkpoint).
 
 use crate::error::{CliError, CliResult};
 use clap::Args;
@@ -19,7 +20,13 @@ pub fn run(a: RenderArgs) -> CliResult {
         )));
     }
     let csv = a.dir.join(granbub_sim::output::CLUSTER_CSV);
-    if !csv.is_file() {
+    let so_far = !csv.is_file() && granbub_sim::restart::newest(&a.dir).is_some();
+    if so_far {
+        eprintln!(
+            "{}: not finished; drawing the frames of its newest checkpoint and the strip so far",
+            a.dir.display()
+        );
+    } else if !csv.is_file() {
         return Err(CliError::usage(format!(
             "DIR {}: no {} yet (the run has written no frame: `granbub resume {}` continues it)",
             a.dir.display(),
