@@ -530,6 +530,25 @@ mod tests {
     }
 
     #[test]
+    fn a_run_ended_short_only_at_its_own_end_time_and_beyond_the_tolerance() {
+        let at = |stop_reason, simulated_time| Summary {
+            stop_reason,
+            simulated_time,
+            ..Default::default()
+        };
+        assert!(at(StopReason::EndTime, 2.5).ended_short_of(8.0));
+        assert!(!at(StopReason::EndTime, 2.5).ended_short_of(2.5 + 0.5 * END_TIME_TOLERANCE));
+        assert!(!at(StopReason::EndTime, 8.0).ended_short_of(8.0));
+        for stop in [
+            StopReason::Decided,
+            StopReason::ReachedSurface,
+            StopReason::ReachedBottom,
+        ] {
+            assert!(!at(stop, 1.1).ended_short_of(8.0), "{stop:?}");
+        }
+    }
+
+    #[test]
     fn a_table_reads_back_its_full_rows_only() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join(PROFILE_CSV);
