@@ -595,6 +595,13 @@ impl Case {
         Self::from_table(table, sets)
     }
 
+    /// The case in the file at `path` (a run folder's or a sweep point's `case.toml`), if it
+    /// reads, parses and validates.
+    pub fn read_file(path: &std::path::Path) -> Option<Self> {
+        let text = std::fs::read_to_string(path).ok()?;
+        Self::from_toml_str(&text, &[]).ok()
+    }
+
     /// A built-in case with `--set` overrides, validated.
     pub fn builtin_with(name: &str, sets: &[String]) -> Result<Self, CaseError> {
         Self::from_table(to_table(&Self::builtin(name)?), sets)

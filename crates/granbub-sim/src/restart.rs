@@ -336,9 +336,7 @@ pub fn analyze_partial(dir: &Path) -> Result<PartialAnalysis, String> {
     let analysis = crate::output::analyze_frames(&case, &r.state.frames, stop);
     // the folder's case.toml holds the end time the run is heading for now (`resume --end-time`
     // lengthens it before the first checkpoint of the longer run)
-    let end_time = std::fs::read_to_string(dir.join(crate::output::CASE_FILE))
-        .ok()
-        .and_then(|t| Case::from_toml_str(&t, &[]).ok())
+    let end_time = Case::read_file(&dir.join(crate::output::CASE_FILE))
         .map_or(case.time.end_time, |c| c.time.end_time);
     Ok(PartialAnalysis {
         time,

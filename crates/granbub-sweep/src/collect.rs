@@ -248,9 +248,7 @@ fn model_inputs(dir: &Path, m: &Manifest) -> granbub_model::ModelInputs {
         .iter()
         .filter(|p| p.valid)
         .find_map(|p| {
-            let t = std::fs::read_to_string(Manifest::point_dir(dir, p).join("case.toml")).ok()?;
-            granbub_sim::Case::from_toml_str(&t, &[])
-                .ok()?
+            granbub_sim::Case::read_file(&Manifest::point_dir(dir, p).join("case.toml"))?
                 .model_inputs()
                 .ok()
         })

@@ -147,15 +147,9 @@ pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
 
 pub use granbub_sim::output::END_TIME_TOLERANCE;
 
-/// The case in the file at `path`, if it reads and validates.
-fn case_at(path: &Path) -> Option<granbub_sim::Case> {
-    let text = std::fs::read_to_string(path).ok()?;
-    granbub_sim::Case::from_toml_str(&text, &[]).ok()
-}
-
 /// `time.end_time` of the case file at `path` \[s\].
 fn end_time_of(path: &Path) -> Option<f64> {
-    case_at(path).map(|c| c.time.end_time)
+    granbub_sim::Case::read_file(path).map(|c| c.time.end_time)
 }
 
 /// The point's planned `time.end_time` (`POINT/case.toml`) \[s\].
@@ -180,7 +174,10 @@ pub fn extend_to(pdir: &Path) -> Option<f64> {
 /// accepts the run's checkpoints under either.
 fn adopt_point_name(pdir: &Path) -> Result<(), SweepError> {
     let run_case = pdir.join(RUN_DIR).join(granbub_sim::output::CASE_FILE);
-    if let (Some(point), Some(mut run)) = (case_at(&pdir.join("case.toml")), case_at(&run_case)) {
+    if let (Some(point), Some(mut run)) = (
+        granbub_sim::Case::read_file(&pdir.join("case.toml")),
+        granbub_sim::Case::read_file(&run_case),
+    ) {
         if point.name != run.name {
             run.name = point.name;
             granbub_sim::output::write_text(&run_case, &run.to_toml())

@@ -108,10 +108,7 @@ fn finished(dir: &std::path::Path) -> bool {
     if !sp.exists() {
         return false;
     }
-    let end = std::fs::read_to_string(dir.join(CASE_FILE))
-        .ok()
-        .and_then(|t| granbub_sim::Case::from_toml_str(&t, &[]).ok())
-        .map(|c| c.time.end_time);
+    let end = granbub_sim::Case::read_file(&dir.join(CASE_FILE)).map(|c| c.time.end_time);
     match (Summary::read(&sp), end) {
         (Ok(s), Some(end)) => !s.summary.ended_short_of(end),
         _ => true,
