@@ -76,6 +76,8 @@ pub fn flag_for(param: Param) -> &'static str {
         Param::Nu => "--nu",
         Param::G => "--g",
         Param::ConeBand => "--cone",
+        // no flag sets it: a measured gas shift comes from a run's summary
+        Param::UcStar => "U_c* (measured)",
     }
 }
 

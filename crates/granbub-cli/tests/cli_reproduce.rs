@@ -182,6 +182,9 @@ fn fig5_runs_end_to_end_and_the_same_command_resumes_without_new_runs() {
         assert!((t - 0.03).abs() < 2e-3, "{t}");
         let uc: f64 = l[col("U_c* ours (centre line)")].parse().unwrap();
         assert_eq!(uc, s["u_c_star_line"].as_f64().unwrap());
+        let nb: f64 = l[col("Δρ*_NB at our U_c*")].parse().unwrap();
+        let want = s["drho_nb_at_u_c_line"].as_f64().unwrap();
+        assert!((nb / want - 1.0).abs() < 1e-9, "{nb} {want}");
         let agrees = l[col("agrees")] == "true";
         assert_eq!(agrees, l[col("paper's regime")] == l[col("ours")]);
     }
@@ -390,6 +393,42 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     assert_eq!(rows[0][3], "rising bubble");
     assert_eq!(rows[1][0], "(2, 1.7)");
     assert_eq!(rows[1][3], "sinking droplet");
+    // the paper's criterion on the run's own gas shift: Δρ*_NB at the measured U_c* (the
+    // summary's), the direction it gives, how the centroid moved, whether the two agree
+    let csv = read(&dir.join("table.csv"));
+    let head = csv_line(csv.lines().next().unwrap());
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let sums = summaries(&dir);
+    for (l, (d, rho)) in csv
+        .lines()
+        .skip(1)
+        .map(csv_line)
+        .zip([(1.5, 0.8), (2.0, 1.7)])
+    {
+        let name = format!("d_star={d}__drho_star={rho}");
+        let s: serde_json::Value =
+            serde_json::from_str(&sums.iter().find(|(n, _)| *n == name).unwrap().1).unwrap();
+        let nb: f64 = l[col("Δρ*_NB at our U_c*")].parse().unwrap();
+        let want = s["drho_nb_at_u_c_line"].as_f64().unwrap();
+        assert!((nb / want - 1.0).abs() < 1e-9, "{nb} {want}");
+        let dir_ = &l[col("criterion at our U_c*")];
+        assert_eq!(dir_, if rho < nb { "rise" } else { "sink" });
+        let dy: f64 = l[col("moved (Δȳ [W_c])")].parse().unwrap();
+        assert_eq!(dy, s["observables"]["dy"].as_f64().unwrap());
+        let holds = &l[col("criterion holds")];
+        let expect = if dy.abs() < 0.25 {
+            ""
+        } else if (dy > 0.0) == (dir_ == "rise") {
+            "yes"
+        } else {
+            "no"
+        };
+        assert_eq!(holds, expect, "{l:?}");
+    }
+    assert!(
+        md.contains("The paper's criterion on our own gas shift"),
+        "{md}"
+    );
     // --export copies the small results only: no new runs, no checkpoints, beds or logs
     let docs = tmp.path().join("docs");
     let out = ok(&reproduce_with(

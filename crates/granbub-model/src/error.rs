@@ -31,6 +31,8 @@ pub enum Param {
     G,
     /// A cone-band table entry (d*, Δρ*_upper).
     ConeBand,
+    /// Gas shift U_c* = u_c / U (a measured one, for Δρ*_NB at a given gas shift).
+    UcStar,
 }
 
 impl Param {
@@ -50,6 +52,7 @@ impl Param {
             Param::Nu => "ν",
             Param::G => "g",
             Param::ConeBand => "cone band",
+            Param::UcStar => "U_c*",
         }
     }
 }
@@ -163,6 +166,11 @@ pub(crate) fn non_negative(param: Param, value: f64) -> Result<f64, ModelError> 
 /// Validates a relative particle diameter d* > 0.
 pub fn check_d_star(d_star: f64) -> Result<f64, ModelError> {
     positive(Param::DStar, d_star)
+}
+
+/// Validates a gas shift U_c* > 0.
+pub fn check_u_c_star(u_c_star: f64) -> Result<f64, ModelError> {
+    positive(Param::UcStar, u_c_star)
 }
 
 /// Validates a relative cluster width 0 ≤ W* < 1.

@@ -3,7 +3,9 @@
 
 use std::fmt;
 
-use crate::error::{check_d_star, check_eps, check_w_star, finite, positive, ModelError, Param};
+use crate::error::{
+    check_d_star, check_eps, check_u_c_star, check_w_star, finite, positive, ModelError, Param,
+};
 use crate::{ergun, fluidization, gas_shift, neutral_buoyancy};
 
 /// Lower end of the d* range where the model is most accurate (section 5).
@@ -176,6 +178,18 @@ impl ModelInputs {
             d_star, w_star, self.re_b, self.ar_b, self.eps,
         ))
     }
+
+    /// The neutral buoyancy limit for a given gas shift U_c* instead of the model's (section 4,
+    /// App. B Eqs. B.5-B.7 with Re_mf,c = d* Re_b U_c*): the density at which a cluster whose
+    /// particles see u_c = U U_c* is just fluidized. With a simulated U_c* this is the paper's
+    /// criterion (the cluster rises where Δρ* < Δρ*_NB) applied to the simulation's own gas shift.
+    pub fn delta_rho_nb_at_u_c(&self, d_star: f64, u_c_star: f64) -> Result<f64, ModelError> {
+        check_d_star(d_star)?;
+        check_u_c_star(u_c_star)?;
+        Ok(neutral_buoyancy::delta_rho_nb_from_u_c(
+            d_star, u_c_star, self.re_b, self.ar_b, self.eps,
+        ))
+    }
 }
 
 /// A warning that d* is outside 0.4 < d* < 2.5, where the model is most accurate (section 5).
@@ -259,6 +273,35 @@ mod tests {
         ));
         assert!(ModelInputs::new(-1.0, 3.4e5, 0.4).is_err());
         assert!(ModelInputs::from_dimensional(0.0, &BedProperties::PAPER, 0.4).is_err());
+    }
+
+    #[test]
+    fn neutral_buoyancy_at_a_given_gas_shift() {
+        let p = ModelInputs::paper();
+        // the model's own U_c* gives the model's limit
+        for (d, w) in [(0.5, 0.15), (1.75, 0.15), (2.0, 0.3)] {
+            let uc = p.gas_shift(d, w).unwrap().u_c_star;
+            let a = p.delta_rho_nb_at_u_c(d, uc).unwrap();
+            assert_eq!(a, p.delta_rho_nb(d, w).unwrap());
+        }
+        // equal particles, no shift, inlet at U_mf,b: Re_mf,c = Re_b, so Ar_c = Ar_b (Eq. 4.2)
+        assert!((p.delta_rho_nb_at_u_c(1.0, 1.0).unwrap() - 1.0).abs() < 1e-12);
+        // Eq. 4.2 by hand at d* = 0.75, U_c* = 0.897, ε = 0.4: Re_mf,c = 0.75 · 88.75 · 0.897,
+        // Ar_c = (1.75/ε³) Re² + (150 (1 − ε)/ε³) Re, over d*³ Ar_b
+        let re = 0.75 * p.re_b() * 0.897;
+        let ar_c = 1.75 / 0.064 * re * re + 150.0 * 0.6 / 0.064 * re;
+        let hand = ar_c / (0.421875 * p.ar_b());
+        let nb = p.delta_rho_nb_at_u_c(0.75, 0.897).unwrap();
+        assert!((nb / hand - 1.0).abs() < 1e-12, "{nb} vs {hand}");
+        assert!((nb - 1.264).abs() < 1e-3, "{nb}");
+        // more gas through the cluster supports a denser one
+        assert!(
+            p.delta_rho_nb_at_u_c(0.75, 0.9).unwrap() < p.delta_rho_nb_at_u_c(0.75, 1.0).unwrap()
+        );
+        let e = p.delta_rho_nb_at_u_c(1.0, 0.0).unwrap_err();
+        assert_eq!(e.param(), Param::UcStar);
+        assert!(p.delta_rho_nb_at_u_c(1.0, f64::NAN).is_err());
+        assert!(p.delta_rho_nb_at_u_c(-1.0, 1.0).is_err());
     }
 
     #[test]

@@ -58,6 +58,7 @@ pub fn arg_name(p: Param) -> &'static str {
         Param::Nu => "nu",
         Param::G => "g",
         Param::ConeBand => "cone_band",
+        Param::UcStar => "u_c_star",
     }
 }
 

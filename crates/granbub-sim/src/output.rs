@@ -343,6 +343,12 @@ pub struct Measurements {
     /// appendix A equates them; `granbub_model::gas_shift::solve_contrast`): how much of the
     /// difference to the simulated U_c* the packing contrast explains.
     pub u_c_star_model_measured_eps: Option<f64>,
+    /// The model's neutral buoyancy limit at the measured U_c* (`u_c_star_line`) instead of the
+    /// model's own (App. B Eqs. B.5-B.7 at the case's model inputs,
+    /// `ModelInputs::delta_rho_nb_at_u_c`): by the paper's criterion the cluster rises where
+    /// Δρ* is below it and sinks where above, so this tests the criterion on the simulation's own
+    /// gas shift.
+    pub drho_nb_at_u_c_line: Option<f64>,
     /// Centroid rise speed over the whole run (least-squares slope of ȳ(t)) \[m/s\] and in W_c/s.
     pub rise_speed: Option<f64>,
     /// The rise speed in W_c/s.
@@ -362,6 +368,7 @@ impl Default for Measurements {
             eps_cluster: None,
             eps_bulk: None,
             u_c_star_model_measured_eps: None,
+            drho_nb_at_u_c_line: None,
             rise_speed: None,
             rise_speed_w_c_per_s: None,
             observables: None,
@@ -416,14 +423,21 @@ pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
         .ok()
         .map(|g| g.u_c_star)
     });
+    let u_c_star_line = window_mean(frames, w, |f| f.u_c_star_line);
+    let drho_nb_at_u_c_line = u_c_star_line.and_then(|u| {
+        case.model_inputs()
+            .and_then(|m| m.delta_rho_nb_at_u_c(case.d_star(), u))
+            .ok()
+    });
     Measurements {
         gas_window: [w.0, w.1],
         gas_window_periods: periods,
         gas_window_frames: frames.iter().filter(|f| in_window(f.time, w)).count(),
-        u_c_star_line: window_mean(frames, w, |f| f.u_c_star_line),
+        u_c_star_line,
         eps_cluster,
         eps_bulk,
         u_c_star_model_measured_eps: contrast,
+        drho_nb_at_u_c_line,
         rise_speed: slope,
         rise_speed_w_c_per_s: slope.map(|s| s / case.cluster.width),
         observables: (frames.len() >= MIN_FRAMES)

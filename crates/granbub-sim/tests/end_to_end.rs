@@ -96,6 +96,7 @@ fn short_coupled_run_writes_every_output() {
         "eps_cluster",
         "eps_bulk",
         "u_c_star_model_measured_eps",
+        "drho_nb_at_u_c_line",
         "rise_speed",
         "rise_speed_w_c_per_s",
         "observables",
@@ -111,6 +112,19 @@ fn short_coupled_run_writes_every_output() {
     }
     let line = v["u_c_star_line"].as_f64().unwrap();
     assert!(line > 0.5 && line < 2.0, "{line}");
+    // Δρ*_NB at the measured gas shift: the model's formula (App. B) with that U_c*
+    let nb = v["drho_nb_at_u_c_line"].as_f64().unwrap();
+    let inputs = case.model_inputs().unwrap();
+    assert_eq!(inputs, granbub_model::ModelInputs::paper());
+    assert_eq!(nb, inputs.delta_rho_nb_at_u_c(case.d_star(), line).unwrap());
+    // more gas than the model's (U_c* above the model's) supports a denser cluster, less a lighter
+    let model_nb = inputs.delta_rho_nb(case.d_star(), case.w_star()).unwrap();
+    let model_uc = v["u_c_star_model"].as_f64().unwrap();
+    assert_eq!(
+        nb > model_nb,
+        line > model_uc,
+        "{nb} {model_nb} {line} {model_uc}"
+    );
     assert!(frames[1..].iter().all(|f| f.rise_speed.is_finite()));
     assert!(frames
         .iter()

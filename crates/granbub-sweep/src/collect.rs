@@ -60,6 +60,10 @@ pub struct Row {
     pub u_c_star_sim: Option<f64>,
     /// The model's U_c* (Eq. 3.3).
     pub u_c_star_model: Option<f64>,
+    /// U_c* of the run as the paper measures it (centre line, gas-shift window).
+    pub u_c_star_line: Option<f64>,
+    /// Centroid rise Δȳ of the cluster over the run, in W_c (negative: it sank).
+    pub centroid_rise: Option<f64>,
     /// Wall seconds of the run.
     pub wall_seconds: Option<f64>,
     /// The error or what is missing.
@@ -116,6 +120,8 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
         analytic_regime: p.analytic_regime.clone(),
         u_c_star_sim: None,
         u_c_star_model: p.u_c_star_model,
+        u_c_star_line: None,
+        centroid_rise: None,
         wall_seconds: None,
         note: None,
     };
@@ -131,6 +137,8 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
                 r.w_star = finite(v.w_star).or(r.w_star);
                 r.u_c_star_sim = v.u_c_star_sim;
                 r.u_c_star_model = v.u_c_star_model.or(r.u_c_star_model);
+                r.u_c_star_line = v.measured.u_c_star_line;
+                r.centroid_rise = v.measured.observables.as_ref().and_then(|o| finite(o.dy));
                 r.analytic_regime = v.analytic_regime.or(r.analytic_regime);
                 r.wall_seconds = finite(v.wall_seconds);
                 if let Some(t) = crate::exec::extend_to(&pdir) {
@@ -289,7 +297,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
         csv.push(',');
         csv.push_str(&csv_field(k));
     }
-    csv.push_str(",d_star,drho_star,w_star,status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,wall_seconds,note\n");
+    csv.push_str(",d_star,drho_star,w_star,status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,u_c_star_line,centroid_rise_w_c,wall_seconds,note\n");
     for r in &rows {
         csv.push_str(&format!("{},{}", r.index, csv_field(&r.name)));
         for k in &m.keys {
@@ -297,7 +305,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
             csv.push_str(&csv_field(r.params.get(k).map_or("", |s| s.as_str())));
         }
         csv.push_str(&format!(
-            ",{},{},{},{},{},{},{},{},{},{},{}\n",
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             o(r.d_star),
             o(r.drho_star),
             o(r.w_star),
@@ -307,6 +315,8 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
             r.analytic_regime.as_deref().unwrap_or(""),
             o(r.u_c_star_sim),
             o(r.u_c_star_model),
+            o(r.u_c_star_line),
+            o(r.centroid_rise),
             r.wall_seconds
                 .map(|w| format!("{w:.2}"))
                 .unwrap_or_default(),

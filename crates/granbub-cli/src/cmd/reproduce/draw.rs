@@ -39,6 +39,51 @@ pub(super) fn csv_field(s: &str) -> String {
     }
 }
 
+/// The paper's criterion on a simulated gas shift: Δρ*_NB at the measured centre-line U_c*
+/// (`ModelInputs::delta_rho_nb_at_u_c`) and the direction it gives a cluster of Δρ* `drho`
+/// ("rise" below the limit, "sink" above).
+pub(super) fn criterion_at(
+    inputs: &ModelInputs,
+    d_star: f64,
+    drho: f64,
+    u_c_line: Option<f64>,
+) -> Option<(f64, &'static str)> {
+    let nb = inputs.delta_rho_nb_at_u_c(d_star, u_c_line?).ok()?;
+    Some((nb, if drho < nb { "rise" } else { "sink" }))
+}
+
+/// How the cluster's centroid moved over the run, against the classifier's stagnant limit
+/// ([`granbub_sim::classifier::STAGNANT`], in W_c): "rose", "sank" or "stayed".
+pub(super) fn moved(dy: f64) -> &'static str {
+    if dy >= granbub_sim::classifier::STAGNANT {
+        "rose"
+    } else if dy <= -granbub_sim::classifier::STAGNANT {
+        "sank"
+    } else {
+        "stayed"
+    }
+}
+
+/// Whether the criterion's direction is the motion: "yes", "no", or "" where the cluster stayed
+/// (the criterion says nothing of how fast it moves).
+pub(super) fn criterion_holds(direction: &str, motion: &str) -> &'static str {
+    match (direction, motion) {
+        (_, "stayed") | ("", _) | (_, "") => "",
+        ("rise", "rose") | ("sink", "sank") => "yes",
+        _ => "no",
+    }
+}
+
+/// The direction of a regime of the map: the three rising regimes "rise", the sinking droplet
+/// "sink", the stagnant cone and anything else "".
+pub(super) fn direction_of(regime: &str) -> &'static str {
+    match regime.parse::<Regime>().ok() {
+        Some(Regime::RisingBubble | Regime::RisingFinger | Regime::DisintegratingBubble) => "rise",
+        Some(Regime::SinkingDroplet) => "sink",
+        _ => "",
+    }
+}
+
 /// A table written as Markdown and CSV.
 pub(super) struct Table {
     head: Vec<&'static str>,
@@ -129,6 +174,7 @@ pub(super) fn draw_fig5(
         "U_c* ours (centre line)",
         "U_c* model",
         "U_c* model at measured ε",
+        "Δρ*_NB at our U_c*",
         "ε_c",
         "ε_b",
         "U/U_mf Ergun",
@@ -166,12 +212,12 @@ pub(super) fn draw_fig5(
             let Some(s) = summary(dir, p) else {
                 let st = state_of(dir, p);
                 let mut md = vec![point.clone(), regime_label(paper), st.clone()];
-                md.extend((0..15).map(|_| "–".to_string()));
-                md[13] = scale.name().into();
+                md.extend((0..16).map(|_| "–".to_string()));
+                md[14] = scale.name().into();
                 t.md.push(md);
                 let mut csv = vec![point, paper.into(), st];
-                csv.extend((0..15).map(|_| String::new()));
-                csv[13] = scale.name().into();
+                csv.extend((0..16).map(|_| String::new()));
+                csv[14] = scale.name().into();
                 t.csv.push(csv);
                 continue;
             };
@@ -205,11 +251,15 @@ pub(super) fn draw_fig5(
                     s.reason
                 ));
             }
+            let (inputs, _) = inputs_of(scale)?;
+            let nb_line = criterion_at(&inputs, fp.d_star, fp.drho_star, s.measured.u_c_star_line)
+                .map(|c| c.0);
             let vals = [
                 s.measured.rise_speed_w_c_per_s,
                 s.measured.u_c_star_line,
                 s.u_c_star_model,
                 s.measured.u_c_star_model_measured_eps,
+                nb_line,
                 s.measured.eps_cluster,
                 s.measured.eps_bulk,
                 finite(s.u_over_umf_ergun),
@@ -266,7 +316,7 @@ pub(super) fn draw_fig5(
     }
     let mut notes = String::from(scale_note(scale));
     notes.push_str(
-        "U_c* ours: U* on the cluster's cells of the gas-cell row through the cluster centre, averaged over whole vibration periods (the paper's Fig. 2d/3a definition); model: Eqs. 3.1-3.3 at ε = 0.4, and at the measured ε_b, ε_c. Rise speed: least-squares centroid speed over the run.\n",
+        "U_c* ours: U* on the cluster's cells of the gas-cell row through the cluster centre, averaged over whole vibration periods (the paper's Fig. 2d/3a definition); model: Eqs. 3.1-3.3 at ε = 0.4, and at the measured ε_b, ε_c. Δρ*_NB at our U_c*: the model's neutral buoyancy limit (App. B, ε = 0.4) with the measured U_c* in place of the model's; by the paper's criterion a cluster rises below it. Rise speed: least-squares centroid speed over the run.\n",
     );
     if let Some((cdir, cs)) = sources.get(1).map(|x| (x.0.clone(), x.2)) {
         if cs != scale {
@@ -504,9 +554,15 @@ pub(super) fn draw_fig4(
         "ours",
         "confidence",
         "agrees",
+        "Δρ*_NB at our U_c*",
+        "criterion at our U_c*",
+        "moved (Δȳ [W_c])",
+        "criterion holds",
         "status",
     ]);
     let pts = points(FigureName::Fig4, scale);
+    // finished points that moved, and of them those the criterion at our U_c* got right
+    let (mut moved_n, mut held_n, mut map_held_n) = (0, 0, 0);
     for r in &c.rows {
         let (Some(d), Some(rho)) = (r.d_star, r.drho_star) else {
             continue;
@@ -546,6 +602,17 @@ pub(super) fn draw_fig4(
             "no".into()
         };
         let point = format!("({d}, {rho})");
+        let done = r.status == "done";
+        let crit = criterion_at(&inputs, d, rho, r.u_c_star_line).filter(|_| done);
+        let dy = r.centroid_rise.filter(|_| done);
+        let motion = dy.map_or("", moved);
+        let holds = criterion_holds(crit.map_or("", |c| c.1), motion);
+        if !holds.is_empty() {
+            moved_n += 1;
+            held_n += usize::from(holds == "yes");
+            map_held_n += usize::from(criterion_holds(direction_of(&model), motion) == "yes");
+        }
+        let motion_md = dy.map_or("–".into(), |y| format!("{motion} ({y:+.2})"));
         t.md.push(vec![
             point.clone(),
             what.clone(),
@@ -562,6 +629,14 @@ pub(super) fn draw_fig4(
             } else {
                 agrees.clone()
             },
+            f3(crit.map(|c| c.0)),
+            crit.map_or("–", |c| c.1).into(),
+            motion_md,
+            if holds == "no" {
+                "**no**".into()
+            } else {
+                holds.into()
+            },
             r.status.clone(),
         ]);
         t.csv.push(vec![
@@ -572,6 +647,10 @@ pub(super) fn draw_fig4(
             ours,
             r.confidence.clone().unwrap_or_default(),
             agrees,
+            raw(crit.map(|c| c.0)),
+            crit.map_or("", |c| c.1).into(),
+            raw(dy),
+            holds.into(),
             r.status.clone(),
         ]);
     }
@@ -587,6 +666,10 @@ pub(super) fn draw_fig4(
         scale_note(scale),
         collect::agreement_table(&c.agreement)
     );
+    notes.push_str(&format!(
+        "\nThe paper's criterion on our own gas shift (Δρ*_NB at our U_c*: the model's limit, App. B at ε = 0.4, with the measured centre-line U_c* in place of the model's; a cluster rises below it): of the {moved_n} finished points whose centroid moved by at least {} W_c, it gives the direction of {held_n}; the model's map (its rising regimes against the sinking droplet) gives the direction of {map_held_n}.\n",
+        granbub_sim::classifier::STAGNANT
+    ));
     if c.cone_band.is_empty() {
         notes.push_str("\nNo point came out as a stagnant cone: no cone band estimated.\n");
     } else {
