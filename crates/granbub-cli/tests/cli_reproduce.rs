@@ -497,6 +497,18 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     for p in std::fs::read_dir(fresh.join("points")).unwrap() {
         let run = p.unwrap().path().join("run");
         assert!(run.join("seeded_from.txt").is_file() && !run.join("checkpoints").exists());
+        // a seeded point is a run folder: analyze classifies it again, to the same verdict
+        let before: serde_json::Value =
+            serde_json::from_str(&read(&run.join("summary.json"))).unwrap();
+        let point = run.parent().unwrap();
+        let v: serde_json::Value = serde_json::from_str(&ok(&granbub(&[
+            "analyze",
+            point.to_str().unwrap(),
+            "--json",
+        ])))
+        .unwrap();
+        assert_eq!(v["verdict"]["regime"], before["regime"], "{v}");
+        assert_eq!(v["finished"], true);
     }
     // ... the same command without --draw-only runs none; seeding again changes nothing
     let out = ok(&seed(&fresh, &docs, false));

@@ -10,7 +10,8 @@
 //!   case is the planned one in every key but `name` and `time.end_time`, and when its run did
 //!   not stop at an end time short of the plan's (an export holds no checkpoint to continue
 //!   from: such a point runs again from the start). A point with a run folder here is left
-//!   alone: the local run wins.
+//!   alone: the local run wins. The seeded run folder gets the exported case as its
+//!   `case.toml`, so that it is a run folder `granbub analyze` and `render` read.
 
 use crate::exec::{planned_end_time, RUN_DIR, SUMMARY_JSON};
 use crate::plan::{Manifest, POINTS_DIR};
@@ -129,6 +130,8 @@ pub fn seed(dir: &Path, m: &Manifest, root: &Path) -> Result<Seeded, SweepError>
         {
             copy_if_changed(&f, &run.join(f.file_name().expect("a file name")))?;
         }
+        // the case the run was made with, as a run folder holds it (`granbub analyze` reads it)
+        copy_if_changed(&exported, &run.join(POINT_CASE))?;
         crate::write_if_changed(&run.join(SEEDED_FROM), &format!("{}\n", src.display()))?;
         out.seeded.push(p.name.clone());
     }

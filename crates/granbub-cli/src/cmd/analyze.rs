@@ -22,7 +22,7 @@ pub fn run(mut a: AnalyzeArgs) -> CliResult {
     let run = a.dir.join(granbub_sweep::exec::RUN_DIR);
     if !a.dir.join(granbub_sim::output::SUMMARY_JSON).exists()
         && granbub_sim::restart::newest(&a.dir).is_none()
-        && run.join("case.toml").exists()
+        && (run.join("case.toml").exists() || run.join(granbub_sim::output::SUMMARY_JSON).exists())
     {
         eprintln!(
             "{}: a sweep point; analysing its run folder {}",
