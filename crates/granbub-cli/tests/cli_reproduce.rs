@@ -509,6 +509,16 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
         .unwrap();
         assert_eq!(v["verdict"]["regime"], before["regime"], "{v}");
         assert_eq!(v["finished"], true);
+        // the text says what the paper's criterion makes of the measured gas shift
+        let text = ok(&granbub(&["analyze", point.to_str().unwrap()]));
+        let nb = v["drho_nb_at_u_c_line"].as_f64().unwrap();
+        let rises = v["drho_star"].as_f64().unwrap() < nb;
+        let want = format!(
+            "Δρ*_NB = {nb:.3}, so a cluster of Δρ* = {:.3} would {}",
+            v["drho_star"].as_f64().unwrap(),
+            if rises { "rise" } else { "sink" }
+        );
+        assert!(text.contains(&want), "{want}\n{text}");
     }
     // ... the same command without --draw-only runs none; seeding again changes nothing
     let out = ok(&seed(&fresh, &docs, false));

@@ -95,6 +95,17 @@ fn print(r: &RunAnalysis, json: bool, so_far: Option<(f64, f64)>) -> CliResult {
         r.u_c_star_sim,
         r.u_c_star_model,
     );
+    let m = &r.measured;
+    if let (Some(line), Some(nb)) = (m.u_c_star_line, m.drho_nb_at_u_c_line) {
+        let moved = m.observables.as_ref().map_or(String::new(), |o| {
+            format!("; its centroid moved {:+.2} W_c", o.dy)
+        });
+        println!(
+            "  the paper's criterion at the measured U_c* (centre line {line:.3}): Δρ*_NB = {nb:.3}, so a cluster of Δρ* = {:.3} would {}{moved}",
+            r.drho_star,
+            if r.drho_star < nb { "rise" } else { "sink" }
+        );
+    }
     Ok(())
 }
 
