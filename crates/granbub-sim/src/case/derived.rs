@@ -1,0 +1,140 @@
+//! Numbers derived from a case without running it (`granbub check`).
+
+use super::*;
+
+impl Case {
+    /// Derived numbers shown by `granbub check`.
+    pub fn derived(&self) -> Derived {
+        let g = &self.geometry;
+        let bd = self.bulk_distribution();
+        let cd = self.cluster_distribution();
+        let phi = crate::prepare::BED_SOLID_FRACTION;
+        let vc = self.cluster.width * self.cluster.width * g.depth;
+        let bulk_total = (phi * g.width * g.depth * g.fill_height / bd.mean_volume()).round();
+        let removed = (phi * vc / bd.mean_volume()).round();
+        let cluster = (phi * vc / cd.mean_volume()).round() as usize;
+        let bulk = (bulk_total - removed).max(0.0) as usize;
+        let particles = bulk + cluster;
+        let tr = self.smallest_rayleigh_time();
+        let dt = self.dt();
+        let bed = self.bed_properties();
+        let u_mf = bed.u_mf(self.model.eps);
+        let u_mf_drag = self.u_mf_drag(self.model.eps);
+        let h = self.gas.cell_size;
+        let cells = [g.width / h, (g.fill_height + g.freeboard) / h, g.depth / h]
+            .map(|r| r.round() as usize);
+        let steps = (self.time.end_time / dt).ceil();
+        let particle_steps = particles as f64 * steps;
+        let inputs = self.model_inputs().unwrap_or_default();
+        let model = RegimeMap::new(inputs, self.w_star().min(0.999), None)
+            .ok()
+            .and_then(|m| m.classify(self.d_star(), self.drho_star()).ok())
+            .map(|r| r.name().to_string());
+        let u_c_model = inputs
+            .gas_shift(self.d_star(), self.w_star())
+            .ok()
+            .map(|g| g.u_c_star);
+        Derived {
+            particles,
+            particles_bulk: bulk,
+            particles_cluster: cluster,
+            rayleigh_time: tr,
+            dt,
+            dt_over_rayleigh: dt / tr,
+            u_mf_b: u_mf,
+            u_over_umf: self.gas.inlet_velocity / u_mf,
+            u_mf_b_drag: u_mf_drag,
+            u_over_umf_drag: self.gas.inlet_velocity / u_mf_drag,
+            drag: self.gas.drag.clone(),
+            re_b_sim: bed.reynolds(self.gas.inlet_velocity),
+            re_b_model: self.model.re_b,
+            ar_b_sim: bed.archimedes(),
+            ar_b_model: self.model.ar_b,
+            w_star: self.w_star(),
+            d_star: self.d_star(),
+            drho_star: self.drho_star(),
+            d_c: self.cluster_diameter(),
+            rho_c: self.cluster_density(),
+            d_c_over_w_c: self.cluster_diameter() / self.cluster.width,
+            gamma: self.vibration.amplitude
+                * (2.0 * std::f64::consts::PI * self.vibration.frequency).powi(2)
+                / self.gas.gravity,
+            cells: cells[0] * cells[1] * cells[2],
+            cells_xyz: cells,
+            steps: steps as u64,
+            particle_steps,
+            estimated_wall_seconds: particle_steps / BENCHMARK_PARTICLE_STEPS_PER_SECOND,
+            u_c_star_model: u_c_model,
+            analytic_regime: model,
+            validity_warning: granbub_model::validity_warning(self.d_star()).map(|w| w.to_string()),
+        }
+    }
+}
+
+/// Measured DEM throughput on 2 cores (`granbub bench dem`), used for wall-time estimates.
+pub const BENCHMARK_PARTICLE_STEPS_PER_SECOND: f64 = 1.0e7;
+
+/// Numbers derived from a case without running it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Derived {
+    /// Particles of the run (bulk and cluster).
+    pub particles: usize,
+    /// Bulk particles (after the cuboid is cut out).
+    pub particles_bulk: usize,
+    /// Cluster particles.
+    pub particles_cluster: usize,
+    /// Smallest Rayleigh time T_R \[s\].
+    pub rayleigh_time: f64,
+    /// DEM time step \[s\].
+    pub dt: f64,
+    /// dt / T_R.
+    pub dt_over_rayleigh: f64,
+    /// Ergun U_mf,b at the model's ε \[m/s\].
+    pub u_mf_b: f64,
+    /// U / (Ergun U_mf,b).
+    pub u_over_umf: f64,
+    /// Homogeneous U_mf,b under the case's drag law at the model's ε \[m/s\].
+    pub u_mf_b_drag: f64,
+    /// U / (U_mf,b under the case's drag law).
+    pub u_over_umf_drag: f64,
+    /// The case's drag law (`gas.drag`).
+    pub drag: String,
+    /// Re_b = U d_b/ν of the simulation's U.
+    pub re_b_sim: f64,
+    /// Re_b of the model inputs.
+    pub re_b_model: f64,
+    /// Archimedes number Ar_b = g d_b³ (ρ_b − ρ_g)/(ρ_g ν²) of the simulation's bulk and gas.
+    pub ar_b_sim: f64,
+    /// Ar_b of the model inputs.
+    pub ar_b_model: f64,
+    /// W* = W_c / W.
+    pub w_star: f64,
+    /// d* = d_c / d_b.
+    pub d_star: f64,
+    /// Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g).
+    pub drho_star: f64,
+    /// Cluster particle diameter d_c \[m\].
+    pub d_c: f64,
+    /// Cluster particle density ρ_c \[kg/m³\].
+    pub rho_c: f64,
+    /// d_c / W_c.
+    pub d_c_over_w_c: f64,
+    /// Γ = A (2π f)²/g.
+    pub gamma: f64,
+    /// Gas cells.
+    pub cells: usize,
+    /// Gas cells along x, y, z.
+    pub cells_xyz: [usize; 3],
+    /// DEM steps to `time.end_time`.
+    pub steps: u64,
+    /// Particle-steps to `time.end_time` (particles × steps).
+    pub particle_steps: f64,
+    /// At [`BENCHMARK_PARTICLE_STEPS_PER_SECOND`] (DEM alone; the gas adds to it).
+    pub estimated_wall_seconds: f64,
+    /// The model's U_c* (gas shift, Eq. 3.3; None where the model gives none).
+    pub u_c_star_model: Option<f64>,
+    /// The model's regime at (d*, Δρ*, W*) (Fig. 4; None where the model gives none).
+    pub analytic_regime: Option<String>,
+    /// A warning when the case lies outside the model's range of validity.
+    pub validity_warning: Option<String>,
+}
