@@ -695,3 +695,43 @@ pub(super) fn draw_fig4(
     written.push(c.results_csv);
     Ok(written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_criterion_at_a_measured_gas_shift_and_the_motion() {
+        let inputs = ModelInputs::paper();
+        // the model's own U_c* gives the model's limit: below it the cluster should rise
+        let uc = inputs.gas_shift(1.5, 0.15).unwrap().u_c_star;
+        let nb = inputs.delta_rho_nb(1.5, 0.15).unwrap();
+        assert_eq!(
+            criterion_at(&inputs, 1.5, 0.8, Some(uc)),
+            Some((nb, "rise"))
+        );
+        assert_eq!(criterion_at(&inputs, 1.5, 1.0, Some(uc)).unwrap().1, "sink");
+        // (1.5, 0.8) at its measured U_c* 1.178: the limit falls below 0.8
+        let (nb, dir) = criterion_at(&inputs, 1.5, 0.8, Some(1.178)).unwrap();
+        assert!(nb < 0.8 && dir == "sink", "{nb}");
+        assert_eq!(criterion_at(&inputs, 1.5, 0.8, None), None);
+        assert_eq!(criterion_at(&inputs, 1.5, 0.8, Some(0.0)), None);
+        // the motion, against the classifier's stagnant limit of 0.25 W_c
+        assert_eq!(moved(0.25), "rose");
+        assert_eq!(moved(0.2499), "stayed");
+        assert_eq!(moved(-0.2499), "stayed");
+        assert_eq!(moved(-0.65), "sank");
+        assert_eq!(criterion_holds("rise", "rose"), "yes");
+        assert_eq!(criterion_holds("sink", "sank"), "yes");
+        assert_eq!(criterion_holds("rise", "sank"), "no");
+        assert_eq!(criterion_holds("sink", "rose"), "no");
+        assert_eq!(criterion_holds("sink", "stayed"), "");
+        assert_eq!(criterion_holds("", "rose"), "");
+        // the map's regimes as directions: the cone and "ambiguous" give none
+        assert_eq!(direction_of("rising_finger"), "rise");
+        assert_eq!(direction_of("disintegrating_bubble"), "rise");
+        assert_eq!(direction_of("sinking_droplet"), "sink");
+        assert_eq!(direction_of("stagnant_cone"), "");
+        assert_eq!(direction_of("ambiguous"), "");
+    }
+}
