@@ -229,6 +229,33 @@ pub fn neutral_buoyancy(d_star: &[f64], w_star: &[f64], ph: Physics) -> Result<V
         .collect()
 }
 
+/// Δρ*_NB at a given gas shift U_c* instead of the model's (App. B, Eq. 4.2 with
+/// Re_mf,c = d* Re_b U_c*): the paper's criterion applied to a measured U_c*, such as a run's
+/// `u_c_star_line`.
+pub fn neutral_buoyancy_at(
+    d_star: &[f64],
+    u_c_star: &[f64],
+    ph: Physics,
+) -> Result<Vec<f64>, ArgError> {
+    let n = d_star.len();
+    same_len("u_c_star", u_c_star.len(), n)?;
+    ph.check_len(n)?;
+    (0..n)
+        .map(|i| {
+            let ix = idx(n, i);
+            let inputs = ph.at(i).map_err(|e| arg_err(e, ix))?;
+            let nb = inputs
+                .delta_rho_nb_at_u_c(d_star[i], u_c_star[i])
+                .map_err(|e| arg_err(e, ix))?;
+            if nb.is_finite() {
+                Ok(nb)
+            } else {
+                Err(not_finite("Δρ*_NB", ix, &inputs))
+            }
+        })
+        .collect()
+}
+
 /// The regime (snake_case name) of each (d*, Δρ*, W*) (section 5, Fig. 4; no cone band).
 pub fn regime(
     d_star: &[f64],
@@ -497,6 +524,10 @@ mod tests {
         assert_eq!(e.arg, "eps");
         let e = regime(&[1.0], &[-0.1], &[0.1], ph(&[0.4])).unwrap_err();
         assert_eq!(e.arg, "drho_star");
+        let e = neutral_buoyancy_at(&[1.0, 1.0], &[1.0, -0.5], ph(&[0.4, 0.4])).unwrap_err();
+        assert_eq!((e.arg, e.index), ("u_c_star", Some(1)));
+        let e = neutral_buoyancy_at(&[1.0], &[1.0, 1.0], ph(&[0.4])).unwrap_err();
+        assert_eq!(e.arg, "u_c_star");
         let e = gas_shift(
             &[1.0],
             &[0.1],

@@ -108,6 +108,24 @@ fn gas_shift<'py>(
 }
 
 #[pyfunction]
+#[pyo3(signature = (d_star, u_c_star, eps, re_b=None, ar_b=None))]
+fn neutral_buoyancy_at<'py>(
+    py: Python<'py>,
+    d_star: Bound<'py, PyBytes>,
+    u_c_star: Bound<'py, PyBytes>,
+    eps: Bound<'py, PyBytes>,
+    re_b: Option<Bound<'py, PyBytes>>,
+    ar_b: Option<Bound<'py, PyBytes>>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let (d, u) = (f64s(&d_star), f64s(&u_c_star));
+    let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
+    let nb = py
+        .detach(|| crate::neutral_buoyancy_at(&d, &u, ph.view()))
+        .map_err(value_err)?;
+    Ok(to_bytes(py, &nb))
+}
+
+#[pyfunction]
 #[pyo3(signature = (d_star, w_star, eps, re_b=None, ar_b=None))]
 fn neutral_buoyancy<'py>(
     py: Python<'py>,
@@ -418,6 +436,7 @@ fn run(
 fn _granbub(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gas_shift, m)?)?;
     m.add_function(wrap_pyfunction!(neutral_buoyancy, m)?)?;
+    m.add_function(wrap_pyfunction!(neutral_buoyancy_at, m)?)?;
     m.add_function(wrap_pyfunction!(regime, m)?)?;
     m.add_function(wrap_pyfunction!(archimedes, m)?)?;
     m.add_function(wrap_pyfunction!(u_mf, m)?)?;

@@ -16,6 +16,11 @@ def neutral_buoyancy(
 ) -> bytes:
     """Δρ*_NB of section 4 (Eq. 4.2, App. B)."""
 
+def neutral_buoyancy_at(
+    d_star: bytes, u_c_star: bytes, eps: bytes, re_b: Optional[bytes] = None, ar_b: Optional[bytes] = None
+) -> bytes:
+    """Δρ*_NB at a given gas shift U_c* (App. B)."""
+
 def regime(
     d_star: bytes,
     drho_star: bytes,

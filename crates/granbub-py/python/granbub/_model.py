@@ -131,6 +131,28 @@ def neutral_buoyancy(
     )
 
 
+def neutral_buoyancy_at(
+    d_star: Any,
+    u_c_star: Any,
+    eps: Any = PAPER_EPS,
+    re_b: Optional[Any] = None,
+    ar_b: Optional[Any] = None,
+) -> Any:
+    """The neutral buoyancy limit for a given gas shift U_c* = u_c/U instead of the model's
+    (App. B: Eq. 4.2 with Re_mf,c = d* Re_b U_c*).
+
+    With a simulated U_c* (a run's ``u_c_star_line`` in summary.json) this is the paper's
+    criterion on the simulation's own gas shift: by it a cluster of drho* below the limit
+    rises. ``neutral_buoyancy_at(d, gas_shift(d, w).u_c_star)`` is ``neutral_buoyancy(d, w)``.
+    ``u_c_star`` must be > 0; other arguments as in :func:`gas_shift`.
+    """
+    shape, a = _broadcast(d_star=d_star, u_c_star=u_c_star, eps=eps, re_b=re_b, ar_b=ar_b)
+    return _result(
+        shape,
+        _native.neutral_buoyancy_at(a["d_star"], a["u_c_star"], a["eps"], a["re_b"], a["ar_b"]),
+    )
+
+
 def regime(
     d_star: Any,
     drho_star: Any,

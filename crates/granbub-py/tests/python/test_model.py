@@ -109,3 +109,25 @@ def test_paper_values():
     assert abs(granbub.u_mf() - 1.148) < 1e-3
     # A rising cluster is neutrally buoyant below the bulk density (Fig. 3b).
     assert granbub.neutral_buoyancy(1.5) < 1.0
+
+
+def test_neutral_buoyancy_at_a_given_gas_shift(cli):
+    # The model's own U_c* gives the model's limit (the CLI's drho_nb), element-wise over arrays.
+    d = np.array([0.5, 0.75, 1.5, 2.0])
+    uc = granbub.gas_shift(d, 0.15).u_c_star
+    np.testing.assert_array_equal(granbub.neutral_buoyancy_at(d, uc), granbub.neutral_buoyancy(d, 0.15))
+    j = model_json(cli, "--d-star=0.75", "--w-star=0.15")
+    assert close(granbub.neutral_buoyancy_at(0.75, j["U_c_star"]), j["drho_nb"])
+    # Eq. 4.2 by hand at a measured U_c* (the reduced map point (0.75, 1.15): 0.897 on the centre line)
+    re = 0.75 * granbub.re_mf(granbub.archimedes()) * 0.897
+    ar_c = 1.75 / 0.4**3 * re**2 + 150 * 0.6 / 0.4**3 * re
+    hand = ar_c / (0.75**3 * granbub.archimedes())
+    assert close(granbub.neutral_buoyancy_at(0.75, 0.897), hand)
+    assert abs(granbub.neutral_buoyancy_at(0.75, 0.897) - 1.265) < 1e-3
+    # equal particles, no shift, inlet at U_mf,b: the limit is 1
+    assert close(granbub.neutral_buoyancy_at(1.0, 1.0), 1.0)
+    assert granbub.neutral_buoyancy_at([0.75, 0.75], [0.9, 1.0]).shape == (2,)
+    with pytest.raises(ValueError, match="u_c_star"):
+        granbub.neutral_buoyancy_at(1.0, 0.0)
+    with pytest.raises(ValueError, match="d_star"):
+        granbub.neutral_buoyancy_at(-1.0, 1.0)
