@@ -424,6 +424,8 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
             "no"
         };
         assert_eq!(holds, expect, "{l:?}");
+        let fl: f64 = l[col("u_c/U_mf,c (drag law, ε_c)")].parse().unwrap();
+        assert_eq!(fl, s["u_c_over_u_mf_c"].as_f64().unwrap());
     }
     assert!(
         md.contains("The paper's criterion on our own gas shift"),

@@ -349,6 +349,12 @@ pub struct Measurements {
     /// Δρ* is below it and sinks where above, so this tests the criterion on the simulation's own
     /// gas shift.
     pub drho_nb_at_u_c_line: Option<f64>,
+    /// The cluster's fluidization number under the simulation's own physics:
+    /// u_c / U_mf,c with u_c = U `u_c_star_line` and U_mf,c the homogeneous minimum fluidization
+    /// velocity of the cluster's particles under the case's drag law at the measured
+    /// `eps_cluster` ([`cluster_fluidization_number`]); the paper's criterion has the cluster
+    /// rise where this exceeds 1.
+    pub u_c_over_u_mf_c: Option<f64>,
     /// Centroid rise speed over the whole run (least-squares slope of ȳ(t)) \[m/s\] and in W_c/s.
     pub rise_speed: Option<f64>,
     /// The rise speed in W_c/s.
@@ -369,6 +375,7 @@ impl Default for Measurements {
             eps_bulk: None,
             u_c_star_model_measured_eps: None,
             drho_nb_at_u_c_line: None,
+            u_c_over_u_mf_c: None,
             rise_speed: None,
             rise_speed_w_c_per_s: None,
             observables: None,
@@ -388,6 +395,20 @@ fn window_mean(
         .filter(|v| v.is_finite())
         .collect();
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// u_c / U_mf,c: the gas speed through the cluster, U × `u_c_star_line`, over the homogeneous
+/// minimum fluidization velocity of its particles at the void fraction `eps_cluster` under the
+/// case's drag law ([`Case::u_mf_cluster_drag`]). None without a measured gas shift or with a
+/// void fraction outside (0, 1).
+pub fn cluster_fluidization_number(
+    case: &Case,
+    u_c_star_line: Option<f64>,
+    eps_cluster: Option<f64>,
+) -> Option<f64> {
+    let (u, eps) = (u_c_star_line?, eps_cluster?);
+    (u.is_finite() && eps > 0.0 && eps < 1.0)
+        .then(|| case.gas.inlet_velocity * u / case.u_mf_cluster_drag(eps))
 }
 
 /// The measurements of a metric history.
@@ -429,6 +450,7 @@ pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
             .and_then(|m| m.delta_rho_nb_at_u_c(case.d_star(), u))
             .ok()
     });
+    let u_c_over_u_mf_c = cluster_fluidization_number(case, u_c_star_line, eps_cluster);
     Measurements {
         gas_window: [w.0, w.1],
         gas_window_periods: periods,
@@ -438,6 +460,7 @@ pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
         eps_bulk,
         u_c_star_model_measured_eps: contrast,
         drho_nb_at_u_c_line,
+        u_c_over_u_mf_c,
         rise_speed: slope,
         rise_speed_w_c_per_s: slope.map(|s| s / case.cluster.width),
         observables: (frames.len() >= MIN_FRAMES)

@@ -217,3 +217,42 @@ fn the_neighbour_skin_is_a_setting_written_only_when_not_the_default() {
     let e = err("[neighbour]\nskn = 1e-4\n", &[]);
     assert!(e.contains("neighbour.skn") && e.contains("skin"), "{e}");
 }
+
+#[test]
+fn cluster_minimum_fluidization_follows_the_cluster_particles() {
+    // a cluster of the bulk's own particles has the bulk's U_mf; smaller or lighter ones less
+    let same = Case::builtin_with(
+        "paper",
+        &["cluster.d_star=1".into(), "cluster.drho_star=1".into()],
+    )
+    .unwrap();
+    for eps in [0.38, 0.4, 0.45] {
+        let (c, b) = (same.u_mf_cluster_drag(eps), same.u_mf_drag(eps));
+        assert!((c / b - 1.0).abs() < 1e-9, "{eps}: {c} vs {b}");
+    }
+    let small = Case::builtin_with(
+        "paper",
+        &[
+            "cluster.d_star=0.75".into(),
+            "cluster.drho_star=1.15".into(),
+        ],
+    )
+    .unwrap();
+    let light = Case::builtin_with(
+        "paper",
+        &["cluster.d_star=1".into(), "cluster.drho_star=0.5".into()],
+    )
+    .unwrap();
+    let b = same.u_mf_drag(0.4);
+    assert!(small.u_mf_cluster_drag(0.4) < b && light.u_mf_cluster_drag(0.4) < b);
+    // a looser packing needs more gas
+    assert!(small.u_mf_cluster_drag(0.42) > small.u_mf_cluster_drag(0.4));
+    // the fluidization number: U U_c* / U_mf,c
+    let n = granbub_sim::output::cluster_fluidization_number(&small, Some(0.9), Some(0.4)).unwrap();
+    let want = small.gas.inlet_velocity * 0.9 / small.u_mf_cluster_drag(0.4);
+    assert_eq!(n, want);
+    assert!(granbub_sim::output::cluster_fluidization_number(&small, None, Some(0.4)).is_none());
+    assert!(
+        granbub_sim::output::cluster_fluidization_number(&small, Some(0.9), Some(1.0)).is_none()
+    );
+}

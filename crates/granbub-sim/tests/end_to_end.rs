@@ -97,6 +97,7 @@ fn short_coupled_run_writes_every_output() {
         "eps_bulk",
         "u_c_star_model_measured_eps",
         "drho_nb_at_u_c_line",
+        "u_c_over_u_mf_c",
         "rise_speed",
         "rise_speed_w_c_per_s",
         "observables",
@@ -125,6 +126,14 @@ fn short_coupled_run_writes_every_output() {
         line > model_uc,
         "{nb} {model_nb} {line} {model_uc}"
     );
+    // the cluster's fluidization number under the run's drag law at its measured ε_c
+    let fl = v["u_c_over_u_mf_c"].as_f64().unwrap();
+    let eps_c = v["eps_cluster"].as_f64().unwrap();
+    assert_eq!(
+        Some(fl),
+        granbub_sim::output::cluster_fluidization_number(&case, Some(line), Some(eps_c))
+    );
+    assert!(fl > 0.2 && fl < 5.0, "{fl}");
     assert!(frames[1..].iter().all(|f| f.rise_speed.is_finite()));
     assert!(frames
         .iter()

@@ -64,6 +64,9 @@ pub struct Row {
     pub u_c_star_line: Option<f64>,
     /// Centroid rise Δȳ of the cluster over the run, in W_c (negative: it sank).
     pub centroid_rise: Option<f64>,
+    /// The cluster's fluidization number u_c/U_mf,c (drag law, measured ε_c; summaries without
+    /// it: from the point's case and the summary's U_c* and ε_c).
+    pub u_c_over_u_mf_c: Option<f64>,
     /// Wall seconds of the run.
     pub wall_seconds: Option<f64>,
     /// The error or what is missing.
@@ -122,6 +125,7 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
         u_c_star_model: p.u_c_star_model,
         u_c_star_line: None,
         centroid_rise: None,
+        u_c_over_u_mf_c: None,
         wall_seconds: None,
         note: None,
     };
@@ -139,6 +143,15 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
                 r.u_c_star_model = v.u_c_star_model.or(r.u_c_star_model);
                 r.u_c_star_line = v.measured.u_c_star_line;
                 r.centroid_rise = v.measured.observables.as_ref().and_then(|o| finite(o.dy));
+                r.u_c_over_u_mf_c = v.measured.u_c_over_u_mf_c.or_else(|| {
+                    let case =
+                        granbub_sim::Case::read_file(&pdir.join(crate::archive::POINT_CASE))?;
+                    granbub_sim::output::cluster_fluidization_number(
+                        &case,
+                        v.measured.u_c_star_line,
+                        v.measured.eps_cluster,
+                    )
+                });
                 r.analytic_regime = v.analytic_regime.or(r.analytic_regime);
                 r.wall_seconds = finite(v.wall_seconds);
                 if let Some(t) = crate::exec::extend_to(&pdir) {
@@ -297,7 +310,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
         csv.push(',');
         csv.push_str(&csv_field(k));
     }
-    csv.push_str(",d_star,drho_star,w_star,status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,u_c_star_line,centroid_rise_w_c,wall_seconds,note\n");
+    csv.push_str(",d_star,drho_star,w_star,status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,u_c_star_line,centroid_rise_w_c,u_c_over_u_mf_c,wall_seconds,note\n");
     for r in &rows {
         csv.push_str(&format!("{},{}", r.index, csv_field(&r.name)));
         for k in &m.keys {
@@ -305,7 +318,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
             csv.push_str(&csv_field(r.params.get(k).map_or("", |s| s.as_str())));
         }
         csv.push_str(&format!(
-            ",{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            ",{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             o(r.d_star),
             o(r.drho_star),
             o(r.w_star),
@@ -317,6 +330,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
             o(r.u_c_star_model),
             o(r.u_c_star_line),
             o(r.centroid_rise),
+            o(r.u_c_over_u_mf_c),
             r.wall_seconds
                 .map(|w| format!("{w:.2}"))
                 .unwrap_or_default(),

@@ -387,7 +387,7 @@ fn collect_tolerates_missing_and_partial_outputs_and_says_which() {
     let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 13);
     assert!(csv.lines().next().unwrap().contains(
-        "status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,u_c_star_line,centroid_rise_w_c,wall_seconds"
+        "status,regime,confidence,analytic_regime,u_c_star_sim,u_c_star_model,u_c_star_line,centroid_rise_w_c,u_c_over_u_mf_c,wall_seconds"
     ));
     assert!(csv.contains(",partial,"));
     // Map drawn; agreement counts the 8 finished runs.

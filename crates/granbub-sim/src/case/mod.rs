@@ -409,11 +409,22 @@ impl Case {
     /// Homogeneous U_mf of the bulk (mean diameter d_b, density ρ_b) at void fraction `eps`
     /// under the case's drag law ([`granbub_cfd::drag::homogeneous_u_mf`]) \[m/s\].
     pub fn u_mf_drag(&self, eps: f64) -> f64 {
+        self.u_mf_drag_of(self.bulk.diameter, self.bulk.density, eps)
+    }
+
+    /// Homogeneous U_mf of the cluster's particles (mean diameter d_c, density ρ_c) at void
+    /// fraction `eps` under the case's drag law \[m/s\]: the paper's U_mf,c (section 4) in the
+    /// simulation's own drag law instead of Ergun's.
+    pub fn u_mf_cluster_drag(&self, eps: f64) -> f64 {
+        self.u_mf_drag_of(self.cluster_diameter(), self.cluster_density(), eps)
+    }
+
+    fn u_mf_drag_of(&self, d: f64, rho_p: f64, eps: f64) -> f64 {
         granbub_cfd::drag::homogeneous_u_mf(
             self.drag_model().law(),
-            self.bulk.diameter,
+            d,
             eps,
-            self.bulk.density,
+            rho_p,
             granbub_cfd::Gas {
                 density: self.gas.density,
                 viscosity: self.gas.viscosity,

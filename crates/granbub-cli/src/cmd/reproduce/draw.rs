@@ -179,6 +179,7 @@ pub(super) fn draw_fig5(
         "ε_b",
         "U/U_mf Ergun",
         "U/U_mf drag law",
+        "u_c/U_mf,c drag law",
         "scale",
         "simulated time [s]",
         "stop reason",
@@ -212,12 +213,12 @@ pub(super) fn draw_fig5(
             let Some(s) = summary(dir, p) else {
                 let st = state_of(dir, p);
                 let mut md = vec![point.clone(), regime_label(paper), st.clone()];
-                md.extend((0..16).map(|_| "–".to_string()));
-                md[14] = scale.name().into();
+                md.extend((0..17).map(|_| "–".to_string()));
+                md[15] = scale.name().into();
                 t.md.push(md);
                 let mut csv = vec![point, paper.into(), st];
-                csv.extend((0..16).map(|_| String::new()));
-                csv[14] = scale.name().into();
+                csv.extend((0..17).map(|_| String::new()));
+                csv[15] = scale.name().into();
                 t.csv.push(csv);
                 continue;
             };
@@ -264,6 +265,14 @@ pub(super) fn draw_fig5(
                 s.measured.eps_bulk,
                 finite(s.u_over_umf_ergun),
                 finite(s.u_over_umf_drag),
+                s.measured.u_c_over_u_mf_c.or_else(|| {
+                    let case = Case::read_file(&Manifest::point_dir(dir, p).join("case.toml"))?;
+                    granbub_sim::output::cluster_fluidization_number(
+                        &case,
+                        s.measured.u_c_star_line,
+                        s.measured.eps_cluster,
+                    )
+                }),
             ];
             let conf = s.confidence.clone();
             let stop = serde_json::to_value(s.stop_reason)
@@ -316,7 +325,7 @@ pub(super) fn draw_fig5(
     }
     let mut notes = String::from(scale_note(scale));
     notes.push_str(
-        "U_c* ours: U* on the cluster's cells of the gas-cell row through the cluster centre, averaged over whole vibration periods (the paper's Fig. 2d/3a definition); model: Eqs. 3.1-3.3 at ε = 0.4, and at the measured ε_b, ε_c. Δρ*_NB at our U_c*: the model's neutral buoyancy limit (App. B, ε = 0.4) with the measured U_c* in place of the model's; by the paper's criterion a cluster rises below it. Rise speed: least-squares centroid speed over the run.\n",
+        "U_c* ours: U* on the cluster's cells of the gas-cell row through the cluster centre, averaged over whole vibration periods (the paper's Fig. 2d/3a definition); model: Eqs. 3.1-3.3 at ε = 0.4, and at the measured ε_b, ε_c. Δρ*_NB at our U_c*: the model's neutral buoyancy limit (App. B, ε = 0.4) with the measured U_c* in place of the model's; by the paper's criterion a cluster rises below it. u_c/U_mf,c drag law: U U_c* (ours) over the homogeneous minimum fluidization velocity of the cluster's particles under the run's drag law at the measured ε_c, the same criterion in the simulation's own terms (rise above 1). Rise speed: least-squares centroid speed over the run.\n",
     );
     if let Some((cdir, cs)) = sources.get(1).map(|x| (x.0.clone(), x.2)) {
         if cs != scale {
@@ -558,6 +567,7 @@ pub(super) fn draw_fig4(
         "criterion at our U_c*",
         "moved (Δȳ [W_c])",
         "criterion holds",
+        "u_c/U_mf,c (drag law, ε_c)",
         "status",
     ]);
     let pts = points(FigureName::Fig4, scale);
@@ -637,6 +647,7 @@ pub(super) fn draw_fig4(
             } else {
                 holds.into()
             },
+            f3(r.u_c_over_u_mf_c.filter(|_| done)),
             r.status.clone(),
         ]);
         t.csv.push(vec![
@@ -651,6 +662,7 @@ pub(super) fn draw_fig4(
             crit.map_or("", |c| c.1).into(),
             raw(dy),
             holds.into(),
+            raw(r.u_c_over_u_mf_c.filter(|_| done)),
             r.status.clone(),
         ]);
     }
@@ -670,6 +682,7 @@ pub(super) fn draw_fig4(
         "\nThe paper's criterion on our own gas shift (Δρ*_NB at our U_c*: the model's limit, App. B at ε = 0.4, with the measured centre-line U_c* in place of the model's; a cluster rises below it): of the {moved_n} finished points whose centroid moved by at least {} W_c, it gives the direction of {held_n}; the model's map (its rising regimes against the sinking droplet) gives the direction of {map_held_n}.\n",
         granbub_sim::classifier::STAGNANT
     ));
+    notes.push_str("u_c/U_mf,c (drag law, ε_c): the same criterion in the simulation's own terms, the gas speed U U_c* through the cluster over the homogeneous minimum fluidization velocity of its particles under the run's drag law at the measured ε_c (rise above 1).\n");
     if c.cone_band.is_empty() {
         notes.push_str("\nNo point came out as a stagnant cone: no cone band estimated.\n");
     } else {
