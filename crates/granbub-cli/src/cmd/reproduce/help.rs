@@ -83,8 +83,9 @@ pub(super) fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "         rise speed, U_c* ours vs model, ε_c, ε_b, U/U_mf, simulated and wall time, stop reason)."
+        "         rise speed, U_c* ours vs model, Δρ*_NB at our U_c*, ε_c, ε_b, U/U_mf, u_c/U_mf,c,"
     );
+    let _ = writeln!(s, "         simulated and wall time, stop reason).");
     let _ = writeln!(
         s,
         "  fig3a  Fig. 3a, the gas shift U_c* = u_c/U at d* = {} (Δρ* = 1), {} s each",
@@ -132,8 +133,13 @@ pub(super) fn help_text() -> String {
     );
     let _ = writeln!(
         s,
-        "         them), the agreement table, results.csv. (Tiny scale: 2 of the fig3a and fig4 points.)"
+        "         them), the agreement table with the paper's criterion at each run's own gas shift"
     );
+    let _ = writeln!(
+        s,
+        "         (Δρ*_NB at our U_c*, u_c/U_mf,c) beside how its cluster moved, results.csv."
+    );
+    let _ = writeln!(s, "         (Tiny scale: 2 of the fig3a and fig4 points.)");
     let _ = writeln!(
         s,
         "         `--with-fig5 F` adds the finished points of the fig5 folder F (same scale) to the map."
