@@ -205,6 +205,15 @@ pub fn gas_shift(
     Ok((uc, ub))
 }
 
+/// A Δρ*_NB, or the error naming the inputs where the model gives no finite one.
+fn finite_nb(nb: f64, ix: Option<usize>, inputs: &ModelInputs) -> Result<f64, ArgError> {
+    if nb.is_finite() {
+        Ok(nb)
+    } else {
+        Err(not_finite("Δρ*_NB", ix, inputs))
+    }
+}
+
 /// Neutral buoyancy limit Δρ*_NB at each element (section 4, Eq. 4.2, App. B).
 pub fn neutral_buoyancy(d_star: &[f64], w_star: &[f64], ph: Physics) -> Result<Vec<f64>, ArgError> {
     let n = d_star.len();
@@ -220,11 +229,7 @@ pub fn neutral_buoyancy(d_star: &[f64], w_star: &[f64], ph: Physics) -> Result<V
             let nb = inputs
                 .delta_rho_nb(d_star[i], w_star[i])
                 .map_err(|e| arg_err(e, ix))?;
-            if nb.is_finite() {
-                Ok(nb)
-            } else {
-                Err(not_finite("Δρ*_NB", ix, &inputs))
-            }
+            finite_nb(nb, ix, &inputs)
         })
         .collect()
 }
@@ -247,11 +252,7 @@ pub fn neutral_buoyancy_at(
             let nb = inputs
                 .delta_rho_nb_at_u_c(d_star[i], u_c_star[i])
                 .map_err(|e| arg_err(e, ix))?;
-            if nb.is_finite() {
-                Ok(nb)
-            } else {
-                Err(not_finite("Δρ*_NB", ix, &inputs))
-            }
+            finite_nb(nb, ix, &inputs)
         })
         .collect()
 }
