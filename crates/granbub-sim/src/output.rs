@@ -182,6 +182,19 @@ impl Summary {
             && end_time > self.simulated_time + END_TIME_TOLERANCE
     }
 
+    /// The run's u_c/U_mf,c: the summary's own, or for a summary written before it had one, from
+    /// the run's case (the file `case_file`, read only then) and the summary's `u_c_star_line`
+    /// and `eps_cluster` ([`cluster_fluidization_number`]).
+    pub fn u_c_over_u_mf_c_or_from(&self, case_file: &Path) -> Option<f64> {
+        self.measured.u_c_over_u_mf_c.or_else(|| {
+            cluster_fluidization_number(
+                &Case::read_file(case_file)?,
+                self.measured.u_c_star_line,
+                self.measured.eps_cluster,
+            )
+        })
+    }
+
     /// Reads a summary.json; the error (the file cannot be read, is not JSON, or a field has
     /// the wrong type) is the reader's message, without the path.
     pub fn read(path: &Path) -> Result<ReadSummary, String> {
@@ -395,6 +408,16 @@ fn window_mean(
         .filter(|v| v.is_finite())
         .collect();
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// The direction the paper's criterion gives a cluster of relative density `drho_star` against
+/// the neutral buoyancy limit `drho_nb` (section 4): "rise" below it, "sink" at or above it.
+pub fn criterion_direction(drho_star: f64, drho_nb: f64) -> &'static str {
+    if drho_star < drho_nb {
+        "rise"
+    } else {
+        "sink"
+    }
 }
 
 /// u_c / U_mf,c: the gas speed through the cluster, U × `u_c_star_line`, over the homogeneous

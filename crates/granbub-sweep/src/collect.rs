@@ -143,15 +143,8 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
                 r.u_c_star_model = v.u_c_star_model.or(r.u_c_star_model);
                 r.u_c_star_line = v.measured.u_c_star_line;
                 r.centroid_rise = v.measured.observables.as_ref().and_then(|o| finite(o.dy));
-                r.u_c_over_u_mf_c = v.measured.u_c_over_u_mf_c.or_else(|| {
-                    let case =
-                        granbub_sim::Case::read_file(&pdir.join(crate::archive::POINT_CASE))?;
-                    granbub_sim::output::cluster_fluidization_number(
-                        &case,
-                        v.measured.u_c_star_line,
-                        v.measured.eps_cluster,
-                    )
-                });
+                r.u_c_over_u_mf_c =
+                    v.u_c_over_u_mf_c_or_from(&pdir.join(crate::archive::POINT_CASE));
                 r.analytic_regime = v.analytic_regime.or(r.analytic_regime);
                 r.wall_seconds = finite(v.wall_seconds);
                 if let Some(t) = crate::exec::extend_to(&pdir) {

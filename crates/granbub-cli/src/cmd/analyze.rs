@@ -103,7 +103,7 @@ fn print(r: &RunAnalysis, json: bool, so_far: Option<(f64, f64)>) -> CliResult {
         println!(
             "  the paper's criterion at the measured U_c* (centre line {line:.3}): Δρ*_NB = {nb:.3}, so a cluster of Δρ* = {:.3} would {}{moved}",
             r.drho_star,
-            if r.drho_star < nb { "rise" } else { "sink" }
+            granbub_sim::output::criterion_direction(r.drho_star, nb)
         );
     }
     Ok(())

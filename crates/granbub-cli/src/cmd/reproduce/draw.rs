@@ -49,7 +49,7 @@ pub(super) fn criterion_at(
     u_c_line: Option<f64>,
 ) -> Option<(f64, &'static str)> {
     let nb = inputs.delta_rho_nb_at_u_c(d_star, u_c_line?).ok()?;
-    Some((nb, if drho < nb { "rise" } else { "sink" }))
+    Some((nb, granbub_sim::output::criterion_direction(drho, nb)))
 }
 
 /// How the cluster's centroid moved over the run, against the classifier's stagnant limit
@@ -265,14 +265,9 @@ pub(super) fn draw_fig5(
                 s.measured.eps_bulk,
                 finite(s.u_over_umf_ergun),
                 finite(s.u_over_umf_drag),
-                s.measured.u_c_over_u_mf_c.or_else(|| {
-                    let case = Case::read_file(&Manifest::point_dir(dir, p).join("case.toml"))?;
-                    granbub_sim::output::cluster_fluidization_number(
-                        &case,
-                        s.measured.u_c_star_line,
-                        s.measured.eps_cluster,
-                    )
-                }),
+                s.u_c_over_u_mf_c_or_from(
+                    &Manifest::point_dir(dir, p).join(granbub_sweep::archive::POINT_CASE),
+                ),
             ];
             let conf = s.confidence.clone();
             let stop = serde_json::to_value(s.stop_reason)
@@ -615,6 +610,7 @@ pub(super) fn draw_fig4(
         let done = r.status == "done";
         let crit = criterion_at(&inputs, d, rho, r.u_c_star_line).filter(|_| done);
         let dy = r.centroid_rise.filter(|_| done);
+        let fluidization = r.u_c_over_u_mf_c.filter(|_| done);
         let motion = dy.map_or("", moved);
         let holds = criterion_holds(crit.map_or("", |c| c.1), motion);
         if !holds.is_empty() {
@@ -647,7 +643,7 @@ pub(super) fn draw_fig4(
             } else {
                 holds.into()
             },
-            f3(r.u_c_over_u_mf_c.filter(|_| done)),
+            f3(fluidization),
             r.status.clone(),
         ]);
         t.csv.push(vec![
@@ -662,7 +658,7 @@ pub(super) fn draw_fig4(
             crit.map_or("", |c| c.1).into(),
             raw(dy),
             holds.into(),
-            raw(r.u_c_over_u_mf_c.filter(|_| done)),
+            raw(fluidization),
             r.status.clone(),
         ]);
     }
