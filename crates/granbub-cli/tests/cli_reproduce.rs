@@ -585,7 +585,9 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     assert_eq!(rows[2][0], "(1.75, 0.5)");
     assert_eq!(rows[2][1], "Fig. 5 example (paper: rising bubble)");
     assert!(
-        md.contains("(3 points)") && md.contains(f5.to_str().unwrap()),
+        md.contains("(3 points)")
+            && md.contains("of the fig5 folder fig5 (same case")
+            && !md.contains(f5.to_str().unwrap()),
         "{md}"
     );
     let results = read(&dir.join("results.csv"));
