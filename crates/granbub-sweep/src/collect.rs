@@ -274,6 +274,16 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
     collect_with(dir, &[])
 }
 
+/// A sweep folder as rows and tables name it: its last component (`fig5-reduced`), the whole
+/// path where it has none, so that a table copied elsewhere carries no path of the machine that
+/// drew it.
+pub fn folder_label(dir: &Path) -> String {
+    dir.file_name().map_or_else(
+        || dir.display().to_string(),
+        |f| f.to_string_lossy().into_owned(),
+    )
+}
+
 /// Collects the sweep in `dir` together with the points of the sweeps in `others` (run on the
 /// same case, e.g. a `reproduce fig5` folder beside a `reproduce fig4` one): their rows follow
 /// `dir`'s in results.csv (indices continued, names `FOLDER/NAME`, a note naming the folder), and
@@ -284,10 +294,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
     let mut rows: Vec<Row> = m.points.iter().map(|p| row(dir, p)).collect();
     for other in others {
         let om = Manifest::load(other)?;
-        let label = other.file_name().map_or_else(
-            || other.display().to_string(),
-            |f| f.to_string_lossy().into_owned(),
-        );
+        let label = folder_label(other);
         for p in &om.points {
             let mut r = row(other, p);
             r.index = rows.len();

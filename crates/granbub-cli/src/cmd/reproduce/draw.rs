@@ -143,14 +143,6 @@ pub(super) fn regime_label(name: &str) -> String {
         .unwrap_or_else(|_| name.replace('_', " "))
 }
 
-/// A folder as a table names it: its last component (`fig5-paper`), so that a table copied
-/// elsewhere (`--export`) carries no path of the machine that drew it.
-fn folder_name(p: &Path) -> String {
-    p.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| p.display().to_string())
-}
-
 pub(super) fn scale_note(scale: Scale) -> &'static str {
     match scale {
         Scale::Paper => "Scale: paper (W = 200 mm, W_c = 30 mm, H = 250 mm, W* = 0.15).\n",
@@ -337,7 +329,7 @@ pub(super) fn draw_fig5(
         notes.push_str(&format!(
             "\nRows in pairs: this folder ({} scale) first, then {} ({} scale). Finished in both:\n",
             scale.name(),
-            folder_name(&cdir),
+            granbub_sweep::collect::folder_label(&cdir),
             cs.name()
         ));
         for (pt, _, reg, rise) in finished.iter().filter(|f| f.1 == 0) {
@@ -698,7 +690,7 @@ pub(super) fn draw_fig4(
     if let Some(f5) = with_fig5 {
         notes.push_str(&format!(
             "\nRows \"Fig. 5 example\": the points of the fig5 folder {} (same case; their own end times), counted in the map, the agreement and the cone band.\n",
-            folder_name(f5)
+            granbub_sweep::collect::folder_label(f5)
         ));
     }
     written.extend(t.write(
