@@ -143,10 +143,15 @@ impl<const N: usize> F64xN<N> {
         F64xN(std::array::from_fn(|l| f(self.0[l], o.0[l])))
     }
 
-    /// Lanes `start .. start + N` of `a`.
+    /// Lanes `start .. start + N` of `a`: one bounds check and one vector load (a lane-by-lane
+    /// copy left a bounds check per lane and, inside a closure, kept the AVX-512 kernel from
+    /// inlining its loads: docs/performance.md, 2026-12-22).
     #[inline(always)]
     pub fn load(a: &[f64], start: usize) -> Self {
-        F64xN(std::array::from_fn(|l| a[start + l]))
+        let lanes: &[f64; N] = a[start..start + N]
+            .try_into()
+            .expect("a slice of N lanes is an array of N lanes");
+        F64xN(*lanes)
     }
 
     /// Writes the lanes to `a[start .. start + N]`.

@@ -172,9 +172,20 @@ unsafe fn batch_avx512<L: ContactLaw, P: LaneParams>(
     batch_lanes::<L, P, LANES>(b, p, dt, mode)
 }
 
+/// Lanes `start .. start + W` of a three-component batch field.
+#[inline(always)]
+fn part3<const W: usize>(a: &[[f64; LANES]; 3], start: usize) -> Vec3T<F64xN<W>> {
+    [
+        F64xN::load(&a[0], start),
+        F64xN::load(&a[1], start),
+        F64xN::load(&a[2], start),
+    ]
+}
+
 /// The kernel of [`contact_batch`], inlined into each instruction-set version: the batch's lanes
 /// in parts of `W` lanes (`W` divides [`LANES`]), each through [`pair_contact`] over
-/// [`F64xN<W>`](F64xN).
+/// [`F64xN<W>`](F64xN). Plain functions, no closures: a closure is compiled apart from the
+/// `#[target_feature]` function that calls it and was not inlined there.
 #[inline(always)]
 fn batch_lanes<L: ContactLaw, P: LaneParams, const W: usize>(
     b: &mut ContactBatch,
@@ -183,23 +194,16 @@ fn batch_lanes<L: ContactLaw, P: LaneParams, const W: usize>(
     mode: NormalForceMode,
 ) {
     let params = p.lanes();
-    for start in (0..LANES).step_by(W) {
-        let v3 = |a: &[[f64; LANES]; 3]| {
-            [
-                F64xN::<W>::load(&a[0], start),
-                F64xN::load(&a[1], start),
-                F64xN::load(&a[2], start),
-            ]
-        };
-        let s1 = |a: &[f64; LANES]| F64xN::<W>::load(a, start);
-        let mut history = v3(&b.history);
+    for part in 0..LANES / W {
+        let start = part * W;
+        let mut history = part3::<W>(&b.history, start);
         let c = pair_contact::<L, F64xN<W>>(
             &params.part::<W>(start),
-            v3(&b.d),
-            (s1(&b.r_i), s1(&b.r_j)),
-            (s1(&b.m_i), s1(&b.m_j)),
-            v3(&b.v_rel),
-            (v3(&b.w_i), v3(&b.w_j)),
+            part3(&b.d, start),
+            (F64xN::load(&b.r_i, start), F64xN::load(&b.r_j, start)),
+            (F64xN::load(&b.m_i, start), F64xN::load(&b.m_j, start)),
+            part3(&b.v_rel, start),
+            (part3(&b.w_i, start), part3(&b.w_j, start)),
             &mut history,
             F64xN::splat(dt),
             mode,
