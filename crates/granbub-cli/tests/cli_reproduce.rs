@@ -593,7 +593,9 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     let results = read(&dir.join("results.csv"));
     assert_eq!(results.lines().count(), 1 + 2 + 5, "{results}");
     assert!(
-        results.contains("fig5/d_star=1.75__drho_star=0.5"),
+        results.contains("fig5/d_star=1.75__drho_star=0.5")
+            && results.contains(",from fig5")
+            && !results.contains(f5.to_str().unwrap()),
         "{results}"
     );
     // the fig5 folder is only read

@@ -286,9 +286,9 @@ pub fn folder_label(dir: &Path) -> String {
 
 /// Collects the sweep in `dir` together with the points of the sweeps in `others` (run on the
 /// same case, e.g. a `reproduce fig5` folder beside a `reproduce fig4` one): their rows follow
-/// `dir`'s in results.csv (indices continued, names `FOLDER/NAME`, a note naming the folder), and
-/// they count in the map, the agreement table and the cone band like `dir`'s own points. Only
-/// `dir` is written to.
+/// `dir`'s in results.csv (indices continued, names `FOLDER/NAME` and a note "from FOLDER", the
+/// folder named by [`folder_label`]), and they count in the map, the agreement table and the cone
+/// band like `dir`'s own points. Only `dir` is written to.
 pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepError> {
     let m = Manifest::load(dir)?;
     let mut rows: Vec<Row> = m.points.iter().map(|p| row(dir, p)).collect();
@@ -299,7 +299,7 @@ pub fn collect_with(dir: &Path, others: &[PathBuf]) -> Result<Collected, SweepEr
             let mut r = row(other, p);
             r.index = rows.len();
             r.name = format!("{label}/{}", r.name);
-            let from = format!("from {}", other.display());
+            let from = format!("from {label}");
             r.note = Some(r.note.map_or(from.clone(), |n| format!("{from}: {n}")));
             rows.push(r);
         }

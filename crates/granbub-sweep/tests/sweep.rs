@@ -444,11 +444,12 @@ fn collect_with_counts_another_sweeps_points_in_the_map_table_and_cone_band() {
         "{}",
         c.rows[2].name
     );
-    assert!(c.rows[2]
-        .note
-        .as_deref()
-        .unwrap()
-        .contains(&other.display().to_string()));
+    // the note names the folder as the row names do, not by its path on this machine
+    let note = c.rows[2].note.as_deref().unwrap();
+    assert!(
+        note.starts_with("from sw") && !note.contains(&other.display().to_string()),
+        "{note}"
+    );
     assert!(c.rows.iter().all(|r| r.status == "done"));
     let total: usize = c.agreement.values().flat_map(|m| m.values()).sum();
     assert_eq!(total, 4);
