@@ -165,6 +165,36 @@ fn bench_bed_writes_a_data_file_that_reads_back_and_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["particles"].as_u64(), Some(n as u64));
+    // the AVX2 build on request, reported, with the same bits as the default choice
+    let kernels = |choice: &str| {
+        let o = granbub(&[
+            "bench",
+            "dem",
+            "--bed",
+            out.to_str().unwrap(),
+            "--steps",
+            "5",
+            "--warm",
+            "0",
+            "--threads",
+            "1",
+            "--kernels",
+            choice,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (auto, avx2) = (kernels("auto"), kernels("avx2"));
+    assert_eq!(avx2["kernels"].as_str(), Some("avx2"));
+    assert!(
+        ["avx512", "avx2"].contains(&auto["kernels"].as_str().unwrap()),
+        "{auto}"
+    );
+    assert_eq!(auto["contacts_per_particle"], avx2["contacts_per_particle"]);
+    let o = granbub(&["bench", "dem", "--kernels", "sse2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--kernels"));
     // a missing folder is bad input, exit 2, naming the flag
     let missing = dir.path().join("no/such/bed.data");
     let o = granbub(&[

@@ -20,8 +20,22 @@ pub fn avx512() -> bool {
     }
 }
 
-/// Runs the baseline versions even on an AVX-512 CPU (`true`), for the test that both versions
-/// give the same bits; process-wide.
+/// The instruction set the hot loops run with now: `"avx512"` or `"avx2"` (the build's
+/// x86-64-v3 baseline, also on an AVX-512 CPU under [`force_baseline`]); `"portable"` on other
+/// architectures.
+pub fn kernel_set() -> &'static str {
+    if avx512() {
+        "avx512"
+    } else if cfg!(target_arch = "x86_64") {
+        "avx2"
+    } else {
+        "portable"
+    }
+}
+
+/// Runs the baseline versions even on an AVX-512 CPU (`true`): for the test that both versions
+/// give the same bits, and for timing the baseline as on a CPU without AVX-512
+/// (`granbub bench dem --kernels avx2`); process-wide.
 pub fn force_baseline(on: bool) {
     FORCE_BASELINE.store(on, Ordering::Relaxed);
 }

@@ -3,7 +3,7 @@
 //! `granbub bench bed`: builds, settles and writes a benchmark bed as a LAMMPS data file.
 
 use crate::error::{CliError, CliResult};
-use clap::{Args, Subcommand};
+use clap::{Args, Subcommand, ValueEnum};
 use granbub_dem::benchmark::{
     bed_from_data, bed_to_data, build_bed, time_interleaved, time_steps, width_for, BenchReport,
 };
@@ -93,6 +93,11 @@ struct DemBenchArgs {
     /// Re-sort the particles by cell every this many neighbour-list builds (0 = never).
     #[arg(long, default_value_t = 4)]
     resort_every: u64,
+    /// Instruction set of the pair pass and the contact kernel: `auto` (AVX-512 where the CPU has
+    /// it, else the AVX2 build) or `avx2` (the AVX2 build even on an AVX-512 CPU, to time it as on
+    /// a CPU without AVX-512). Both give the same bits.
+    #[arg(long, value_enum, default_value_t = Kernels::Auto)]
+    kernels: Kernels,
     /// Seed of the bed builder.
     #[arg(long, default_value_t = 2024)]
     seed: u64,
@@ -271,8 +276,16 @@ fn scaling(a: ScalingArgs) -> CliResult {
     Ok(())
 }
 
+/// `bench dem --kernels`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Kernels {
+    Auto,
+    Avx2,
+}
+
 fn dem(a: DemBenchArgs) -> CliResult {
     let threads = resolve_threads(a.threads)?;
+    granbub_dem::simd::force_baseline(a.kernels == Kernels::Avx2);
     if a.steps == 0 {
         return Err(CliError::usage("--steps 0: must be >= 1"));
     }
@@ -323,6 +336,7 @@ fn report_json(r: &BenchReport) -> serde_json::Value {
         "bytes_per_particle": r.bytes_per_particle,
         "neighbour_builds": r.neighbour_builds,
         "vibrated": r.vibrated,
+        "kernels": granbub_dem::simd::kernel_set(),
     })
 }
 
@@ -334,6 +348,10 @@ fn print_report(r: &BenchReport, json: bool) {
         println!("steps                     {}", r.steps);
         println!("threads                   {}", r.threads);
         println!("vibrated                  {}", r.vibrated);
+        println!(
+            "kernels                   {}",
+            granbub_dem::simd::kernel_set()
+        );
         println!("wall seconds              {:.3}", r.wall_seconds);
         if let Some(c) = r.cpu_seconds {
             println!(
