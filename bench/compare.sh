@@ -149,7 +149,7 @@ obj = json.loads(text[text.index("{"):text.rindex("}") + 1])      # tolerate log
 n, s, w = int(obj["particles"]), int(obj["steps"]), float(obj["wall_seconds"])
 pss = float(obj.get("particle_steps_per_second", n * s / w))
 print("granbub\t%s\t%d\t%d\t%.6g\t%.6g\tok\t%s" % (sys.argv[2], n, s, w, pss, sys.argv[3]))
-extra = {k: obj[k] for k in ("threads", "neighbours_per_particle", "bytes_per_particle") if k in obj}
+extra = {k: obj[k] for k in ("threads", "kernels", "neighbours_per_particle", "bytes_per_particle") if k in obj}
 open(sys.argv[1] + ".extra", "w").write("granbub %s: %s\n" % (sys.argv[2], json.dumps(extra)))
 EOF
     then :
