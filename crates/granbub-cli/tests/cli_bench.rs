@@ -165,7 +165,8 @@ fn bench_bed_writes_a_data_file_that_reads_back_and_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["particles"].as_u64(), Some(n as u64));
-    // the AVX2 build on request, reported, with the same bits as the default choice
+    // the AVX2 build on request, reported, with the same contacts as the default choice (the
+    // same bits: tests/determinism.rs in granbub-dem)
     let kernels = |choice: &str| {
         let o = granbub(&[
             "bench",
