@@ -149,43 +149,21 @@ fn bench_bed_writes_a_data_file_that_reads_back_and_runs() {
         assert!(sys.container.lo[k].abs() < 1e-12, "axis {k}");
     }
     assert!(sys.container.lo[1].abs() < 1e-12);
-    let o = granbub(&[
-        "bench",
-        "dem",
-        "--bed",
-        out.to_str().unwrap(),
-        "--steps",
-        "5",
-        "--warm",
-        "0",
-        "--threads",
-        "1",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["particles"].as_u64(), Some(n as u64));
-    // the AVX2 build on request, reported, with the same contacts as the default choice (the
-    // same bits: tests/determinism.rs in granbub-dem)
-    let kernels = |choice: &str| {
-        let o = granbub(&[
-            "bench",
-            "dem",
-            "--bed",
-            out.to_str().unwrap(),
-            "--steps",
-            "5",
-            "--warm",
-            "0",
-            "--threads",
-            "1",
-            "--kernels",
-            choice,
-            "--json",
-        ]);
+    // `bench dem` on the written bed, 5 steps, with the extra arguments `extra`
+    let bench_dem = |extra: &[&str]| {
+        let bed = out.to_str().unwrap();
+        let mut args = vec!["bench", "dem", "--bed", bed, "--steps", "5", "--warm", "0"];
+        args.extend(["--threads", "1", "--json"]);
+        args.extend_from_slice(extra);
+        let o = granbub(&args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
     };
+    let v = bench_dem(&[]);
+    assert_eq!(v["particles"].as_u64(), Some(n as u64));
+    // the AVX2 build on request, reported, with the same contacts as the default choice (the
+    // same bits: tests/determinism.rs in granbub-dem)
+    let kernels = |choice: &str| bench_dem(&["--kernels", choice]);
     let (auto, avx2) = (kernels("auto"), kernels("avx2"));
     assert_eq!(avx2["kernels"].as_str(), Some("avx2"));
     assert!(
