@@ -42,22 +42,13 @@ pub trait DragLaw: Send + Sync {
 pub struct KochHill;
 
 impl KochHill {
-    /// F0(φ) of cfdemCoupling.
+    /// F0(φ) of cfdemCoupling ([`granbub_model::koch_hill::f0`], the one definition).
     pub fn f0(phi: f64) -> f64 {
-        let eps = 1.0 - phi;
-        if phi < 0.4 {
-            let ln = if phi > 0.0 { phi * phi.ln() } else { 0.0 };
-            (1.0 + 3.0 * (0.5 * phi).sqrt() + 135.0 / 64.0 * ln + 16.14 * phi)
-                / (1.0 + 0.681 * phi - 8.48 * phi * phi + 8.16 * (phi * phi * phi))
-        } else {
-            10.0 * phi / (eps * eps * eps)
-        }
+        granbub_model::koch_hill::f0(phi)
     }
-    /// F3(φ) of cfdemCoupling.
+    /// F3(φ) of cfdemCoupling ([`granbub_model::koch_hill::f3`], the one definition).
     pub fn f3(phi: f64) -> f64 {
-        let eps = 1.0 - phi;
-        let eps2 = eps * eps;
-        0.0673 + 0.212 * phi + 0.0232 / (eps2 * eps2 * eps)
+        granbub_model::koch_hill::f3(phi)
     }
     /// β = 18 μ ε² (F0 + F3 Re_p/2)/d² \[kg/(m³ s)\].
     pub fn beta(q: &DragInput) -> f64 {

@@ -78,6 +78,12 @@ pub fn flag_for(param: Param) -> &'static str {
         Param::ConeBand => "--cone",
         // no flag sets it: a measured gas shift comes from a run's summary
         Param::UcStar => "U_c* (measured)",
+        Param::EpsB => "--eps-b",
+        Param::EpsC => "--eps-c",
+        Param::BedAspect => "--bed-aspect",
+        Param::ClusterAspect => "--cluster-aspect",
+        Param::ClusterBottom => "--cluster-bottom",
+        Param::Cells => "--cells-across",
     }
 }
 

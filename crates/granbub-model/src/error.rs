@@ -33,6 +33,18 @@ pub enum Param {
     ConeBand,
     /// Gas shift U_c* = u_c / U (a measured one, for Δρ*_NB at a given gas shift).
     UcStar,
+    /// The bulk's void fraction ε_b (the finite-cluster model).
+    EpsB,
+    /// The cluster's void fraction ε_c (the finite-cluster model).
+    EpsC,
+    /// The bed's aspect H/W (the finite-cluster model).
+    BedAspect,
+    /// The cluster's aspect H_c/W_c (the finite-cluster model).
+    ClusterAspect,
+    /// The height of the cluster's lower edge over the bed width, y_0/W (the finite-cluster model).
+    ClusterBottom,
+    /// Cells of a grid (the finite-cluster model on a given grid).
+    Cells,
 }
 
 impl Param {
@@ -53,6 +65,12 @@ impl Param {
             Param::G => "g",
             Param::ConeBand => "cone band",
             Param::UcStar => "U_c*",
+            Param::EpsB => "ε_b",
+            Param::EpsC => "ε_c",
+            Param::BedAspect => "H/W",
+            Param::ClusterAspect => "H_c/W_c",
+            Param::ClusterBottom => "y_0/W",
+            Param::Cells => "cells",
         }
     }
 }

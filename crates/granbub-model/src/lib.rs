@@ -8,10 +8,14 @@
 //!   (U_c* > 1) or pushes out (U_c* < 1) (Eqs. 3.1, 3.3, App. A);
 //! * [`neutral_buoyancy`] — the density ratio Δρ*_NB at which the cluster neither rises nor
 //!   sinks (section 4, App. B);
+//! * [`finite_cluster`] — the gas shift of a finite W_c × H_c cluster, the bed's steady gas flow
+//!   solved in 2-D (Darcy-Forchheimer with Ergun's or Koch-Hill's resistance);
+//! * [`koch_hill`] — the Koch-Hill drag correlation of the paper's simulations (F0, F3);
 //! * [`regime`] — the five-regime map of section 5 (Fig. 4);
 //! * [`inputs`] — [`ModelInputs`] (Re_b, Ar_b, ε) with validation, and the paper's defaults.
 //!
-//! No dependencies; everything is closed form.
+//! No dependencies; everything is closed form but the finite-cluster model, a small
+//! finite-volume solve.
 //!
 //! ```
 //! use granbub_model::{ModelInputs, Regime, RegimeMap};
@@ -39,9 +43,11 @@
 
 pub mod ergun;
 pub mod error;
+pub mod finite_cluster;
 pub mod fluidization;
 pub mod gas_shift;
 pub mod inputs;
+pub mod koch_hill;
 pub mod neutral_buoyancy;
 pub mod paper;
 pub mod regime;

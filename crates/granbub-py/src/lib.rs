@@ -59,6 +59,12 @@ pub fn arg_name(p: Param) -> &'static str {
         Param::G => "g",
         Param::ConeBand => "cone_band",
         Param::UcStar => "u_c_star",
+        Param::EpsB => "eps_b",
+        Param::EpsC => "eps_c",
+        Param::BedAspect => "bed_aspect",
+        Param::ClusterAspect => "cluster_aspect",
+        Param::ClusterBottom => "cluster_bottom",
+        Param::Cells => "cells_across",
     }
 }
 
