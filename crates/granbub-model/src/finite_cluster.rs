@@ -245,7 +245,7 @@ impl fmt::Display for FiniteClusterError {
             FiniteClusterError::Input(e) => e.fmt(f),
             FiniteClusterError::ClusterAboveBed { top, bed } => write!(
                 f,
-                "the cluster's top y_0/W + W* H_c/W_c = {top} is above the bed's top H/W = {bed}: lower the cluster bottom, the cluster aspect or W*, or raise the bed aspect"
+                "the cluster's top y_0/W + W* H_c/W_c = {top:.4} is above the bed's top H/W = {bed:.4}: lower the cluster bottom, the cluster aspect or W*, or raise the bed aspect"
             ),
             FiniteClusterError::NotConverged {
                 iterations,
@@ -367,6 +367,18 @@ impl FiniteCluster {
     /// The columns' model with this drag law and these void fractions.
     pub fn columns(&self) -> GasShift {
         columns(self.coefficients(), self.w_star)
+    }
+
+    /// The neutral-buoyancy limit Δρ*_NB (section 4, App. B) at the gas shift `u_c_star` (e.g.
+    /// this model's): Re_mf,c = d* Re_b U_c*, with the cluster's void fraction ε_c in Eq. 4.2.
+    pub fn delta_rho_nb(&self, u_c_star: f64, ar_b: f64) -> f64 {
+        crate::neutral_buoyancy::delta_rho_nb_from_u_c(
+            self.d_star,
+            u_c_star,
+            self.re_b,
+            ar_b,
+            self.eps_c,
+        )
     }
 
     /// Solves on the default grid ([`DEFAULT_CELLS_ACROSS`] cells across the cluster).
@@ -600,6 +612,7 @@ impl Grid {
         s
     }
 
+    #[cfg(test)]
     /// The share of each cell inside the disc of `radius` round `centre`, from 16 × 16 samples
     /// per cell.
     pub(crate) fn disc_share(&self, centre: [f64; 2], radius: f64) -> Vec<f64> {

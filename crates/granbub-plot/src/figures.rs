@@ -110,6 +110,23 @@ fn w_label(w: f64) -> String {
     }
 }
 
+/// A model curve computed outside the figure, e.g. the 2-D finite-cluster model
+/// (`granbub_model::finite_cluster`), which is a numerical solve per point: drawn as a thick
+/// dotted line over the paper's curves, with its label in the legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtraCurve {
+    /// The legend's label.
+    pub label: String,
+    /// (d*, value) in increasing d*.
+    pub points: Vec<(f64, f64)>,
+}
+
+const EXTRA_COLOURS: [RGBColor; 3] = [
+    RGBColor(20, 20, 20),
+    RGBColor(200, 30, 30),
+    RGBColor(30, 120, 200),
+];
+
 /// Fig. 4: the regime map with its analytic regions, neutral buoyancy lines and observed points.
 pub struct RegimeMapFigure<'a> {
     /// Model inputs, W* and optional cone band.
@@ -119,6 +136,8 @@ pub struct RegimeMapFigure<'a> {
     /// Simulated points whose regime the classifier could not decide: (d*, Δρ*), drawn as
     /// hollow grey circles.
     pub unclassified: &'a [(f64, f64)],
+    /// Further neutral-buoyancy limits (the 2-D finite-cluster model's), dotted.
+    pub extra: &'a [ExtraCurve],
 }
 
 fn cone_polygon(band: &ConeBand) -> Option<Vec<(f64, f64)>> {
@@ -231,6 +250,14 @@ impl Figure for RegimeMapFigure<'_> {
                 .draw_series(LineSeries::new(piece, BLACK.stroke_width(4)))
                 .map_err(msg)?;
         }
+        for (i, c) in self.extra.iter().enumerate() {
+            let colour = EXTRA_COLOURS[i % EXTRA_COLOURS.len()];
+            for piece in clip_top(&c.points, y1) {
+                chart
+                    .draw_series(DashedLineSeries::new(piece, 5, 7, colour.stroke_width(5)))
+                    .map_err(msg)?;
+            }
+        }
 
         // Frame and axes.
         chart
@@ -283,6 +310,7 @@ impl Figure for RegimeMapFigure<'_> {
             cone.is_some(),
             self.points,
             !self.unclassified.is_empty(),
+            self.extra,
         )
     }
 }
@@ -295,6 +323,7 @@ fn draw_map_legend<DB: DrawingBackend>(
     with_cone: bool,
     points: &[MapPoint],
     with_unclassified: bool,
+    extra: &[ExtraCurve],
 ) -> Result<(), String> {
     let (ox, oy) = panel.get_base_pixel();
     let text = |s: &str, x: i32, y: i32, size: u32| {
@@ -362,6 +391,19 @@ fn draw_map_legend<DB: DrawingBackend>(
         .map_err(msg)?;
     text("W* → 0 (Δρ* = 1)", 76, y + 2, 26)?;
     y += 46;
+    for (i, c) in extra.iter().enumerate() {
+        let colour = EXTRA_COLOURS[i % EXTRA_COLOURS.len()];
+        panel
+            .draw(&DashedPathElement::new(
+                vec![(10, y + 14), (62, y + 14)],
+                5,
+                7,
+                colour.stroke_width(5),
+            ))
+            .map_err(msg)?;
+        text(&c.label, 76, y + 2, 22)?;
+        y += 46;
+    }
     let has = |src: Source| points.iter().find(|p| p.source == src);
     if !points.is_empty() || with_unclassified {
         y += 20;
@@ -419,12 +461,25 @@ pub fn regime_map_with_unclassified(
     points: &[MapPoint],
     unclassified: &[(f64, f64)],
 ) -> Result<(), PlotError> {
+    regime_map_with(out, map, points, unclassified, &[])
+}
+
+/// [`regime_map_with_unclassified`] plus further neutral-buoyancy limits (dotted), e.g. the 2-D
+/// finite-cluster model's.
+pub fn regime_map_with(
+    out: &Path,
+    map: &RegimeMap,
+    points: &[MapPoint],
+    unclassified: &[(f64, f64)],
+    extra: &[ExtraCurve],
+) -> Result<(), PlotError> {
     render(
         out,
         &RegimeMapFigure {
             map,
             points,
             unclassified,
+            extra,
         },
     )
 }
@@ -448,6 +503,8 @@ pub struct Fig3Figure<'a> {
     pub w_stars: &'a [f64],
     /// Simulated values drawn over the curves (empty: the model alone).
     pub points: &'a [Fig3Point],
+    /// Further model curves (the 2-D finite-cluster model's), dotted.
+    pub extra: &'a [ExtraCurve],
 }
 
 /// How a simulated value of Fig. 3 was measured (its marker).
@@ -487,6 +544,7 @@ impl Figure for Fig3Figure<'_> {
         let ymax_data = curves
             .iter()
             .flat_map(|(_, c)| c.iter().map(|p| p.1))
+            .chain(self.extra.iter().flat_map(|c| c.points.iter().map(|p| p.1)))
             .chain(
                 self.points
                     .iter()
@@ -567,6 +625,21 @@ impl Figure for Fig3Figure<'_> {
                         PathElement::new(vec![(x, y), (x + 44, y)], colour.stroke_width(4))
                     });
             }
+        }
+        for (i, c) in self.extra.iter().enumerate() {
+            let colour = EXTRA_COLOURS[i % EXTRA_COLOURS.len()];
+            chart
+                .draw_series(DashedLineSeries::new(
+                    c.points.clone(),
+                    5,
+                    7,
+                    colour.stroke_width(5),
+                ))
+                .map_err(msg)?
+                .label(c.label.clone())
+                .legend(move |(x, y)| {
+                    DashedPathElement::new(vec![(x, y), (x + 44, y)], 5, 6, colour.stroke_width(5))
+                });
         }
         let sim = |measure: Fig3Measure| -> Vec<(f64, f64)> {
             self.points
@@ -654,6 +727,18 @@ pub fn gas_shift_figure_with_points(
     w_stars: &[f64],
     points: &[Fig3Point],
 ) -> Result<(), PlotError> {
+    gas_shift_figure_with(out, inputs, w_stars, points, &[])
+}
+
+/// [`gas_shift_figure_with_points`] plus further model curves (dotted), e.g. the 2-D
+/// finite-cluster model's.
+pub fn gas_shift_figure_with(
+    out: &Path,
+    inputs: &ModelInputs,
+    w_stars: &[f64],
+    points: &[Fig3Point],
+    extra: &[ExtraCurve],
+) -> Result<(), PlotError> {
     check_w_stars(w_stars)?;
     render(
         out,
@@ -662,6 +747,7 @@ pub fn gas_shift_figure_with_points(
             inputs,
             w_stars,
             points,
+            extra,
         },
     )
 }
@@ -672,6 +758,16 @@ pub fn neutral_buoyancy_figure(
     inputs: &ModelInputs,
     w_stars: &[f64],
 ) -> Result<(), PlotError> {
+    neutral_buoyancy_figure_with(out, inputs, w_stars, &[])
+}
+
+/// [`neutral_buoyancy_figure`] plus further limits (dotted), e.g. the 2-D finite-cluster model's.
+pub fn neutral_buoyancy_figure_with(
+    out: &Path,
+    inputs: &ModelInputs,
+    w_stars: &[f64],
+    extra: &[ExtraCurve],
+) -> Result<(), PlotError> {
     check_w_stars(w_stars)?;
     render(
         out,
@@ -680,6 +776,7 @@ pub fn neutral_buoyancy_figure(
             inputs,
             w_stars,
             points: &[],
+            extra,
         },
     )
 }

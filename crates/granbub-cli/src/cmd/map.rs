@@ -7,6 +7,7 @@ use granbub_model::error::check_w_star;
 use granbub_model::RegimeMap;
 use granbub_plot::{parse_cone_csv, parse_points_csv, ImageFormat};
 
+use super::finite::FiniteClusterArgs;
 use super::model::PhysicsArgs;
 use crate::error::{CliError, CliResult};
 
@@ -37,6 +38,11 @@ pub struct MapArgs {
 
     #[command(flatten)]
     pub physics: PhysicsArgs,
+
+    /// With --finite-cluster: the neutral-buoyancy limit of the 2-D model at this W* (dotted),
+    /// beside the paper's.
+    #[command(flatten)]
+    pub finite: FiniteClusterArgs,
 }
 
 /// Reads an input file named by `flag`; a missing/unreadable file is a usage error.
@@ -80,7 +86,12 @@ pub fn run(args: MapArgs) -> CliResult {
     super::model::check_results(1.5, gs.u_c_star, gs.u_b_star, nb, &resolved.inputs)?;
     let map = RegimeMap::new(resolved.inputs, args.w_star, cone)?;
     crate::error::check_out_file(&args.out)?;
-    granbub_plot::regime_map(&args.out, &map, &points)
+    let extra = if args.w_star > 0.0 {
+        super::plot::finite_curves(&args.finite, &resolved.inputs, &[args.w_star], true)?
+    } else {
+        Vec::new()
+    };
+    granbub_plot::regime_map_with(&args.out, &map, &points, &[], &extra)
         .map_err(|e| super::plot::out_error(&args.out, e.into()))?;
     eprintln!("wrote {}", args.out.display());
     Ok(())

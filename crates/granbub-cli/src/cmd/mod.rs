@@ -25,6 +25,7 @@ pub mod bench_cfd;
 pub mod check;
 pub mod compare;
 pub mod demo;
+pub mod finite;
 pub mod map;
 pub mod model;
 pub mod plot;

@@ -7,6 +7,7 @@ use granbub_model::error::{check_d_star, check_delta_rho, check_eps, check_w_sta
 use granbub_model::{ergun, fluidization, validity_warning, BedProperties, ModelInputs, RegimeMap};
 use serde::Serialize;
 
+use super::finite::FiniteClusterArgs;
 use crate::error::{CliError, CliResult};
 
 /// Physical inputs shared by all model commands (defaults: the paper's bed and gas).
@@ -213,12 +214,17 @@ pub struct ModelArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub drho: Option<f64>,
 
-    /// Print one JSON object (keys Ar_b, Re_b, U_mf_b, k, U_c_star, U_b_star, drho_nb, regime).
+    /// Print one JSON object (keys Ar_b, Re_b, U_mf_b, k, U_c_star, U_b_star, drho_nb, regime;
+    /// with --finite-cluster also U_c_star_2d, U_b_star_2d, drho_nb_2d, U_c_star_2d_mean,
+    /// pressure_drop_2d, U_c_star_columns, drag_2d).
     #[arg(long)]
     pub json: bool,
 
     #[command(flatten)]
     pub physics: PhysicsArgs,
+
+    #[command(flatten)]
+    pub finite: FiniteClusterArgs,
 }
 
 /// Subcommands of `granbub model`.
@@ -239,12 +245,16 @@ pub struct CurveArgs {
     #[arg(long, default_value = "0.5:3:0.05", allow_hyphen_values = true)]
     pub d_star_range: String,
 
-    /// Print CSV (columns d_star,U_c_star,U_b_star,drho_nb) instead of an aligned table.
+    /// Print CSV (columns d_star,U_c_star,U_b_star,drho_nb; with --finite-cluster also
+    /// U_c_star_2d,U_b_star_2d,drho_nb_2d) instead of an aligned table.
     #[arg(long)]
     pub csv: bool,
 
     #[command(flatten)]
     pub physics: PhysicsArgs,
+
+    #[command(flatten)]
+    pub finite: FiniteClusterArgs,
 }
 
 #[derive(Debug, Serialize)]
@@ -263,6 +273,24 @@ struct ModelJson {
     drho_nb: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     regime: Option<String>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    finite: Option<FiniteJson>,
+}
+
+/// The 2-D model's keys of `granbub model --finite-cluster --json`.
+#[derive(Debug, Serialize)]
+struct FiniteJson {
+    #[serde(rename = "U_c_star_2d")]
+    u_c_star_2d: f64,
+    #[serde(rename = "U_b_star_2d")]
+    u_b_star_2d: f64,
+    drho_nb_2d: f64,
+    #[serde(rename = "U_c_star_2d_mean")]
+    u_c_star_2d_mean: f64,
+    pressure_drop_2d: f64,
+    #[serde(rename = "U_c_star_columns")]
+    u_c_star_columns: f64,
+    drag_2d: String,
 }
 
 /// Runs `granbub model`.
@@ -287,6 +315,12 @@ pub fn run(args: ModelArgs) -> CliResult {
         Some(r) => Some(RegimeMap::new(inputs, args.w_star, None)?.classify(d_star, r)?),
         None => None,
     };
+    let finite = if args.finite.finite_cluster {
+        let s = args.finite.solve_all(&[d_star], args.w_star, &inputs)?;
+        s.into_iter().next()
+    } else {
+        None
+    };
     if args.json {
         let j = ModelJson {
             ar_b: inputs.ar_b(),
@@ -297,6 +331,15 @@ pub fn run(args: ModelArgs) -> CliResult {
             u_b_star: gs.u_b_star,
             drho_nb: nb,
             regime: regime.map(|r| r.to_string()),
+            finite: finite.as_ref().map(|f| FiniteJson {
+                u_c_star_2d: f.shift.u_c_star,
+                u_b_star_2d: f.shift.u_b_star,
+                drho_nb_2d: f.drho_nb,
+                u_c_star_2d_mean: f.shift.u_c_star_mean,
+                pressure_drop_2d: f.shift.pressure_drop,
+                u_c_star_columns: f.shift.u_c_star_columns,
+                drag_2d: args.finite.drag.clone(),
+            }),
         };
         let s = serde_json::to_string_pretty(&j)
             .map_err(|e| CliError::failure(format!("cannot encode JSON: {e}")))?;
@@ -368,6 +411,51 @@ pub fn run(args: ModelArgs) -> CliResult {
             &format!("at Δρ* = {drho} (section 5, Fig. 4)"),
         );
     }
+    if let Some(f) = &finite {
+        let m = args.finite.model(d_star, args.w_star, &inputs);
+        let _ = writeln!(
+            out,
+            "finite cluster, 2-D ({} resistance, H_c/W_c = {}, H/W = {}, y_0/W = {}, ε_b = {}, ε_c = {}; {} × {} cells)",
+            args.finite.drag, m.cluster_aspect, m.bed_aspect, m.cluster_bottom, m.eps_b, m.eps_c,
+            f.shift.cells.0, f.shift.cells.1
+        );
+        row(
+            &mut out,
+            "U_c_star_2d",
+            format!("{:.4}", f.shift.u_c_star),
+            "gas velocity on the cluster's centre line / U",
+        );
+        row(
+            &mut out,
+            "U_b_star_2d",
+            format!("{:.4}", f.shift.u_b_star),
+            "beside the cluster on that line / U",
+        );
+        row(
+            &mut out,
+            "drho_nb_2d",
+            format!("{:.4}", f.drho_nb),
+            "neutral buoyancy limit at the 2-D shift",
+        );
+        row(
+            &mut out,
+            "U_c_mean",
+            format!("{:.4}", f.shift.u_c_star_mean),
+            "mean vertical gas velocity over the cluster / U",
+        );
+        row(
+            &mut out,
+            "columns",
+            format!("{:.4}", f.shift.u_c_star_columns),
+            "U_c* of the columns' model with this drag law and these ε",
+        );
+        row(
+            &mut out,
+            "dp_2d",
+            format!("{:.5}", f.shift.pressure_drop),
+            "bed pressure drop / that without the cluster",
+        );
+    }
     print!("{out}");
     Ok(())
 }
@@ -424,9 +512,18 @@ fn run_curve(args: CurveArgs) -> CliResult {
              most accurate (section 5)"
         );
     }
+    let finite = if args.finite.finite_cluster {
+        Some(args.finite.solve_all(&ds, args.w_star, &inputs)?)
+    } else {
+        None
+    };
     let mut out = String::new();
     if args.csv {
-        out.push_str("d_star,U_c_star,U_b_star,drho_nb\n");
+        out.push_str("d_star,U_c_star,U_b_star,drho_nb");
+        if finite.is_some() {
+            out.push_str(",U_c_star_2d,U_b_star_2d,drho_nb_2d");
+        }
+        out.push('\n');
     } else {
         let _ = writeln!(
             out,
@@ -437,25 +534,55 @@ fn run_curve(args: CurveArgs) -> CliResult {
             inputs.eps(),
             ergun::k(inputs.eps())
         );
-        let _ = writeln!(
+        if finite.is_some() {
+            let _ = writeln!(
+                out,
+                "# 2-D finite cluster: {} resistance, H_c/W_c = {}, H/W = {}, y_0/W = {}",
+                args.finite.drag,
+                args.finite.cluster_aspect,
+                args.finite.bed_aspect,
+                args.finite.cluster_bottom
+            );
+        }
+        let _ = write!(
             out,
             "{:>10} {:>12} {:>12} {:>12}",
             "d_star", "U_c_star", "U_b_star", "drho_nb"
         );
+        if finite.is_some() {
+            let _ = write!(
+                out,
+                " {:>12} {:>12} {:>12}",
+                "U_c_star_2d", "U_b_star_2d", "drho_nb_2d"
+            );
+        }
+        out.push('\n');
     }
-    for d in ds {
+    for (i, &d) in ds.iter().enumerate() {
         let gs = inputs.gas_shift(d, args.w_star)?;
         let nb = inputs.delta_rho_nb(d, args.w_star)?;
         check_results(d, gs.u_c_star, gs.u_b_star, nb, &inputs)?;
+        let f = finite.as_ref().map(|f| &f[i]);
         if args.csv {
-            let _ = writeln!(out, "{d},{},{},{}", gs.u_c_star, gs.u_b_star, nb);
+            let _ = write!(out, "{d},{},{},{}", gs.u_c_star, gs.u_b_star, nb);
+            if let Some(f) = f {
+                let _ = write!(out, ",{},{},{}", f.shift.u_c_star, f.shift.u_b_star, f.drho_nb);
+            }
         } else {
-            let _ = writeln!(
+            let _ = write!(
                 out,
                 "{d:>10.4} {:>12.6} {:>12.6} {:>12.6}",
                 gs.u_c_star, gs.u_b_star, nb
             );
+            if let Some(f) = f {
+                let _ = write!(
+                    out,
+                    " {:>12.6} {:>12.6} {:>12.6}",
+                    f.shift.u_c_star, f.shift.u_b_star, f.drho_nb
+                );
+            }
         }
+        out.push('\n');
     }
     print!("{out}");
     Ok(())

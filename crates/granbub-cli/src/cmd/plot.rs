@@ -3,8 +3,11 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use granbub_plot::{gas_shift_figure, neutral_buoyancy_figure, ImageFormat, FIG3_W_STARS};
+use granbub_plot::{
+    gas_shift_figure_with, neutral_buoyancy_figure_with, ExtraCurve, ImageFormat, FIG3_W_STARS,
+};
 
+use super::finite::FiniteClusterArgs;
 use super::model::PhysicsArgs;
 use crate::error::{CliError, CliResult};
 
@@ -38,13 +41,50 @@ pub struct FigureArgs {
 
     #[command(flatten)]
     pub physics: PhysicsArgs,
+
+    /// With --finite-cluster: the 2-D model's curve (dotted) for each W* strictly between 0 and
+    /// 1, from d* = 0.5 to 3 in steps of 0.1.
+    #[command(flatten)]
+    pub finite: FiniteClusterArgs,
+}
+
+/// d* of the 2-D model's curves in the figures.
+pub fn finite_d_stars() -> Vec<f64> {
+    (0..=25).map(|i| 0.5 + 0.1 * i as f64).collect()
+}
+
+/// The 2-D model's curves (U_c* or Δρ*_NB) for each W* in (0, 1), or none without
+/// --finite-cluster.
+pub fn finite_curves(
+    fc: &FiniteClusterArgs,
+    inputs: &granbub_model::ModelInputs,
+    w_stars: &[f64],
+    limit: bool,
+) -> CliResult<Vec<ExtraCurve>> {
+    if !fc.finite_cluster {
+        return Ok(Vec::new());
+    }
+    let ds = finite_d_stars();
+    let mut out = Vec::new();
+    for &w in w_stars.iter().filter(|&&w| w > 0.0 && w < 1.0) {
+        let solved = fc.solve_all(&ds, w, inputs)?;
+        out.push(ExtraCurve {
+            label: fc.label(w),
+            points: ds
+                .iter()
+                .zip(&solved)
+                .map(|(&d, s)| (d, if limit { s.drho_nb } else { s.shift.u_c_star }))
+                .collect(),
+        });
+    }
+    Ok(out)
 }
 
 /// Runs `granbub plot`.
 pub fn run(args: PlotArgs) -> CliResult {
-    let (f, draw): (&FigureArgs, fn(_, _, _) -> _) = match &args.figure {
-        Figure::GasShift(f) => (f, gas_shift_figure),
-        Figure::NeutralBuoyancy(f) => (f, neutral_buoyancy_figure),
+    let (f, gas) = match &args.figure {
+        Figure::GasShift(f) => (f, true),
+        Figure::NeutralBuoyancy(f) => (f, false),
     };
     ImageFormat::from_path(&f.out)?;
     for &w in &f.w_stars {
@@ -56,7 +96,13 @@ pub fn run(args: PlotArgs) -> CliResult {
     }
     let resolved = args_inputs(&f.physics)?;
     crate::error::check_out_file(&f.out)?;
-    draw(&f.out, &resolved, &f.w_stars).map_err(|e| out_error(&f.out, e.into()))?;
+    let extra = finite_curves(&f.finite, &resolved, &f.w_stars, !gas)?;
+    let drawn = if gas {
+        gas_shift_figure_with(&f.out, &resolved, &f.w_stars, &[], &extra)
+    } else {
+        neutral_buoyancy_figure_with(&f.out, &resolved, &f.w_stars, &extra)
+    };
+    drawn.map_err(|e| out_error(&f.out, e.into()))?;
     eprintln!("wrote {}", f.out.display());
     Ok(())
 }

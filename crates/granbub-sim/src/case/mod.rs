@@ -383,6 +383,47 @@ impl Case {
         }
     }
 
+    /// The drag law of `gas.drag` as the resistance of the 2-D finite-cluster model
+    /// ([`granbub_model::finite_cluster`]): Koch-Hill, the paper's law; `None` for a law the
+    /// model does not have.
+    pub fn finite_cluster_resistance(&self) -> Option<granbub_model::finite_cluster::Resistance> {
+        use granbub_model::finite_cluster::Resistance;
+        (self.drag_model() == granbub_cfd::drag::DragModel::KochHill).then_some(Resistance::KochHill)
+    }
+
+    /// The 2-D finite-cluster model of this case: its d*, W*, the bed's aspect H/W (fill height
+    /// over width), a square cluster at bottom_offset/W, the run's Re_b = U d_b/ν (the inlet
+    /// velocity, not `model.re_b`), the given void fractions and resistance.
+    pub fn finite_cluster(
+        &self,
+        eps_b: f64,
+        eps_c: f64,
+        drag: granbub_model::finite_cluster::Resistance,
+    ) -> granbub_model::finite_cluster::FiniteCluster {
+        let w = self.geometry.width;
+        granbub_model::finite_cluster::FiniteCluster {
+            d_star: self.d_star(),
+            w_star: self.w_star(),
+            re_b: self.bed_properties().reynolds(self.gas.inlet_velocity),
+            eps_b,
+            eps_c,
+            drag,
+            bed_aspect: self.geometry.fill_height / w,
+            cluster_aspect: 1.0,
+            cluster_bottom: self.cluster.bottom_offset / w,
+        }
+    }
+
+    /// The gas grid's cells over the bed's width and fill height (the 2-D model on the run's
+    /// grid), rounded to whole cells.
+    pub fn gas_cells_over_bed(&self) -> (usize, usize) {
+        let h = self.gas.cell_size;
+        (
+            ((self.geometry.width / h).round() as usize).max(1),
+            ((self.geometry.fill_height / h).round() as usize).max(1),
+        )
+    }
+
     /// The void-fraction scheme of `gas.void_fraction` (validated).
     pub fn void_fraction_scheme(&self) -> granbub_cfd::void_fraction::VoidFractionScheme {
         use granbub_cfd::void_fraction::VoidFractionScheme as V;

@@ -380,6 +380,10 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
         "U_c* granbub (centre line)",
         "U_c* granbub (cluster cells)",
         "U_c* model at measured ε",
+        "U_c* 2-D Ergun (measured ε)",
+        "U_c* 2-D Koch-Hill (measured ε)",
+        "U_c* 2-D on the run's gas grid (its law)",
+        "granbub / 2-D (its law)",
         "ε_c",
         "ε_b",
         "window periods",
@@ -408,6 +412,10 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
                 measure: granbub_plot::Fig3Measure::VolumeMean,
             });
         }
+        let eps_c = s.as_ref().and_then(|s| s.measured.eps_cluster);
+        let eps_b = s.as_ref().and_then(|s| s.measured.eps_bulk);
+        let two_d = finite_cluster_at(dir, p, scale, eps_b, eps_c);
+        let ratio = line.zip(two_d.own_law).map(|(a, b)| a / b);
         let vals = [
             model,
             model0,
@@ -415,8 +423,12 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
             vol,
             s.as_ref()
                 .and_then(|s| s.measured.u_c_star_model_measured_eps),
-            s.as_ref().and_then(|s| s.measured.eps_cluster),
-            s.as_ref().and_then(|s| s.measured.eps_bulk),
+            two_d.ergun,
+            two_d.koch_hill,
+            two_d.run_grid,
+            ratio,
+            eps_c,
+            eps_b,
         ];
         let periods = s
             .as_ref()
@@ -436,11 +448,12 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
     let fig = dir.join("fig3a.png");
     // W* to 4 decimals in the legend (1/3 as 0.3333)
     let w4 = (w * 1e4).round() / 1e4;
-    granbub_plot::gas_shift_figure_with_points(&fig, &inputs, &[0.0, w4], &pts)
+    let extra = finite_cluster_curves(scale)?;
+    granbub_plot::gas_shift_figure_with(&fig, &inputs, &[0.0, w4], &pts, &extra)
         .map_err(CliError::from)?;
     let mut written = vec![fig];
     let notes = format!(
-        "{}Model: the gas shift of Eqs. 3.1-3.3 at W* = {w:.3} and W* → 0 (ε = 0.4). Centre line: the paper's definition (U* on the cluster's cells of the gas-cell row through the cluster centre, whole vibration periods); cluster cells: the mean over all the cluster's gas cells.\n",
+        "{}Model: the gas shift of Eqs. 3.1-3.3 at W* = {w:.3} and W* → 0 (ε = 0.4). Centre line: the paper's definition (U* on the cluster's cells of the gas-cell row through the cluster centre, whole vibration periods); cluster cells: the mean over all the cluster's gas cells.\n2-D: the finite-cluster model (granbub_model::finite_cluster: the bed's steady gas flow face on, round the square cluster at the case's geometry and Re_b = U d_b/ν) at the run's measured ε_b, ε_c, with Ergun's and Koch-Hill's resistance, converged (16 cells across the cluster, within 0.2 % of the grid limit); on the run's gas grid: the same with the run's drag law on the run's gas cells over the bed, the cluster as each cell's share, measured as the run measures its centre line. granbub / 2-D: the centre line over the converged 2-D model with the run's law.\n",
         scale_note(scale)
     );
     written.extend(t.write(
@@ -449,6 +462,82 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
         &notes,
     )?);
     Ok(written)
+}
+
+/// The 2-D finite-cluster model at a fig3a point's measured void fractions.
+#[derive(Debug, Default)]
+pub(super) struct TwoD {
+    /// Converged, Ergun's resistance.
+    pub ergun: Option<f64>,
+    /// Converged, Koch-Hill's resistance.
+    pub koch_hill: Option<f64>,
+    /// Converged, the run's drag law (None where the model does not have it).
+    pub own_law: Option<f64>,
+    /// On the run's gas grid with the run's drag law.
+    pub run_grid: Option<f64>,
+}
+
+/// The point's case: its planned case.toml, or the scale's case at the point's d*.
+fn point_case(dir: &Path, p: &PointEntry, scale: Scale) -> Case {
+    Case::read_file(&Manifest::point_dir(dir, p).join("case.toml")).unwrap_or_else(|| {
+        let mut c = scale.case();
+        c.cluster.d_star = p.d_star;
+        c.cluster.diameter = None;
+        c
+    })
+}
+
+pub(super) fn finite_cluster_at(
+    dir: &Path,
+    p: &PointEntry,
+    scale: Scale,
+    eps_b: Option<f64>,
+    eps_c: Option<f64>,
+) -> TwoD {
+    use granbub_model::finite_cluster::Resistance;
+    let (Some(eb), Some(ec)) = (eps_b, eps_c) else {
+        return TwoD::default();
+    };
+    let case = point_case(dir, p, scale);
+    let solve = |law| case.finite_cluster(eb, ec, law).solve().ok().map(|s| s.u_c_star);
+    let own = case.finite_cluster_resistance();
+    let (nx, ny) = case.gas_cells_over_bed();
+    TwoD {
+        ergun: solve(Resistance::Ergun),
+        koch_hill: solve(Resistance::KochHill),
+        own_law: own.and_then(solve),
+        run_grid: own.and_then(|law| {
+            case.finite_cluster(eb, ec, law)
+                .solve_on_cells(nx, ny, None)
+                .ok()
+                .map(|s| s.u_c_star)
+        }),
+    }
+}
+
+/// The 2-D model's curves U_c*(d*) at the scale's geometry and ε = the case's model ε, with
+/// Ergun's and Koch-Hill's resistance, for Fig. 3a.
+fn finite_cluster_curves(scale: Scale) -> CliResult<Vec<granbub_plot::ExtraCurve>> {
+    use granbub_model::finite_cluster::Resistance;
+    let base = scale.case();
+    let eps = base.model.eps;
+    let ds = super::super::plot::finite_d_stars();
+    let mut out = Vec::new();
+    for law in [Resistance::Ergun, Resistance::KochHill] {
+        let pts: Result<Vec<(f64, f64)>, _> = ds
+            .iter()
+            .map(|&d| {
+                let mut m = base.finite_cluster(eps, eps, law);
+                m.d_star = d;
+                m.solve().map(|s| (d, s.u_c_star))
+            })
+            .collect();
+        out.push(granbub_plot::ExtraCurve {
+            label: format!("2-D finite cluster ({}, ε = {eps})", law.name()),
+            points: pts.map_err(super::super::finite::fc_error)?,
+        });
+    }
+    Ok(out)
 }
 
 /// (x, u*, cluster share) rows of a run's gas_profile.csv.
