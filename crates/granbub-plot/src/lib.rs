@@ -24,9 +24,8 @@ pub mod style;
 pub use data::{parse_cone_csv, parse_points_csv, CsvError, MapPoint, Source};
 pub use figures::{
     gas_shift_figure, gas_shift_figure_with, gas_shift_figure_with_points, neutral_buoyancy_figure,
-    neutral_buoyancy_figure_with,
-    regime_map, regime_map_with, regime_map_with_unclassified, ExtraCurve, Fig3Measure, Fig3Point,
-    FIG3_W_STARS,
+    neutral_buoyancy_figure_with, regime_map, regime_map_with, regime_map_with_unclassified,
+    ExtraCurve, Fig3Measure, Fig3Point, FIG3_W_STARS,
 };
 pub use profiles::{profiles_figure, Profile};
 pub use render::{ImageFormat, PlotError};

@@ -263,6 +263,90 @@ pub fn neutral_buoyancy_at(
         .collect()
 }
 
+/// The geometry and void fractions of the 2-D finite-cluster model, flat and equally long
+/// (broadcast on the Python side); `eps_b`/`eps_c` absent: the model's ε.
+#[derive(Debug, Clone, Copy)]
+pub struct FiniteGeometry<'a> {
+    /// ε_b, the bulk's void fraction.
+    pub eps_b: Option<&'a [f64]>,
+    /// ε_c, the cluster's void fraction.
+    pub eps_c: Option<&'a [f64]>,
+    /// H/W.
+    pub bed_aspect: &'a [f64],
+    /// H_c/W_c.
+    pub cluster_aspect: &'a [f64],
+    /// y_0/W.
+    pub cluster_bottom: &'a [f64],
+}
+
+/// The 2-D finite-cluster gas shift (`granbub_model::finite_cluster`, the CLI's
+/// `model --finite-cluster`) at each element: (U_c* on the centre line, U_b*, Δρ*_NB at that
+/// shift). `drag` is `ergun` or `koch-hill`.
+pub fn gas_shift_2d(
+    d_star: &[f64],
+    w_star: &[f64],
+    geo: FiniteGeometry,
+    drag: &str,
+    ph: Physics,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), ArgError> {
+    use granbub_model::finite_cluster::{FiniteCluster, FiniteClusterError, Resistance};
+    let n = d_star.len();
+    same_len("w_star", w_star.len(), n)?;
+    ph.check_len(n)?;
+    for (arg, v) in [
+        ("eps_b", geo.eps_b),
+        ("eps_c", geo.eps_c),
+        ("bed_aspect", Some(geo.bed_aspect)),
+        ("cluster_aspect", Some(geo.cluster_aspect)),
+        ("cluster_bottom", Some(geo.cluster_bottom)),
+    ] {
+        if let Some(v) = v {
+            same_len(arg, v.len(), n)?;
+        }
+    }
+    let law = Resistance::parse(drag).ok_or_else(|| ArgError {
+        arg: "drag",
+        index: None,
+        message: format!("'{drag}' is not a drag law of the 2-D model: use 'ergun' or 'koch-hill'"),
+    })?;
+    let (mut uc, mut ub, mut nb) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for i in 0..n {
+        let ix = idx(n, i);
+        let inputs = ph.at(i).map_err(|e| arg_err(e, ix))?;
+        let fc = FiniteCluster {
+            eps_b: geo.eps_b.map_or(inputs.eps(), |v| v[i]),
+            eps_c: geo.eps_c.map_or(inputs.eps(), |v| v[i]),
+            drag: law,
+            bed_aspect: geo.bed_aspect[i],
+            cluster_aspect: geo.cluster_aspect[i],
+            cluster_bottom: geo.cluster_bottom[i],
+            ..FiniteCluster::new(d_star[i], w_star[i], inputs.re_b(), inputs.eps())
+        };
+        let s = fc.solve().map_err(|e| match e {
+            FiniteClusterError::Input(m) => arg_err(m, ix),
+            e @ FiniteClusterError::ClusterAboveBed { .. } => ArgError {
+                arg: "cluster_bottom",
+                index: ix,
+                message: e.to_string(),
+            },
+            e @ FiniteClusterError::NotConverged { .. } => ArgError {
+                arg: "d_star",
+                index: ix,
+                message: e.to_string(),
+            },
+        })?;
+        let limit = fc.delta_rho_nb(s.u_c_star, inputs.ar_b());
+        uc.push(s.u_c_star);
+        ub.push(s.u_b_star);
+        nb.push(finite_nb(limit, ix, &inputs)?);
+    }
+    Ok((uc, ub, nb))
+}
+
 /// The regime (snake_case name) of each (d*, Δρ*, W*) (section 5, Fig. 4; no cone band).
 pub fn regime(
     d_star: &[f64],

@@ -108,6 +108,50 @@ fn gas_shift<'py>(
 }
 
 #[pyfunction]
+#[pyo3(signature = (d_star, w_star, eps, bed_aspect, cluster_aspect, cluster_bottom, drag, eps_b=None, eps_c=None, re_b=None, ar_b=None))]
+#[allow(clippy::too_many_arguments)]
+fn gas_shift_2d<'py>(
+    py: Python<'py>,
+    d_star: Bound<'py, PyBytes>,
+    w_star: Bound<'py, PyBytes>,
+    eps: Bound<'py, PyBytes>,
+    bed_aspect: Bound<'py, PyBytes>,
+    cluster_aspect: Bound<'py, PyBytes>,
+    cluster_bottom: Bound<'py, PyBytes>,
+    drag: String,
+    eps_b: Option<Bound<'py, PyBytes>>,
+    eps_c: Option<Bound<'py, PyBytes>>,
+    re_b: Option<Bound<'py, PyBytes>>,
+    ar_b: Option<Bound<'py, PyBytes>>,
+) -> PyResult<(
+    Bound<'py, PyBytes>,
+    Bound<'py, PyBytes>,
+    Bound<'py, PyBytes>,
+)> {
+    let (d, w) = (f64s(&d_star), f64s(&w_star));
+    let (ba, ca, cb) = (
+        f64s(&bed_aspect),
+        f64s(&cluster_aspect),
+        f64s(&cluster_bottom),
+    );
+    let (eb, ec) = (opt_f64s(&eps_b), opt_f64s(&eps_c));
+    let ph = PhysicsArrays::new(&eps, &re_b, &ar_b);
+    let (uc, ub, nb) = py
+        .detach(|| {
+            let geo = crate::FiniteGeometry {
+                eps_b: eb.as_deref(),
+                eps_c: ec.as_deref(),
+                bed_aspect: &ba,
+                cluster_aspect: &ca,
+                cluster_bottom: &cb,
+            };
+            crate::gas_shift_2d(&d, &w, geo, &drag, ph.view())
+        })
+        .map_err(value_err)?;
+    Ok((to_bytes(py, &uc), to_bytes(py, &ub), to_bytes(py, &nb)))
+}
+
+#[pyfunction]
 #[pyo3(signature = (d_star, u_c_star, eps, re_b=None, ar_b=None))]
 fn neutral_buoyancy_at<'py>(
     py: Python<'py>,
@@ -437,6 +481,7 @@ fn _granbub(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gas_shift, m)?)?;
     m.add_function(wrap_pyfunction!(neutral_buoyancy, m)?)?;
     m.add_function(wrap_pyfunction!(neutral_buoyancy_at, m)?)?;
+    m.add_function(wrap_pyfunction!(gas_shift_2d, m)?)?;
     m.add_function(wrap_pyfunction!(regime, m)?)?;
     m.add_function(wrap_pyfunction!(archimedes, m)?)?;
     m.add_function(wrap_pyfunction!(u_mf, m)?)?;

@@ -219,7 +219,20 @@ pub fn run(a: CheckArgs) -> CliResult {
     if let (Some(u), Some(r)) = (d.u_c_star_model, &d.analytic_regime) {
         println!("  model          U_c* = {u:.4}, analytic regime {r}");
     }
+    if let (Some(c), Some(g), Some(e)) = (
+        d.u_c_star_2d,
+        d.u_c_star_2d_gas_grid,
+        d.gas_grid_shift_error,
+    ) {
+        println!(
+            "  2-D model      U_c* = {c:.4} converged, {g:.4} on this gas grid ({:+.1} %: the grid's own error of the gas shift)",
+            100.0 * e
+        );
+    }
     if let Some(w) = &d.validity_warning {
+        println!("  warning        {w}");
+    }
+    if let Some(w) = &d.gas_grid_warning {
         println!("  warning        {w}");
     }
     Ok(())

@@ -2,7 +2,9 @@
 //! `plot gas-shift` and `map`), shared by those commands.
 
 use clap::Args;
-use granbub_model::finite_cluster::{FiniteCluster, FiniteClusterError, FiniteClusterShift, Resistance};
+use granbub_model::finite_cluster::{
+    FiniteCluster, FiniteClusterError, FiniteClusterShift, Resistance,
+};
 use granbub_model::ModelInputs;
 use rayon::prelude::*;
 
@@ -25,23 +27,46 @@ pub struct FiniteClusterArgs {
     pub drag: String,
 
     /// H_c/W_c, the cluster's height over its width (1: the paper's square; larger: a finger).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, help_heading = "Finite cluster (2-D model)")]
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        allow_negative_numbers = true,
+        help_heading = "Finite cluster (2-D model)"
+    )]
     pub cluster_aspect: f64,
 
     /// H/W, the bed's fill height over its width (the paper's: 250 mm / 200 mm).
-    #[arg(long, default_value_t = 1.25, allow_negative_numbers = true, help_heading = "Finite cluster (2-D model)")]
+    #[arg(
+        long,
+        default_value_t = 1.25,
+        allow_negative_numbers = true,
+        help_heading = "Finite cluster (2-D model)"
+    )]
     pub bed_aspect: f64,
 
     /// y_0/W, the height of the cluster's lower edge over the bed width (the paper's: 30 mm / 200 mm).
-    #[arg(long, default_value_t = 0.15, allow_negative_numbers = true, help_heading = "Finite cluster (2-D model)")]
+    #[arg(
+        long,
+        default_value_t = 0.15,
+        allow_negative_numbers = true,
+        help_heading = "Finite cluster (2-D model)"
+    )]
     pub cluster_bottom: f64,
 
     /// ε_b, the bulk's void fraction in the 2-D model (default: --eps).
-    #[arg(long, allow_negative_numbers = true, help_heading = "Finite cluster (2-D model)")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Finite cluster (2-D model)"
+    )]
     pub eps_b: Option<f64>,
 
     /// ε_c, the cluster's void fraction in the 2-D model (default: --eps).
-    #[arg(long, allow_negative_numbers = true, help_heading = "Finite cluster (2-D model)")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Finite cluster (2-D model)"
+    )]
     pub eps_c: Option<f64>,
 }
 
@@ -70,9 +95,7 @@ impl FiniteClusterArgs {
 
     /// Checks the flags once (for a cluster of width `w_star`) before any solve.
     pub fn validate(&self, w_star: f64, inputs: &ModelInputs) -> CliResult {
-        self.model(1.0, w_star, inputs)
-            .validate()
-            .map_err(fc_error)
+        self.model(1.0, w_star, inputs).validate().map_err(fc_error)
     }
 
     /// Solves the 2-D model for each d* (in parallel), in order.

@@ -566,7 +566,11 @@ fn run_curve(args: CurveArgs) -> CliResult {
         if args.csv {
             let _ = write!(out, "{d},{},{},{}", gs.u_c_star, gs.u_b_star, nb);
             if let Some(f) = f {
-                let _ = write!(out, ",{},{},{}", f.shift.u_c_star, f.shift.u_b_star, f.drho_nb);
+                let _ = write!(
+                    out,
+                    ",{},{},{}",
+                    f.shift.u_c_star, f.shift.u_b_star, f.drho_nb
+                );
             }
         } else {
             let _ = write!(

@@ -11,6 +11,21 @@ def gas_shift(
 ) -> Tuple[bytes, bytes]:
     """(U_c*, U_b*) of Eqs. 3.1 and 3.3 (App. A)."""
 
+def gas_shift_2d(
+    d_star: bytes,
+    w_star: bytes,
+    eps: bytes,
+    bed_aspect: bytes,
+    cluster_aspect: bytes,
+    cluster_bottom: bytes,
+    drag: str,
+    eps_b: Optional[bytes] = None,
+    eps_c: Optional[bytes] = None,
+    re_b: Optional[bytes] = None,
+    ar_b: Optional[bytes] = None,
+) -> Tuple[bytes, bytes, bytes]:
+    """(U_c*, U_b*, Δρ*_NB) of the 2-D finite-cluster model."""
+
 def neutral_buoyancy(
     d_star: bytes, w_star: bytes, eps: bytes, re_b: Optional[bytes] = None, ar_b: Optional[bytes] = None
 ) -> bytes:

@@ -113,6 +113,88 @@ def gas_shift(
     return GasShift(_result(shape, uc), _result(shape, ub))
 
 
+class GasShift2D(NamedTuple):
+    """The gas shift of a finite cluster (the 2-D model) and the neutral-buoyancy limit at it."""
+
+    #: U_c* = u_c/U on the cluster's horizontal centre line (the paper's definition).
+    u_c_star: Any
+    #: U_b* beside the cluster on that line.
+    u_b_star: Any
+    #: The neutral-buoyancy limit of section 4 at this U_c*.
+    drho_nb: Any
+
+
+def gas_shift_2d(
+    d_star: Any,
+    w_star: Any = 0.15,
+    eps: Any = PAPER_EPS,
+    re_b: Optional[Any] = None,
+    ar_b: Optional[Any] = None,
+    eps_b: Optional[Any] = None,
+    eps_c: Optional[Any] = None,
+    drag: str = "ergun",
+    bed_aspect: Any = 1.25,
+    cluster_aspect: Any = 1.0,
+    cluster_bottom: Any = 0.15,
+) -> GasShift2D:
+    """Gas shift of a finite W_c x H_c cluster: the bed's steady gas flow solved in 2-D.
+
+    The paper's model (:func:`gas_shift`) puts cluster and bulk in two columns as tall as the
+    bed. This solves the volume-averaged flow through the bed seen face on instead (Darcy-
+    Forchheimer with Ergun's or Koch-Hill's resistance, inflow at the bottom, fixed pressure
+    at the top, closed side walls) round a rectangular cluster, and measures U_c* on the
+    cluster's centre line. The same numbers as ``granbub model --finite-cluster``.
+
+    Parameters
+    ----------
+    d_star, w_star, eps, re_b, ar_b
+        As in :func:`gas_shift` (here 0 < W* < 1).
+    eps_b, eps_c : float or array, optional
+        Void fractions of bulk and cluster (default: ``eps``).
+    drag : str
+        ``"ergun"`` (the paper's model, Eq. 3.2) or ``"koch-hill"`` (the simulations' law).
+    bed_aspect : float or array
+        H/W, the bed's height over its width. Default 1.25 (the paper's).
+    cluster_aspect : float or array
+        H_c/W_c. Default 1 (a square); larger for a finger.
+    cluster_bottom : float or array
+        y_0/W, the cluster's lower edge above the inlet. Default 0.15 (the paper's).
+
+    Returns
+    -------
+    GasShift2D
+        ``(u_c_star, u_b_star, drho_nb)``, each of the broadcast shape.
+    """
+    shape, a = _broadcast(
+        d_star=d_star,
+        w_star=w_star,
+        eps=eps,
+        re_b=re_b,
+        ar_b=ar_b,
+        eps_b=eps_b,
+        eps_c=eps_c,
+        bed_aspect=bed_aspect,
+        cluster_aspect=cluster_aspect,
+        cluster_bottom=cluster_bottom,
+    )
+    if not isinstance(drag, str):
+        raise ValueError(f"drag: expected 'ergun' or 'koch-hill', got {drag!r}")
+    uc, ub, nb = _native.gas_shift_2d(
+        a["d_star"],
+        a["w_star"],
+        a["eps"],
+        a["bed_aspect"],
+        a["cluster_aspect"],
+        a["cluster_bottom"],
+        drag,
+        a["eps_b"],
+        a["eps_c"],
+        a["re_b"],
+        a["ar_b"],
+    )
+    return GasShift2D(_result(shape, uc), _result(shape, ub), _result(shape, nb))
+
+
 def neutral_buoyancy(
     d_star: Any,
     w_star: Any = 0.15,

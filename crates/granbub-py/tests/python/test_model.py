@@ -131,3 +131,33 @@ def test_neutral_buoyancy_at_a_given_gas_shift(cli):
         granbub.neutral_buoyancy_at(1.0, 0.0)
     with pytest.raises(ValueError, match="d_star"):
         granbub.neutral_buoyancy_at(-1.0, 1.0)
+
+
+def test_gas_shift_2d_equals_the_cli(cli):
+    # `granbub model --finite-cluster --json` and granbub.gas_shift_2d solve the same problem:
+    # equal to 1e-12, with both drag laws and a non-default geometry.
+    for d, extra, kw in [
+        (2.5, [], {}),
+        (0.5, ["--drag=koch-hill", "--eps-b=0.396", "--eps-c=0.389"], dict(drag="koch-hill", eps_b=0.396, eps_c=0.389)),
+        (2.0, ["--cluster-aspect=3", "--bed-aspect=1.5", "--cluster-bottom=0.1"], dict(cluster_aspect=3.0, bed_aspect=1.5, cluster_bottom=0.1)),
+    ]:
+        j = model_json(cli, f"--d-star={d}", "--w-star=0.15", "--finite-cluster", *extra)
+        r = granbub.gas_shift_2d(d, 0.15, **kw)
+        assert close(r.u_c_star, j["U_c_star_2d"])
+        assert close(r.u_b_star, j["U_b_star_2d"])
+        assert close(r.drho_nb, j["drho_nb_2d"])
+    # Broadcasting like the other functions; a finite cluster shifts less than the columns.
+    d = np.array([0.5, 1.5, 2.5])
+    r = granbub.gas_shift_2d(d)
+    assert r.u_c_star.shape == (3,)
+    one_d = granbub.gas_shift(d).u_c_star
+    assert np.all(np.abs(r.u_c_star - 1) < np.abs(one_d - 1))
+    assert granbub.gas_shift_2d([[1.5], [2.0]], [0.1, 0.15]).u_c_star.shape == (2, 2)
+    with pytest.raises(ValueError, match="eps_c"):
+        granbub.gas_shift_2d(2.0, eps_c=1.5)
+    with pytest.raises(ValueError, match="drag"):
+        granbub.gas_shift_2d(2.0, drag="stokes")
+    with pytest.raises(ValueError, match="cluster_bottom"):
+        granbub.gas_shift_2d(2.0, cluster_bottom=1.2)
+    with pytest.raises(ValueError, match="w_star"):
+        granbub.gas_shift_2d(2.0, 0.0)

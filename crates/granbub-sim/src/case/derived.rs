@@ -34,6 +34,7 @@ impl Case {
             .gas_shift(self.d_star(), self.w_star())
             .ok()
             .map(|g| g.u_c_star);
+        let grid = self.gas_grid_shift();
         Derived {
             particles,
             particles_bulk: bulk,
@@ -67,7 +68,71 @@ impl Case {
             u_c_star_model: u_c_model,
             analytic_regime: model,
             validity_warning: granbub_model::validity_warning(self.d_star()).map(|w| w.to_string()),
+            u_c_star_2d: grid.map(|g| g.converged),
+            u_c_star_2d_gas_grid: grid.map(|g| g.on_gas_grid),
+            gas_grid_shift_error: grid.map(|g| g.error()),
+            gas_grid_warning: grid.and_then(|g| g.warning(self.gas.cell_size)),
         }
+    }
+
+    /// The 2-D finite-cluster model's U_c* of this case (at `model.eps` in both regions, with
+    /// the case's drag law, Ergun where the model does not have it), converged and on the run's
+    /// gas grid: how far the grid alone puts the simulated gas shift from the continuum's.
+    /// `None` where the model gives no answer (no gas, W* outside (0, 1)).
+    pub fn gas_grid_shift(&self) -> Option<GasGridShift> {
+        if !self.gas.enabled {
+            return None;
+        }
+        let law = self.finite_cluster_resistance().unwrap_or_default();
+        let eps = self.model.eps;
+        let m = self.finite_cluster(eps, eps, law);
+        let (nx, ny) = self.gas_cells_over_bed();
+        let converged = m.solve().ok()?.u_c_star;
+        let on_gas_grid = m.solve_on_cells(nx, ny, None).ok()?.u_c_star;
+        (converged.is_finite() && on_gas_grid.is_finite()).then_some(GasGridShift {
+            converged,
+            on_gas_grid,
+            cells_across: self.cluster.width / self.gas.cell_size,
+        })
+    }
+}
+
+/// How far the gas grid of a case puts the gas shift from the grid limit, by the 2-D
+/// finite-cluster model ([`Case::gas_grid_shift`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GasGridShift {
+    /// U_c* of the 2-D model, converged.
+    pub converged: f64,
+    /// U_c* of the 2-D model on the case's gas cells, measured as a run measures its centre line.
+    pub on_gas_grid: f64,
+    /// Gas cells across the cluster, W_c/cell_size.
+    pub cells_across: f64,
+}
+
+/// The largest grid error of the gas shift, |U_c*(gas grid)/U_c*(converged) − 1| by the 2-D
+/// model, that a case may have without a warning: 3 %, the tolerance to which the paper-scale
+/// Fig. 3a runs are held to the 2-D model (docs/reproduction/fig3a.md).
+pub const GAS_GRID_TOLERANCE: f64 = 0.03;
+
+impl GasGridShift {
+    /// U_c*(gas grid)/U_c*(converged) − 1.
+    pub fn error(&self) -> f64 {
+        self.on_gas_grid / self.converged - 1.0
+    }
+
+    /// A warning when the grid error exceeds [`GAS_GRID_TOLERANCE`].
+    pub fn warning(&self, cell_size: f64) -> Option<String> {
+        let e = self.error();
+        (e.abs() > GAS_GRID_TOLERANCE).then(|| {
+            format!(
+                "the gas grid ({:.1} cells across the cluster, gas.cell_size = {} m) puts the gas shift {:+.1} % from the grid limit by the 2-D finite-cluster model (U_c* {:.3} against {:.3}); more cells across the cluster (a smaller gas.cell_size, or --scale paper) give a faithful shift",
+                self.cells_across,
+                cell_size,
+                100.0 * e,
+                self.on_gas_grid,
+                self.converged
+            )
+        })
     }
 }
 
@@ -137,4 +202,12 @@ pub struct Derived {
     pub analytic_regime: Option<String>,
     /// A warning when the case lies outside the model's range of validity.
     pub validity_warning: Option<String>,
+    /// U_c* of the 2-D finite-cluster model at `model.eps` with the case's drag law, converged.
+    pub u_c_star_2d: Option<f64>,
+    /// The same on the case's gas grid, measured as a run measures its centre line.
+    pub u_c_star_2d_gas_grid: Option<f64>,
+    /// u_c_star_2d_gas_grid/u_c_star_2d − 1: the gas grid's own error of the shift.
+    pub gas_grid_shift_error: Option<f64>,
+    /// A warning when that error exceeds 3 % ([`GAS_GRID_TOLERANCE`]).
+    pub gas_grid_warning: Option<String>,
 }

@@ -388,7 +388,8 @@ impl Case {
     /// model does not have.
     pub fn finite_cluster_resistance(&self) -> Option<granbub_model::finite_cluster::Resistance> {
         use granbub_model::finite_cluster::Resistance;
-        (self.drag_model() == granbub_cfd::drag::DragModel::KochHill).then_some(Resistance::KochHill)
+        (self.drag_model() == granbub_cfd::drag::DragModel::KochHill)
+            .then_some(Resistance::KochHill)
     }
 
     /// The 2-D finite-cluster model of this case: its d*, W*, the bed's aspect H/W (fill height

@@ -499,7 +499,12 @@ pub(super) fn finite_cluster_at(
         return TwoD::default();
     };
     let case = point_case(dir, p, scale);
-    let solve = |law| case.finite_cluster(eb, ec, law).solve().ok().map(|s| s.u_c_star);
+    let solve = |law| {
+        case.finite_cluster(eb, ec, law)
+            .solve()
+            .ok()
+            .map(|s| s.u_c_star)
+    };
     let own = case.finite_cluster_resistance();
     let (nx, ny) = case.gas_cells_over_bed();
     TwoD {

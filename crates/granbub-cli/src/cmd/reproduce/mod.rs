@@ -540,4 +540,12 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
         );
     }
     note!("  in all ~{} of runs ({scope})", human(total));
+    // The gas grid's own error of the gas shift, by the 2-D finite-cluster model (the same for
+    // every point of a scale but for d*): warn where it exceeds 3 %.
+    for p in &m.points {
+        let case = Case::read_file(&Manifest::point_dir(dir, p).join("case.toml"));
+        if let Some(w) = case.and_then(|c| c.derived().gas_grid_warning) {
+            note!("warning: {}: {w}", p.name);
+        }
+    }
 }
