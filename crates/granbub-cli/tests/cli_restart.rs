@@ -27,6 +27,7 @@ const TINY: [&str; 14] = [
     "cluster.drho_star=0.5",
     "time.end_time=0.04",
     "output.metrics_interval=0.005",
+    "output.gas_window_start=0.01",
     "output.vtk_interval=0.01",
     "output.strip_interval=0.02",
     "stop.min_time=1.0",

@@ -70,8 +70,13 @@ pub const PAPER_CLUSTER_BOTTOM: f64 = 0.15;
 pub const DEFAULT_CELLS_ACROSS: usize = 16;
 /// The largest ratio of neighbouring cell sizes of the graded grid outside the cluster.
 pub const GRADING: f64 = 1.15;
-/// The largest cell outside the cluster, in cluster cells.
+/// The largest cell outside the cluster, in cluster cells (or [`COARSEST_ABSOLUTE`] where that
+/// is larger: a very narrow cluster).
 pub const COARSEST: f64 = 6.0;
+/// The largest cell outside the cluster may always be this large (units of W).
+pub const COARSEST_ABSOLUTE: f64 = 0.05;
+/// The most cells of a grid (a solve above it is refused as an input error).
+pub const MAX_CELLS: usize = 4_000_000;
 /// The Picard iteration stops when the nonlinear residual, relative to the inflow, is below this.
 pub const TOLERANCE: f64 = 1e-11;
 /// The most Picard iterations before the solve reports that it did not converge.
@@ -393,6 +398,9 @@ impl FiniteCluster {
         cells_across: usize,
     ) -> Result<(FiniteClusterShift, Field), FiniteClusterError> {
         self.validate()?;
+        if cells_across > 4096 {
+            return Err(too_many(cells_across * cells_across));
+        }
         let n = cells_across.max(2);
         let h = self.w_star / n as f64;
         let x0 = 0.5 - 0.5 * self.w_star;
@@ -405,14 +413,15 @@ impl FiniteCluster {
         xs.extend(vec![self.w_star / n as f64; n]);
         xs.extend(graded(1.0 - x1, h, false));
         let mut ys = graded(y0, h, true);
+        let line = ys.len() + half_rows;
         ys.extend(vec![(ym - y0) / half_rows as f64; half_rows]);
         ys.extend(vec![(y1 - ym) / half_rows as f64; half_rows]);
         ys.extend(graded(self.bed_aspect - y1, h, false));
+        if xs.len() * ys.len() > MAX_CELLS {
+            return Err(too_many(xs.len() * ys.len()));
+        }
         let grid = Grid::new(&xs, &ys);
         let share = grid.rectangle_share([x0, x1], [y0, y1]);
-        let line = grid
-            .nearest_face_row(ym)
-            .expect("the graded grid has a face row on the centre line");
         let flow = grid.solve(self.coefficients(), &share)?;
         let (u_c, u_b) = flow.line_means(&grid, line, [x0, x1]);
         let out = self.result(&grid, &share, &flow, u_c, u_b);
@@ -439,6 +448,9 @@ impl FiniteCluster {
                 allowed: ">= 3 in each direction",
             }
             .into());
+        }
+        if nx.saturating_mul(ny) > MAX_CELLS {
+            return Err(too_many(nx.saturating_mul(ny)));
         }
         let xs = vec![1.0 / nx as f64; nx];
         let ys = vec![self.bed_aspect / ny as f64; ny];
@@ -518,6 +530,15 @@ impl FiniteCluster {
     }
 }
 
+fn too_many(cells: usize) -> FiniteClusterError {
+    ModelError::OutOfRange {
+        param: Param::Cells,
+        value: cells as f64,
+        allowed: "<= 4e6 cells (a cluster this narrow against the bed, or this fine a grid, is beyond the 2-D model's grid)",
+    }
+    .into()
+}
+
 fn rename(e: ModelError, param: Param) -> ModelError {
     match e {
         ModelError::OutOfRange { value, allowed, .. } => ModelError::OutOfRange {
@@ -542,7 +563,7 @@ fn graded(len: f64, h: f64, toward_zero: bool) -> Vec<f64> {
     while sum + 0.5 * s < len || sizes.is_empty() {
         sizes.push(s);
         sum += s;
-        s = (s * GRADING).min(COARSEST * h);
+        s = (s * GRADING).min((COARSEST * h).max(COARSEST_ABSOLUTE));
     }
     let scale = len / sum;
     for v in &mut sizes {
@@ -584,18 +605,6 @@ impl Grid {
             xf: faces(dx),
             yf: faces(dy),
         }
-    }
-
-    /// The index of the y-face row closest to `y` if it is within a millionth of a cell.
-    fn nearest_face_row(&self, y: f64) -> Option<usize> {
-        let (j, d) = self
-            .yf
-            .iter()
-            .enumerate()
-            .map(|(j, f)| (j, (f - y).abs()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        let h = self.dy.iter().cloned().fold(f64::INFINITY, f64::min);
-        (d < 1e-6 * h).then_some(j)
     }
 
     /// The area share of each cell inside the rectangle.

@@ -318,19 +318,61 @@ pub fn in_window(t: f64, (t0, t1): (f64, f64)) -> bool {
     t >= t0 - 1e-9 && t < t1 - 1e-9
 }
 
-/// The gas-shift window: whole vibration periods from the start of [`first_part`], as many as
-/// fit before its end (`output.gas_window_end` if the case gives it, else the end of the first
-/// part), at least one: \[t0, t0 + k/f). Without vibration \[t0, end).
+/// Start of the gas-shift window \[s\]: the gas field has settled (it follows the inlet within a
+/// few milliseconds) and the cluster has not moved yet.
+pub const GAS_WINDOW_START: f64 = 0.05;
+
+/// Whole vibration periods in the gas-shift window, the same for every run: 2 (0.05-0.25 s at
+/// the paper's 10 Hz). The shipped centroid histories (docs/reproduction/fig5-*) show why not
+/// more: by 0.25 s no cluster has moved more than 0.07 W_c, by 0.45 s the rising bubble at the
+/// reduced scale has risen 0.20 W_c and the d* = 0.5 cluster's centre-line U_c* has begun to
+/// change (0.61 over 0.05-0.25 s and 0.25-0.45 s, 0.86 over 0.45-0.85 s), so a longer window
+/// would average a deforming cluster. Two periods is also the span of the Fig. 3a runs.
+pub const GAS_WINDOW_PERIODS: f64 = 2.0;
+
+/// Length of the window without vibration \[s\].
+pub const GAS_WINDOW_UNVIBRATED: f64 = 0.2;
+
+/// The gas-shift window \[t0, t1) \[s\]: [`GAS_WINDOW_PERIODS`] whole vibration periods from
+/// [`GAS_WINDOW_START`] (or `output.gas_window_start`), independent of the planned end time, so that every run of a table
+/// averages over the same span and a resumed or extended run keeps its window;
+/// `output.gas_window_end` (if the case gives it) ends it earlier or later, at whole periods.
+/// Without vibration \[0.05 s, 0.25 s). A run that ends inside the window measures the whole
+/// periods it has ([`Measurements::gas_window_periods`], [`Measurements::gas_window_complete`]).
 pub fn gas_shift_window(case: &Case) -> (f64, f64) {
-    let (t0, t1) = first_part(case.time.end_time);
-    let t1 = case.output.gas_window_end.unwrap_or(t1);
+    let t0 = case.output.gas_window_start.unwrap_or(GAS_WINDOW_START);
     let f = case.vibration.frequency;
-    if case.vibration.amplitude > 0.0 && f > 0.0 {
+    let vibrated = case.vibration.amplitude > 0.0 && f > 0.0;
+    let span = if vibrated {
+        GAS_WINDOW_PERIODS / f
+    } else {
+        GAS_WINDOW_UNVIBRATED
+    };
+    let t1 = case.output.gas_window_end.unwrap_or(t0 + span);
+    if vibrated {
         let k = ((t1 - t0) * f + 1e-9).floor().max(1.0);
         (t0, t0 + k / f)
     } else {
         (t0, t1 + 1e-6)
     }
+}
+
+/// The part of the gas-shift window a run of `end_time` covers: the whole periods of it that end
+/// by `end_time` (at least the window's start to the end without whole periods), and whether
+/// that is the whole window.
+pub fn covered_window(case: &Case, end_time: f64) -> ((f64, f64), bool) {
+    let (t0, t1) = gas_shift_window(case);
+    if end_time + 1e-9 >= t1 {
+        return ((t0, t1), true);
+    }
+    let f = case.vibration.frequency;
+    if case.vibration.amplitude > 0.0 && f > 0.0 {
+        let k = ((end_time - t0) * f + 1e-9).floor();
+        if k >= 1.0 {
+            return ((t0, t0 + k / f), false);
+        }
+    }
+    ((t0, end_time + 1e-6), false)
 }
 
 /// What a run measured beside its regime (summary.json).
@@ -344,6 +386,10 @@ pub struct Measurements {
     pub gas_window_periods: f64,
     /// Frames averaged (fewer than the window holds if the run ended inside it).
     pub gas_window_frames: usize,
+    /// Whether the run covered the whole gas-shift window; false: it ended inside it, and the
+    /// window is the whole periods it has.
+    #[serde(default = "yes")]
+    pub gas_window_complete: bool,
     /// U_c* as the paper measures it: U* on the cluster's cells of the horizontal line through
     /// the cluster centre, averaged over the window (Figs. 2d, 3a); null without gas.
     pub u_c_star_line: Option<f64>,
@@ -383,6 +429,7 @@ impl Default for Measurements {
             gas_window: [f64::NAN; 2],
             gas_window_periods: f64::NAN,
             gas_window_frames: 0,
+            gas_window_complete: true,
             u_c_star_line: None,
             eps_cluster: None,
             eps_bulk: None,
@@ -434,9 +481,14 @@ pub fn cluster_fluidization_number(
         .then(|| case.gas.inlet_velocity * u / case.u_mf_cluster_drag(eps))
 }
 
+fn yes() -> bool {
+    true
+}
+
 /// The measurements of a metric history.
 pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
-    let w = gas_shift_window(case);
+    let end = frames.last().map_or(0.0, |f| f.time);
+    let (w, complete) = covered_window(case, end);
     let f = case.vibration.frequency;
     let periods = if case.vibration.amplitude > 0.0 && f > 0.0 {
         ((w.1 - w.0) * f).round()
@@ -478,6 +530,7 @@ pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
         gas_window: [w.0, w.1],
         gas_window_periods: periods,
         gas_window_frames: frames.iter().filter(|f| in_window(f.time, w)).count(),
+        gas_window_complete: complete,
         u_c_star_line,
         eps_cluster,
         eps_bulk,
@@ -491,15 +544,10 @@ pub fn measure(frames: &[FrameMetrics], case: &Case) -> Measurements {
     }
 }
 
-/// The first part of a run, where the gas shift is measured: t in \[min(0.05 s, 0.25 t_end),
-/// max(0.25 t_end, 0.1 s)\] (after the start-up of the gas, before the cluster deforms much).
-pub fn first_part(end_time: f64) -> (f64, f64) {
-    ((0.25 * end_time).min(0.05), (0.25 * end_time).max(0.1))
-}
-
 /// Mean volume-mean U_c* over the frames of the gas-shift window ([`gas_shift_window`]).
 pub fn u_c_star_volume(frames: &[FrameMetrics], case: &Case) -> Option<f64> {
-    window_mean(frames, gas_shift_window(case), |f| f.u_c_star)
+    let end = frames.last().map_or(0.0, |f| f.time);
+    window_mean(frames, covered_window(case, end).0, |f| f.u_c_star)
 }
 
 /// Classifies and measures the metric frames of a run of `case` that ended with `stop`.

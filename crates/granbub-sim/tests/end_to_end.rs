@@ -19,6 +19,7 @@ fn small_case() -> Case {
         "cluster.drho_star=0.5",
         "time.end_time=0.04",
         "output.metrics_interval=0.005",
+        "output.gas_window_start=0.01",
         "output.vtk_interval=0.02",
         "output.strip_interval=0.02",
         "stop.min_time=1.0",

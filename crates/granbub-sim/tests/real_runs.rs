@@ -60,8 +60,13 @@ fn check(name: &str, want: Regime) {
     assert_eq!(v.regime, Some(want), "{name}: {v:?}");
     // The summary written by the run says the same (the run used these rules).
     assert_eq!(r.summary["regime"].as_str(), Some(want.name()), "{name}");
-    // The measurements recomputed from cluster.csv are the run's own.
-    let m = measure(&r.frames, &r.case);
+    // The measurements recomputed from cluster.csv are the run's own, over the window the run
+    // recorded (these runs predate the one window of every run, 0.05-0.25 s).
+    let mut case = r.case.clone();
+    let w = &r.summary["gas_window"];
+    case.output.gas_window_start = w[0].as_f64();
+    case.output.gas_window_end = w[1].as_f64();
+    let m = measure(&r.frames, &case);
     for (k, x) in [
         ("u_c_star_line", m.u_c_star_line),
         ("eps_cluster", m.eps_cluster),

@@ -64,6 +64,7 @@ cluster.width = 0.01
 cluster.bottom_offset = 0.005
 time.end_time = 0.03
 output.metrics_interval = 0.005
+output.gas_window_start = 0.01
 output.vtk_interval = 0.0
 output.strip_interval = 0.015
 stop.min_time = 1.0

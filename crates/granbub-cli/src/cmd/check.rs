@@ -85,7 +85,7 @@ pub struct CheckArgs {
 
 pub fn run(a: CheckArgs) -> CliResult {
     let case = a.case.load()?;
-    let d = case.derived();
+    let d = case.derived_with_gas_grid();
     let eps = a.eps.unwrap_or(case.model.eps);
     if !(eps.is_finite() && eps > 0.2 && eps < 0.9) {
         return Err(CliError::usage(format!(

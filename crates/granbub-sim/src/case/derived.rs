@@ -34,7 +34,6 @@ impl Case {
             .gas_shift(self.d_star(), self.w_star())
             .ok()
             .map(|g| g.u_c_star);
-        let grid = self.gas_grid_shift();
         Derived {
             particles,
             particles_bulk: bulk,
@@ -68,11 +67,24 @@ impl Case {
             u_c_star_model: u_c_model,
             analytic_regime: model,
             validity_warning: granbub_model::validity_warning(self.d_star()).map(|w| w.to_string()),
-            u_c_star_2d: grid.map(|g| g.converged),
-            u_c_star_2d_gas_grid: grid.map(|g| g.on_gas_grid),
-            gas_grid_shift_error: grid.map(|g| g.error()),
-            gas_grid_warning: grid.and_then(|g| g.warning(self.gas.cell_size)),
+            u_c_star_2d: None,
+            u_c_star_2d_gas_grid: None,
+            gas_grid_shift_error: None,
+            gas_grid_warning: None,
         }
+    }
+
+    /// [`Case::derived`] with the 2-D model's check of the gas grid ([`Case::gas_grid_shift`],
+    /// two small solves, about 0.2 s): what `granbub check` shows.
+    pub fn derived_with_gas_grid(&self) -> Derived {
+        let mut d = self.derived();
+        if let Some(g) = self.gas_grid_shift() {
+            d.u_c_star_2d = Some(g.converged);
+            d.u_c_star_2d_gas_grid = Some(g.on_gas_grid);
+            d.gas_grid_shift_error = Some(g.error());
+            d.gas_grid_warning = g.warning(self.gas.cell_size);
+        }
+        d
     }
 
     /// The 2-D finite-cluster model's U_c* of this case (at `model.eps` in both regions, with
@@ -202,7 +214,8 @@ pub struct Derived {
     pub analytic_regime: Option<String>,
     /// A warning when the case lies outside the model's range of validity.
     pub validity_warning: Option<String>,
-    /// U_c* of the 2-D finite-cluster model at `model.eps` with the case's drag law, converged.
+    /// U_c* of the 2-D finite-cluster model at `model.eps` with the case's drag law, converged
+    /// (filled by [`Case::derived_with_gas_grid`], else null).
     pub u_c_star_2d: Option<f64>,
     /// The same on the case's gas grid, measured as a run measures its centre line.
     pub u_c_star_2d_gas_grid: Option<f64>,

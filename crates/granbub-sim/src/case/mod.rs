@@ -167,6 +167,7 @@ impl Case {
                 metrics_interval: 0.01,
                 strip_interval: 0.5,
                 checkpoint_interval: 0.25,
+                gas_window_start: None,
                 gas_window_end: None,
             },
             stop: StopSpec {

@@ -94,6 +94,7 @@ pub(super) fn schema() -> toml::Table {
     c.cluster.d_star = Some(1.0);
     c.cluster.drho_star = Some(1.0);
     c.time.dt = Some(1e-5);
+    c.output.gas_window_start = Some(0.05);
     c.output.gas_window_end = Some(0.25);
     c.time.settle_rayleigh_fraction = Some(DEFAULT_SETTLE_RAYLEIGH_FRACTION);
     let mut t = to_table(&c);

@@ -219,9 +219,13 @@ pub struct OutputSpec {
     /// newest two are kept in `checkpoints/`.
     #[serde(default = "default_checkpoint_interval")]
     pub checkpoint_interval: f64,
-    /// End of the gas-shift window \[s\] ([`crate::output::gas_shift_window`]); absent: the
-    /// first quarter of the run (at least 0.1 s). A gas-shift run (Figs. 2d, 3a) sets it to its
-    /// end time, so it need not run four times longer than its window.
+    /// Start of the gas-shift window \[s\] ([`crate::output::gas_shift_window`]); absent: 0.05 s
+    /// ([`crate::output::GAS_WINDOW_START`]). Only a run too short to reach 0.05 s (a test)
+    /// needs another.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gas_window_start: Option<f64>,
+    /// End of the gas-shift window \[s\] ([`crate::output::gas_shift_window`]); absent: two
+    /// vibration periods from its start, the same for every run whatever its end time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gas_window_end: Option<f64>,
 }

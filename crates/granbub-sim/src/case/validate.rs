@@ -213,13 +213,24 @@ impl Case {
                 "must be >= 0 s (0: checkpoints only on SIGINT/SIGTERM)",
             ));
         }
+        if let Some(s0) = o.gas_window_start {
+            if !(s0.is_finite() && s0 >= 0.0) {
+                return Err(bad(
+                    "output.gas_window_start",
+                    s0,
+                    "must be >= 0 s (remove the key for 0.05 s)",
+                ));
+            }
+        }
         if let Some(e) = o.gas_window_end {
-            let (t0, _) = crate::output::first_part(t.end_time);
+            let t0 = o
+                .gas_window_start
+                .unwrap_or(crate::output::GAS_WINDOW_START);
             if !(e.is_finite() && e > t0) {
                 return Err(bad(
                     "output.gas_window_end",
                     e,
-                    &format!("must be > the window's start, {t0} s (remove the key for the first quarter of the run)"),
+                    &format!("must be > the window's start, {t0} s (remove the key for the window of every run: two vibration periods from {t0} s)"),
                 ));
             }
         }

@@ -544,7 +544,9 @@ fn print_plan(dir: &Path, m: &Manifest, scale: Scale) {
     // every point of a scale but for d*): warn where it exceeds 3 %.
     for p in &m.points {
         let case = Case::read_file(&Manifest::point_dir(dir, p).join("case.toml"));
-        if let Some(w) = case.and_then(|c| c.derived().gas_grid_warning) {
+        if let Some(w) =
+            case.and_then(|c| c.gas_grid_shift().and_then(|g| g.warning(c.gas.cell_size)))
+        {
             note!("warning: {}: {w}", p.name);
         }
     }

@@ -210,7 +210,7 @@ pub const FIG4_TINY: [usize; 2] = [6, 13];
 /// field does not scale with the box lengths, and it settles long before the cluster moves).
 pub fn gas_shift_end_time(case: &Case) -> f64 {
     let f = case.vibration.frequency.max(1e-9);
-    let (t0, _) = granbub_sim::output::first_part(1.0);
+    let t0 = granbub_sim::output::GAS_WINDOW_START;
     let t = if case.vibration.amplitude > 0.0 {
         t0 + 2.0 / f
     } else {
@@ -416,11 +416,10 @@ mod tests {
                 (t1 - c.time.end_time).abs() < 1e-9,
                 "the window is the run after t0"
             );
-            // without the key the same run would hold less than one period in its first quarter
+            // without the key the window is the same: every run's window is two periods
             let mut auto = c.clone();
             auto.output.gas_window_end = None;
-            let (a, b) = granbub_sim::output::gas_shift_window(&auto);
-            assert!((b - a) * c.vibration.frequency < 2.0 - 1e-9);
+            assert_eq!(granbub_sim::output::gas_shift_window(&auto), (t0, t1));
         }
         let rb = FIG5[0];
         assert_eq!(end_time(FigureName::Fig5, Scale::Paper, &rb), 2.0);
