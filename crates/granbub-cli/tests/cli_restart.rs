@@ -16,7 +16,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-const TINY: [&str; 14] = [
+const TINY: [&str; 15] = [
     "name=\"tiny\"",
     "geometry.width=0.03",
     "geometry.fill_height=0.02",
@@ -1078,4 +1078,273 @@ fn a_foreign_newest_checkpoint_falls_back_to_the_older_one() {
         "{err}"
     );
     assert!(summary(&dir)["simulated_time"].as_f64().unwrap() >= 0.045 - 1e-9);
+}
+
+/// Every output a finished run leaves, as bytes, by relative path: the CSVs, the VTK series and
+/// its frames, the strips, and summary.json without the lines that differ between equal runs.
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for f in ["cluster.csv", "gas_profile.csv", "gas_map.csv", "case.toml"] {
+        v.push((
+            f.to_string(),
+            std::fs::read(dir.join(f)).unwrap_or_default(),
+        ));
+    }
+    for sub in ["vtk", "strip"] {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(dir.join(sub))
+            .map(|r| r.flatten().map(|e| e.path()).collect())
+            .unwrap_or_default();
+        names.sort();
+        for p in names {
+            let rel = format!("{sub}/{}", p.file_name().unwrap().to_string_lossy());
+            v.push((rel, std::fs::read(&p).unwrap()));
+        }
+    }
+    v.push(("summary.json".into(), comparable_summary(dir).into_bytes()));
+    v
+}
+
+fn assert_outputs_equal(dir: &Path, reference: &Path, what: &str) {
+    let (a, b) = (outputs(dir), outputs(reference));
+    let names = |v: &[(String, Vec<u8>)]| v.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&a), names(&b), "{what}: the files");
+    for ((n, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{what}: {n} differs from the uninterrupted run's");
+    }
+}
+
+/// A run killed (or whose writes failed) after its final checkpoint but before its outputs:
+/// `resume` (with or without the same `--end-time`) writes them from that checkpoint, to the
+/// uninterrupted run's bytes; a complete run is still refused.
+#[test]
+fn a_kill_after_the_final_checkpoint_is_finished_by_resume() {
+    let r = reference();
+    for (i, damage) in ["missing", "damaged summary", "same end time"]
+        .iter()
+        .enumerate()
+    {
+        let dir = root().join(format!("after-final-{i}"));
+        copy_dir(&r.dir, &dir);
+        for f in [
+            "summary.json",
+            "cluster.csv",
+            "gas_profile.csv",
+            "gas_map.csv",
+        ] {
+            std::fs::remove_file(dir.join(f)).unwrap();
+        }
+        if *damage == "damaged summary" {
+            std::fs::copy(r.dir.join("cluster.csv"), dir.join("cluster.csv")).unwrap();
+            std::fs::write(dir.join("summary.json"), "{\"regime\": ").unwrap();
+        }
+        let mut c = resume_cmd(&dir, 2);
+        if *damage == "same end time" {
+            c.args(["--end-time", "0.04"]);
+        }
+        let o = ok(c);
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("writing them from it"),
+            "{damage}: {}",
+            text(&o)
+        );
+        assert_outputs_equal(&dir, &r.dir, damage);
+        // now complete: refused, nothing changed
+        let o = resume_cmd(&dir, 1).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--end-time"));
+    }
+}
+
+/// `resume --end-time` gives the run made straight to that time: the same state, cluster.csv,
+/// gas_profile.csv and gas_map.csv (the gas-shift window does not depend on the end time).
+#[test]
+fn an_extended_run_equals_the_run_made_straight() {
+    let r = reference();
+    let dir = root().join("short-then-extended");
+    ok(run_cmd(&dir, 2, &["time.end_time=0.03"]));
+    let mut c = resume_cmd(&dir, 1);
+    c.args(["--end-time", "0.04"]);
+    ok(c);
+    assert_eq!(hash(&dir), r.hash, "state hash");
+    for f in ["cluster.csv", "gas_profile.csv", "gas_map.csv"] {
+        assert!(
+            std::fs::read(dir.join(f)).unwrap() == std::fs::read(r.dir.join(f)).unwrap(),
+            "{f} of the extended run differs from the straight run's"
+        );
+    }
+    let s = summary(&dir);
+    for k in ["u_c_star_line", "u_c_star_sim", "eps_cluster", "gas_window"] {
+        assert_eq!(s[k], summary(&r.dir)[k], "{k}");
+    }
+    // the tiny run ends inside the window (0.01 s + two periods): it says so
+    assert_eq!(s["gas_window_complete"], false);
+}
+
+/// `run --out DIR` without --force refuses a folder that holds anything granbub did not write,
+/// and deletes nothing in it; a folder left by a run killed while it prepared the bed (only its
+/// case.toml) is run again without --force.
+#[test]
+fn run_refuses_a_folder_with_files_it_did_not_write() {
+    let _ = reference(); // the bed cache
+    for (i, (file, body)) in [
+        ("notes.txt", "my notes"),
+        ("vtk/mine.vtu", "my frame"),
+        ("strip/keep.bin", "mine"),
+        ("summary.json/inner", "a folder named like an output"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let dir = root().join(format!("foreign-{i}"));
+        let path = dir.join(file);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, body).unwrap();
+        std::fs::write(dir.join("gas_map.csv"), "x,y\n").unwrap();
+        let o = run_cmd(&dir, 1, &[]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{file}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("did not write") && err.contains("--force"),
+            "{err}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            *body,
+            "{file} kept"
+        );
+        if i == 0 {
+            assert_eq!(
+                std::fs::read_to_string(dir.join("gas_map.csv")).unwrap(),
+                "x,y\n"
+            );
+        }
+    }
+    // killed while preparing: the folder holds the case.toml of the same case
+    let dir = root().join("killed-preparing");
+    ok(run_cmd(&dir, 1, &["time.end_time=0.01"]));
+    for f in [
+        "summary.json",
+        "cluster.csv",
+        "gas_profile.csv",
+        "gas_map.csv",
+    ] {
+        let _ = std::fs::remove_file(dir.join(f));
+    }
+    std::fs::remove_dir_all(dir.join("checkpoints")).unwrap();
+    for f in [
+        "time_strip.png",
+        "centroid_height.png",
+        "u_star_profile.png",
+        "gas_map.png",
+        "regime_map.png",
+    ] {
+        let _ = std::fs::remove_file(dir.join(f));
+    }
+    ok(run_cmd(&dir, 1, &["time.end_time=0.01"]));
+    assert!(dir.join("summary.json").exists());
+    // another case's case.toml is still refused
+    let o = run_cmd(&dir, 1, &["time.end_time=0.02"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}
+
+/// `reproduce FIG --out RUN` (even --plan-only) and `sweep plan --out RUN` refuse a run folder:
+/// they would overwrite its case.toml, after which it could not be resumed.
+#[test]
+fn reproduce_and_sweep_plan_refuse_a_run_folder() {
+    let r = reference();
+    let dir = root().join("a-run-not-a-sweep");
+    copy_dir(&r.dir, &dir);
+    let before = std::fs::read(dir.join("case.toml")).unwrap();
+    let mut c = Command::new(exe());
+    c.args([
+        "reproduce",
+        "fig3a",
+        "--scale",
+        "tiny",
+        "--plan-only",
+        "--out",
+    ])
+    .arg(&dir);
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("holds a run"),
+        "{}",
+        text(&o)
+    );
+    let sweep = root().join("plan-into-run.toml");
+    std::fs::write(
+        &sweep,
+        "base = \"demo\"\nmode = \"points\"\npoints = [{ \"cluster.d_star\" = 1.5 }]\n",
+    )
+    .unwrap();
+    let mut c = Command::new(exe());
+    c.args(["sweep", "plan"]).arg(&sweep).arg("--out").arg(&dir);
+    let o = c.output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("holds a run"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(std::fs::read(dir.join("case.toml")).unwrap(), before);
+    let mut c = resume_cmd(&dir, 1);
+    c.args(["--end-time", "0.045"]);
+    ok(c);
+}
+
+/// Kills at random moments of a run (preparation, time loop, checkpoint writes, the final
+/// outputs), each followed by `resume` (or, after a kill while preparing, `run` again): every
+/// output file ends as the uninterrupted run's. Bounded to about a minute.
+#[test]
+fn random_kills_then_resume_give_the_uninterrupted_outputs() {
+    let r = reference();
+    let t0 = Instant::now();
+    let mut seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos() as u64
+        | 1;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let (mut kills, mut finished_outputs) = (0, 0);
+    let mut i = 0;
+    while t0.elapsed() < Duration::from_secs(45) && i < 8 {
+        let dir = root().join(format!("random-kill-{i}"));
+        let delay = Duration::from_millis(next() % 5000);
+        let mut child = spawn(run_cmd(&dir, 1 + (i % 2), &[]));
+        let start = Instant::now();
+        while start.elapsed() < delay && child.try_wait().unwrap().is_none() {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        child.wait().unwrap();
+        let resumable = !checkpoints(&dir).is_empty();
+        let o = if resumable {
+            resume_cmd(&dir, 2 - (i % 2)).output().unwrap()
+        } else {
+            run_cmd(&dir, 1, &[]).output().unwrap()
+        };
+        let already = String::from_utf8_lossy(&o.stderr).contains("already reached");
+        assert!(
+            o.status.success() || already,
+            "kill {i} after {delay:?}: {}",
+            text(&o)
+        );
+        if String::from_utf8_lossy(&o.stderr).contains("writing them from it") {
+            finished_outputs += 1;
+        }
+        assert_outputs_equal(&dir, &r.dir, &format!("kill {i} after {delay:?}"));
+        eprintln!("kill {i} after {delay:?}: resumable {resumable}, equal outputs");
+        i += 1;
+    }
+    eprintln!("{i} runs, {kills} killed, {finished_outputs} finished from the final checkpoint");
+    assert!(kills >= 2, "too few kills landed ({kills} of {i})");
 }

@@ -82,6 +82,28 @@ pub enum StopReason {
     Decided,
 }
 
+impl StopReason {
+    /// The code a checkpoint stores (`stopped_early`): 0 end time, 1 surface, 2 bottom,
+    /// 3 decided.
+    pub fn code(self) -> u64 {
+        match self {
+            StopReason::EndTime => 0,
+            StopReason::ReachedSurface => 1,
+            StopReason::ReachedBottom => 2,
+            StopReason::Decided => 3,
+        }
+    }
+    /// The reason of a [`code`](Self::code) (an unknown code: the end time).
+    pub fn from_code(code: u64) -> Self {
+        match code {
+            1 => StopReason::ReachedSurface,
+            2 => StopReason::ReachedBottom,
+            3 => StopReason::Decided,
+            _ => StopReason::EndTime,
+        }
+    }
+}
+
 /// One entry of the verdict history: the verdict on the frames up to `time`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decision {

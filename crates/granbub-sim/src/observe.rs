@@ -46,6 +46,10 @@ pub(crate) struct Cx<'a> {
     pub stop: StopReason,
     /// Whether this pass is the last: a stop rule fired or the end time is reached.
     pub done: bool,
+    /// Whether the run resumed from its final checkpoint to write its outputs only: that
+    /// checkpoint was saved after the last pass's frames, strips and checkpoint, which are
+    /// not written again.
+    pub finishing: bool,
     /// The signal received (0: none), read once per pass.
     pub signal: i32,
     /// Start of this segment (preparation included).
@@ -271,12 +275,7 @@ impl Observer for StopRules<'_> {
     }
 
     fn on_step(&mut self, cx: &mut Cx, _engine: &Engine) -> Result<(), SimError> {
-        cx.st.stopped_early = match cx.stop {
-            StopReason::EndTime => 0,
-            StopReason::ReachedSurface => 1,
-            StopReason::ReachedBottom => 2,
-            StopReason::Decided => 3,
-        };
+        cx.st.stopped_early = cx.stop.code();
         cx.signal = self.signal.map_or(0, |s| s.load(Ordering::SeqCst)) as i32;
         Ok(())
     }
@@ -292,7 +291,7 @@ pub(crate) struct VtkOutput {
 impl Observer for VtkOutput {
     fn on_step(&mut self, cx: &mut Cx, engine: &Engine) -> Result<(), SimError> {
         let every = cx.case.output.vtk_interval;
-        if every > 0.0 && (cx.t + EPS >= cx.st.next_vtk || cx.done) {
+        if every > 0.0 && !cx.finishing && (cx.t + EPS >= cx.st.next_vtk || cx.done) {
             write_vtk(engine, cx.out, &mut self.pvd, cx.st.vtk_index as usize)?;
             cx.st.vtk_index += 1;
             cx.st.next_vtk += every;
@@ -307,7 +306,7 @@ pub(crate) struct TimeStrips;
 
 impl Observer for TimeStrips {
     fn on_step(&mut self, cx: &mut Cx, engine: &Engine) -> Result<(), SimError> {
-        if cx.t + EPS >= cx.st.next_strip || cx.done {
+        if !cx.finishing && (cx.t + EPS >= cx.st.next_strip || cx.done) {
             let s = snapshot(engine.dem(), cx.case.geometry.width, cx.t);
             let path = cx
                 .out
@@ -332,7 +331,7 @@ pub(crate) struct Checkpoints<'a> {
 impl Observer for Checkpoints<'_> {
     fn on_step(&mut self, cx: &mut Cx, engine: &Engine) -> Result<(), SimError> {
         let ck = cx.case.output.checkpoint_interval;
-        let due = ck > 0.0 && (cx.t + EPS >= cx.st.next_checkpoint || cx.done);
+        let due = ck > 0.0 && !cx.finishing && (cx.t + EPS >= cx.st.next_checkpoint || cx.done);
         if !due && cx.signal == 0 {
             return Ok(());
         }

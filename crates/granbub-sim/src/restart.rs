@@ -328,11 +328,7 @@ pub fn analyze_partial(dir: &Path) -> Result<PartialAnalysis, String> {
         .map_err(|e| format!("{}: its case: {e}", r.path.display()))?;
     let time = granbub_dem::system::DemSystem::saved_time(&r.dem).map_err(|e| e.to_string())?;
     use crate::classifier::StopReason;
-    let stop = match r.state.stopped_early {
-        1 => StopReason::ReachedSurface,
-        2 => StopReason::ReachedBottom,
-        _ => StopReason::EndTime,
-    };
+    let stop = StopReason::from_code(r.state.stopped_early);
     let analysis = crate::output::analyze_frames(&case, &r.state.frames, stop);
     // the folder's case.toml holds the end time the run is heading for now (`resume --end-time`
     // lengthens it before the first checkpoint of the longer run)

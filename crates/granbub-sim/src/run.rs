@@ -169,22 +169,124 @@ pub struct RunOptions<'a> {
     pub after_interval: Option<&'a mut dyn FnMut(&mut DemSystem)>,
 }
 
-/// Refuses an out folder that holds another run (a case.toml or summary.json) unless `force`.
-pub fn check_out_dir(out: &Path, force: bool) -> Result<(), SimError> {
-    let holds_run = [output::CASE_FILE, output::SUMMARY_JSON, output::CLUSTER_CSV]
-        .iter()
-        .any(|f| out.join(f).exists())
-        || out.join(restart::CHECKPOINT_DIR).exists();
-    if holds_run && !force {
-        return Err(SimError::Input(format!(
-            "--out {}: holds another run (case.toml/summary.json/checkpoints); choose another folder, `granbub resume {}`, or pass --force to overwrite it",
-            out.display(),
-            out.display()
-        )));
+/// The names granbub writes at the top of a run folder (besides the temporary files of its
+/// atomic writes, `.NAME.tmp-PID`).
+const RUN_FOLDER_NAMES: [&str; 14] = [
+    output::CASE_FILE,
+    output::SUMMARY_JSON,
+    output::CLUSTER_CSV,
+    output::PROFILE_CSV,
+    output::GAS_MAP_CSV,
+    output::VTK_DIR,
+    output::STRIP_DIR,
+    restart::CHECKPOINT_DIR,
+    crate::lock::LOCK_FILE,
+    "time_strip.png",
+    "centroid_height.png",
+    "u_star_profile.png",
+    "gas_map.png",
+    "regime_map.png",
+];
+
+fn is_temp(name: &str) -> bool {
+    name.starts_with('.') && name.contains(".tmp-")
+}
+
+/// What granbub writes in a run folder's `vtk/` and `strip/`.
+fn is_frame_file(sub: &str, name: &str) -> bool {
+    if is_temp(name) {
+        return true;
     }
+    if sub == output::VTK_DIR {
+        name == output::PVD_FILE
+            || ((name.starts_with("particles_") || name.starts_with("gas_"))
+                && (name.ends_with(".vtu") || name.ends_with(".vti")))
+    } else {
+        name.starts_with("strip_") && name.ends_with(".bin")
+    }
+}
+
+/// The entries of a run folder that granbub did not write (relative paths, sorted): anything
+/// at the top but [`RUN_FOLDER_NAMES`] and temporary files, anything in `vtk/` or `strip/` but
+/// their frames, and a known name of the wrong kind (a folder named `summary.json`, a symbolic
+/// link).
+pub fn foreign_entries(out: &Path) -> Vec<String> {
+    let mut v = Vec::new();
+    let Ok(rd) = std::fs::read_dir(out) else {
+        return v;
+    };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let Ok(ft) = std::fs::symlink_metadata(e.path()).map(|m| m.file_type()) else {
+            continue;
+        };
+        let dir_name =
+            [output::VTK_DIR, output::STRIP_DIR, restart::CHECKPOINT_DIR].contains(&name.as_str());
+        if ft.is_symlink() || !(RUN_FOLDER_NAMES.contains(&name.as_str()) || is_temp(&name)) {
+            v.push(name);
+            continue;
+        }
+        if dir_name != ft.is_dir() {
+            v.push(name);
+            continue;
+        }
+        if name == output::VTK_DIR || name == output::STRIP_DIR {
+            if let Ok(sub) = std::fs::read_dir(e.path()) {
+                for f in sub.flatten() {
+                    let fname = f.file_name().to_string_lossy().to_string();
+                    let file = f.file_type().is_ok_and(|t| t.is_file());
+                    if !(file && is_frame_file(&name, &fname)) {
+                        v.push(format!("{name}/{fname}"));
+                    }
+                }
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+/// Refuses an out folder that holds another run (a case.toml, summary.json, cluster.csv or
+/// checkpoints) or anything granbub did not write ([`foreign_entries`]) unless `force`. A
+/// folder that holds only the case.toml of this very case (a run killed while it prepared the
+/// bed, before its first checkpoint) is taken without `force`: the run starts again.
+pub fn check_out_dir(out: &Path, force: bool, case_text: &str) -> Result<(), SimError> {
     if out.exists() && !out.is_dir() {
         return Err(SimError::Input(format!(
             "--out {}: is a file, not a folder",
+            out.display()
+        )));
+    }
+    if force {
+        return Ok(());
+    }
+    let foreign = foreign_entries(out);
+    if !foreign.is_empty() {
+        let shown: Vec<&str> = foreign.iter().take(3).map(String::as_str).collect();
+        let more = if foreign.len() > 3 {
+            format!(" and {} more", foreign.len() - 3)
+        } else {
+            String::new()
+        };
+        return Err(SimError::Input(format!(
+            "--out {}: holds files granbub did not write ({}{more}); choose an empty or new folder, or pass --force to replace the run's files there",
+            out.display(),
+            shown.join(", ")
+        )));
+    }
+    let finished_or_resumable = [output::SUMMARY_JSON, output::CLUSTER_CSV]
+        .iter()
+        .any(|f| out.join(f).exists())
+        || out.join(restart::CHECKPOINT_DIR).exists();
+    let other_case = out.join(output::CASE_FILE).exists()
+        && std::fs::read_to_string(out.join(output::CASE_FILE))
+            .ok()
+            .as_deref()
+            != Some(case_text);
+    if finished_or_resumable || other_case {
+        return Err(SimError::Input(format!(
+            "--out {}: holds another run (case.toml/summary.json/checkpoints); choose another folder, `granbub resume {}`, or pass --force to overwrite it",
+            out.display(),
             out.display()
         )));
     }
@@ -294,9 +396,12 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
             out.display()
         )));
     }
+    // refused before anything is created in it (the lock file included)
+    let case_text = case.to_toml();
+    check_out_dir(&out, opts.force, &case_text)?;
     std::fs::create_dir_all(&out).map_err(|e| out_err(&out, e))?;
     let _lock = lock_run_dir(&out, opts.log)?;
-    check_out_dir(&out, opts.force)?;
+    check_out_dir(&out, opts.force, &case_text)?;
     report_stale_temps(&out, opts.log);
     // frames of an earlier, longer run must not stay beside the new series
     for d in [output::VTK_DIR, output::STRIP_DIR] {
@@ -313,8 +418,7 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
         let _ = std::fs::remove_file(out.join(stale));
     }
     let _ = std::fs::remove_dir_all(out.join(restart::CHECKPOINT_DIR));
-    output::write_text(&out.join(output::CASE_FILE), &case.to_toml())
-        .map_err(|e| out_err(&out, e))?;
+    output::write_text(&out.join(output::CASE_FILE), &case_text).map_err(|e| out_err(&out, e))?;
     let wall0 = Instant::now();
     let Some((prepared, prep)) =
         prepare::prepare_or_stop(case, &opts.cache_dir, opts.threads, opts.log, opts.stop)?
@@ -409,18 +513,6 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         };
         (opts.log)(&format!("warning: skipped a {kind} checkpoint: {s}"));
     }
-    if r.state.stopped_early != 0 {
-        return Err(SimError::Input(format!(
-            "{}: the run already stopped at t = {:.4} s because {}; nothing to resume",
-            dir.display(),
-            r.state.frames.last().map_or(0.0, |f| f.time),
-            match r.state.stopped_early {
-                1 => "the cluster reached the bed surface",
-                2 => "the cluster reached the bottom",
-                _ => "its regime was decided (stop.when_decided)",
-            }
-        )));
-    }
     let mut dem = DemSystem::restore(
         prepare::materials(&case)?,
         prepare::container(&case),
@@ -446,7 +538,44 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         }
     };
     let finished = t + 1e-9 >= case.time.end_time;
-    if let Some(te) = end_time {
+    // A run whose final checkpoint was written but not its outputs (killed, or a write failed,
+    // after it): finish them from that checkpoint. A complete run is not run again.
+    let stopped_early = r.state.stopped_early != 0;
+    let same_end = end_time.is_none_or(|te| (te - case.time.end_time).abs() <= 1e-9);
+    let finishing = (finished || stopped_early) && same_end;
+    if finishing && outputs_complete(&dir, engine.dem().step) {
+        return Err(SimError::Input(if stopped_early {
+            format!(
+                "{}: the run already stopped at t = {:.4} s because {}; nothing to resume",
+                dir.display(),
+                r.state.frames.last().map_or(0.0, |f| f.time),
+                match r.state.stopped_early {
+                    1 => "the cluster reached the bed surface",
+                    2 => "the cluster reached the bottom",
+                    _ => "its regime was decided (stop.when_decided)",
+                }
+            )
+        } else {
+            format!(
+                "{}: the run already reached time.end_time = {} s; pass --end-time to extend it",
+                dir.display(),
+                case.time.end_time
+            )
+        }));
+    }
+    if stopped_early && !finishing {
+        return Err(SimError::Input(format!(
+            "{}: the run stopped early at t = {:.4} s (stop rules); it cannot be extended with --end-time (run it again with stop.when_decided = false, stop.at_surface = false or stop.at_bottom = false)",
+            dir.display(),
+            r.state.frames.last().map_or(0.0, |f| f.time),
+        )));
+    }
+    if finishing {
+        (opts.log)(&format!(
+            "{}: the final checkpoint (t = {t:.6} s) has no complete outputs beside it; writing them from it",
+            dir.display()
+        ));
+    } else if let Some(te) = end_time {
         if !(te.is_finite() && te > t + 1e-9) {
             return Err(SimError::Input(format!(
                 "--end-time {te}: must be after the checkpoint's t = {t:.6} s"
@@ -456,12 +585,6 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         case.validate()
             .map_err(|e| SimError::Input(format!("--end-time: {e}")))?;
         output::write_text(&case_path, &case.to_toml()).map_err(|e| out_err(&dir, e))?;
-    } else if finished {
-        return Err(SimError::Input(format!(
-            "{}: the run already reached time.end_time = {} s; pass --end-time to extend it",
-            dir.display(),
-            case.time.end_time
-        )));
     }
     let mut pvd = PvdCollection::open_or_create(dir.join(output::VTK_DIR).join(output::PVD_FILE))
         .map_err(|e| out_err(&dir, e))?;
@@ -487,6 +610,14 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         wall0,
         Some(r.path),
     )
+}
+
+/// Whether the run folder holds the outputs of the run that ended at DEM step `step`: a
+/// summary.json that parses and names that step, and its cluster.csv.
+fn outputs_complete(dir: &Path, step: u64) -> bool {
+    dir.join(output::CLUSTER_CSV).is_file()
+        && output::Summary::read(&dir.join(output::SUMMARY_JSON))
+            .is_ok_and(|s| s.summary.steps == step)
 }
 
 /// The time loop from the engine's current time to the end: advances the engine by coupling
@@ -541,14 +672,19 @@ fn drive(
         Box::new(TimeStrips),
         Box::new(Checkpoints { prepare: &prep }),
     ];
+    let early_stop = StopReason::from_code(st.stopped_early);
+    let finishing = resumed_from.is_some()
+        && (early_stop != StopReason::EndTime || engine.dem().time() + EPS >= case.time.end_time);
     let mut cx = Cx {
         case,
         out: out.as_path(),
         steps_before: st.steps_done,
         st,
         t: 0.0,
-        stop: StopReason::EndTime,
+        // a run resumed from the checkpoint of its early stop finishes its outputs only
+        stop: early_stop,
         done: false,
+        finishing,
         signal: 0,
         wall0,
         run0: Instant::now(),

@@ -232,6 +232,24 @@ fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v}")).unwrap_or_default()
 }
 
+/// Refuses a folder that holds a run (`granbub run`'s case.toml beside its summary.json,
+/// cluster.csv or checkpoints/): planning a sweep there would overwrite the run's case.toml,
+/// after which it could not be resumed.
+pub fn refuse_run_folder(dir: &Path) -> Result<(), SweepError> {
+    use granbub_sim::output;
+    let run = dir.join(output::CASE_FILE).is_file()
+        && (dir.join(output::SUMMARY_JSON).exists()
+            || dir.join(output::CLUSTER_CSV).exists()
+            || dir.join(granbub_sim::restart::CHECKPOINT_DIR).exists());
+    if run {
+        return Err(SweepError(format!(
+            "--out {}: holds a run (case.toml with its checkpoints or results), not a sweep; a sweep there would overwrite the run's case.toml: give another folder",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Plans `sweep_path` into `out` (idempotent: unchanged files are not touched). A folder that
 /// holds the plan of another sweep file, or points with runs that the new plan would drop, is
 /// refused (see [`plan_with`]).
@@ -360,6 +378,7 @@ pub fn plan_with(
     out: &Path,
     force: bool,
 ) -> Result<(Manifest, PlanReport), SweepError> {
+    refuse_run_folder(out)?;
     let sweep = Sweep::load(sweep_path)?;
     let abs = std::fs::canonicalize(sweep_path)
         .map_err(|e| SweepError(format!("{}: {e}", sweep_path.display())))?;

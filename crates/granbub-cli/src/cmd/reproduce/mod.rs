@@ -241,6 +241,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             )))
         }
         None => {
+            plan::refuse_run_folder(&dir).map_err(|e| CliError::usage(e.0))?;
             if dir.join(plan::MANIFEST_JSON).exists() {
                 return Err(CliError::usage(format!(
                     "--out {}: holds a sweep that `granbub reproduce` did not plan; give another --out",
