@@ -511,15 +511,10 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
         .unwrap();
         assert_eq!(v["verdict"]["regime"], before["regime"], "{v}");
         assert_eq!(v["finished"], true);
-        // analyze rewrote summary.json in the run's key order, new keys after the run's own
+        // analyze left summary.json as the run wrote it
         let after: serde_json::Value =
             serde_json::from_str(&read(&run.join("summary.json"))).unwrap();
-        let keys = |v: &serde_json::Value| -> Vec<String> {
-            v.as_object().unwrap().keys().cloned().collect()
-        };
-        let (k0, k1) = (keys(&before), keys(&after));
-        assert_eq!(k1[..k0.len()], k0[..], "{k1:?}");
-        assert_eq!(k0[0], "case");
+        assert_eq!(after, before);
         // the text says what the paper's criterion makes of the measured gas shift
         let text = ok(&granbub(&["analyze", point.to_str().unwrap()]));
         let nb = v["drho_nb_at_u_c_line"].as_f64().unwrap();

@@ -1348,3 +1348,79 @@ fn random_kills_then_resume_give_the_uninterrupted_outputs() {
     eprintln!("{i} runs, {kills} killed, {finished_outputs} finished from the final checkpoint");
     assert!(kills >= 2, "too few kills landed ({kills} of {i})");
 }
+
+fn analyze(dir: &Path) -> Output {
+    let mut c = Command::new(exe());
+    c.args(["analyze", dir.to_str().unwrap(), "--json"]);
+    c.output().unwrap()
+}
+
+/// `analyze` of a finished run leaves its summary.json byte for byte and refuses a truncated
+/// cluster.csv or an edited case.toml; of an unfinished run it reads only checkpoints of the
+/// folder's case and says which newer ones it skipped.
+#[test]
+fn analyze_changes_nothing_and_refuses_files_that_disagree() {
+    let r = reference();
+    let dir = root().join("analyzed");
+    copy_dir(&r.dir, &dir);
+    let before = std::fs::read(dir.join("summary.json")).unwrap();
+    let o = analyze(&dir);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read(dir.join("summary.json")).unwrap(), before);
+    // a truncated cluster.csv
+    let csv = std::fs::read_to_string(dir.join("cluster.csv")).unwrap();
+    let cut: String = csv.lines().take(4).map(|l| format!("{l}\n")).collect();
+    std::fs::write(dir.join("cluster.csv"), cut).unwrap();
+    let o = analyze(&dir);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("truncated"),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(dir.join("cluster.csv"), &csv).unwrap();
+    // an edited case.toml
+    let case = std::fs::read_to_string(dir.join("case.toml")).unwrap();
+    let edited = case.replacen("drho_star = 0.5", "drho_star = 0.9", 1);
+    assert_ne!(edited, case);
+    std::fs::write(dir.join("case.toml"), &edited).unwrap();
+    let o = analyze(&dir);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("edited"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(std::fs::read(dir.join("summary.json")).unwrap(), before);
+
+    // unfinished: the newest checkpoint damaged is skipped with a warning
+    let part = root().join("analyzed-partial");
+    copy_dir(&r.dir, &part);
+    for f in ["summary.json", "cluster.csv"] {
+        std::fs::remove_file(part.join(f)).unwrap();
+    }
+    let newest = checkpoints(&part).pop().unwrap();
+    let b = std::fs::read(&newest).unwrap();
+    std::fs::write(&newest, &b[..b.len() / 2]).unwrap();
+    let o = analyze(&part);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("skipped a damaged checkpoint"),
+        "{}",
+        text(&o)
+    );
+    // every checkpoint of another case (case.toml edited): refused, not read
+    let case = std::fs::read_to_string(part.join("case.toml")).unwrap();
+    std::fs::write(
+        part.join("case.toml"),
+        case.replace("friction = 0.15", "friction = 0.3"),
+    )
+    .unwrap();
+    let o = analyze(&part);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("a foreign checkpoint"),
+        "{}",
+        text(&o)
+    );
+}

@@ -569,7 +569,9 @@ pub fn analyze_frames(case: &Case, frames: &[FrameMetrics], stop: StopReason) ->
 }
 
 /// Re-analyses a run folder: reads `case.toml`, `cluster.csv` and the stop reason of
-/// `summary.json` (end time if absent), classifies, and updates `summary.json` if it exists.
+/// `summary.json` (end time if absent) and classifies; writes nothing (summary.json stays the
+/// run's own, at full precision). Refuses a cluster.csv whose frame count, or a case.toml whose
+/// d* or Δρ*, disagree with summary.json.
 pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
     let case_text = std::fs::read_to_string(dir.join(CASE_FILE))
         .map_err(|e| format!("{}: {e}", dir.join(CASE_FILE).display()))?;
@@ -578,31 +580,35 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
         .map_err(|e| format!("{}: {e}", dir.join(CLUSTER_CSV).display()))?;
     let frames = from_csv(&csv)?;
     let summary_path = dir.join(SUMMARY_JSON);
-    let mut summary: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
-        .ok()
-        .and_then(|s| serde_json::from_str(&s).ok());
-    let stop = match summary
-        .as_ref()
-        .and_then(|s| s.get("stop_reason"))
-        .and_then(|v| v.as_str())
-    {
-        Some("reached_surface") => StopReason::ReachedSurface,
-        Some("reached_bottom") => StopReason::ReachedBottom,
-        Some("decided") => StopReason::Decided,
-        _ => StopReason::EndTime,
-    };
-    let a = analyze_frames(&case, &frames, stop);
-    if let Some(s) = summary.as_mut().and_then(|s| s.as_object_mut()) {
-        s.insert("regime".into(), a.verdict.name().into());
-        s.insert("confidence".into(), a.verdict.confidence.into());
-        s.insert("reason".into(), a.verdict.reason.clone().into());
-        if let Ok(serde_json::Value::Object(m)) = serde_json::to_value(&a.measured) {
-            s.extend(m);
+    let summary = Summary::read(&summary_path).ok().map(|r| r.summary);
+    if let Some(s) = &summary {
+        // the three files are one run's: refuse a truncated cluster.csv or an edited case.toml
+        if s.frames != frames.len() {
+            return Err(format!(
+                "{}: holds {} frames, but {} says the run wrote {}: cluster.csv was truncated or replaced (run the case again with `granbub run --force` to write it anew)",
+                dir.join(CLUSTER_CSV).display(),
+                frames.len(),
+                summary_path.display(),
+                s.frames
+            ));
         }
-        let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
-        write_text(&summary_path, &text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
+        let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300);
+        if !same(s.d_star, case.d_star()) || !same(s.drho_star, case.drho_star()) {
+            return Err(format!(
+                "{}: d* = {}, Δρ* = {}, but {} says the run had d* = {}, Δρ* = {}: case.toml was edited after the run (restore it, or run the new case with `granbub run`)",
+                dir.join(CASE_FILE).display(),
+                case.d_star(),
+                case.drho_star(),
+                summary_path.display(),
+                s.d_star,
+                s.drho_star
+            ));
+        }
     }
-    Ok(a)
+    let stop = summary
+        .as_ref()
+        .map_or(StopReason::EndTime, |s| s.stop_reason);
+    Ok(analyze_frames(&case, &frames, stop))
 }
 
 #[cfg(test)]

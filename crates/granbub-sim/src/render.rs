@@ -35,8 +35,13 @@ pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let csv = dir.join(output::CLUSTER_CSV);
     let frames = match std::fs::read_to_string(&csv) {
         Ok(text) => from_csv(&text)?,
-        Err(e) => match crate::restart::load(dir) {
-            Ok(r) => r.state.frames,
+        Err(e) => match crate::restart::load_of_case(dir, &case).0 {
+            Ok(r) => {
+                for w in crate::restart::skipped_warnings(&r.skipped) {
+                    eprintln!("{w}");
+                }
+                r.state.frames
+            }
             Err(_) => return Err(format!("{}: {e}", csv.display())),
         },
     };

@@ -302,6 +302,47 @@ pub fn load_where(
     })
 }
 
+/// The newest valid checkpoint of the run folder `dir` that belongs to `case` (the folder's
+/// case.toml): a checkpoint of another case (copied in from another run, or case.toml edited
+/// after it) is foreign and skipped like a damaged one; only the end time and the name may
+/// differ (a run extended with `--end-time`, a sweep point renamed). Returns the checkpoint and
+/// how many foreign ones were skipped; the skipped ones (damaged or foreign) are in
+/// [`Restored::skipped`].
+pub fn load_of_case(dir: &Path, case: &Case) -> (Result<Restored, CheckpointError>, usize) {
+    let mut foreign = 0;
+    let r = load_where(dir, &mut |r| {
+        let mut same = Case::from_toml_str(&r.case_text, &[])
+            .map_err(|e| format!("its case does not validate: {e}"))?;
+        same.time.end_time = case.time.end_time;
+        same.name.clone_from(&case.name);
+        if &same == case {
+            Ok(())
+        } else {
+            foreign += 1;
+            Err(format!(
+                "a foreign checkpoint: its case differs from {}",
+                dir.join(crate::output::CASE_FILE).display()
+            ))
+        }
+    });
+    (r, foreign)
+}
+
+/// The warning lines of the checkpoints a load skipped (damaged or foreign).
+pub fn skipped_warnings(skipped: &[String]) -> Vec<String> {
+    skipped
+        .iter()
+        .map(|s| {
+            let kind = if s.contains("a foreign checkpoint") {
+                "foreign"
+            } else {
+                "damaged"
+            };
+            format!("warning: skipped a {kind} checkpoint: {s}")
+        })
+        .collect()
+}
+
 /// The simulated time a resume of the run folder `dir` would start from: that of its newest
 /// valid checkpoint \[s\] (read and checked whole, as [`load`] does); `None` without one.
 pub fn resumes_from(dir: &Path) -> Option<f64> {
@@ -318,12 +359,31 @@ pub struct PartialAnalysis {
     pub end_time: f64,
     /// The frames so far, classified and measured as if the run had ended at the checkpoint.
     pub analysis: crate::output::RunAnalysis,
+    /// Warnings: the newer checkpoints skipped (damaged or foreign).
+    pub warnings: Vec<String>,
 }
 
 /// Analyses the frames of the newest valid checkpoint of the unfinished run folder `dir` (read
 /// only: nothing in `dir` changes, and a running run can be looked at).
 pub fn analyze_partial(dir: &Path) -> Result<PartialAnalysis, String> {
-    let r = load(dir).map_err(|e| e.to_string())?;
+    let folder_case = Case::read_file(&dir.join(crate::output::CASE_FILE)).ok_or_else(|| {
+        format!(
+            "{}: missing or not a valid case",
+            dir.join(crate::output::CASE_FILE).display()
+        )
+    })?;
+    let (r, foreign) = load_of_case(dir, &folder_case);
+    let r = r.map_err(|e| match e {
+        CheckpointError::NoneValid { ref skipped, .. }
+            if foreign > 0 && foreign == skipped.len() =>
+        {
+            format!(
+                "{}: was changed after its checkpoints were written, or they are of another run",
+                dir.join(crate::output::CASE_FILE).display()
+            )
+        }
+        e => e.to_string(),
+    })?;
     let case = Case::from_toml_str(&r.case_text, &[])
         .map_err(|e| format!("{}: its case: {e}", r.path.display()))?;
     let time = granbub_dem::system::DemSystem::saved_time(&r.dem).map_err(|e| e.to_string())?;
@@ -338,6 +398,7 @@ pub fn analyze_partial(dir: &Path) -> Result<PartialAnalysis, String> {
         time,
         end_time,
         analysis,
+        warnings: skipped_warnings(&r.skipped),
     })
 }
 

@@ -472,24 +472,7 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     report_stale_temps(&dir, opts.log);
     // A checkpoint of another case (copied in from another run, or case.toml edited after it)
     // is foreign: skipped like a damaged one, the older checkpoints are tried.
-    let mut foreign = 0;
-    let r = restart::load_where(&dir, &mut |r| {
-        let mut same = Case::from_toml_str(&r.case_text, &[])
-            .map_err(|e| format!("its case does not validate: {e}"))?;
-        // the end time may differ (a run extended with --end-time, or case.toml edited for it),
-        // and so may the name, a label (a sweep point renamed for a longer end time)
-        same.time.end_time = case.time.end_time;
-        same.name.clone_from(&case.name);
-        if same == case {
-            Ok(())
-        } else {
-            foreign += 1;
-            Err(format!(
-                "a foreign checkpoint: its case differs from {}",
-                case_path.display()
-            ))
-        }
-    });
+    let (r, foreign) = restart::load_of_case(&dir, &case);
     let r = match r {
         Ok(r) => r,
         Err(CheckpointError::NoneValid { skipped, .. }) if foreign > 0 && foreign == skipped.len() => {
@@ -505,13 +488,8 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         }
         Err(e) => return Err(ckpt_err(e)),
     };
-    for s in &r.skipped {
-        let kind = if s.contains("a foreign checkpoint") {
-            "foreign"
-        } else {
-            "damaged"
-        };
-        (opts.log)(&format!("warning: skipped a {kind} checkpoint: {s}"));
+    for w in restart::skipped_warnings(&r.skipped) {
+        (opts.log)(&w);
     }
     let mut dem = DemSystem::restore(
         prepare::materials(&case)?,

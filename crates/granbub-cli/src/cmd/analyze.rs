@@ -1,7 +1,9 @@
 //! `granbub analyze DIR [--json]`: re-reads a run folder (case.toml, cluster.csv), classifies the
-//! cluster's history into a regime (thresholds: `granbub_sim::classifier`) and updates
-//! summary.json. A run that has not finished (running, or stopped with a checkpoint) is
-//! classified from the frames of its newest checkpoint, as if it ended now, and nothing is written.
+//! cluster's history into a regime (thresholds: `granbub_sim::classifier`) and prints it; it
+//! writes nothing (the run's summary.json stays as the run wrote it) and refuses files that
+//! disagree with each other. A run that has not finished (running, or stopped with a
+//! checkpoint) is classified from the frames of its newest checkpoint of the same case, as if it
+//! ended now.
 
 use crate::error::{CliError, CliResult};
 use clap::Args;
@@ -37,8 +39,8 @@ pub fn run(mut a: AnalyzeArgs) -> CliResult {
             a.dir.display()
         )));
     }
-    // the classification is written into summary.json: a run without one (not finished, or the
-    // file damaged) has nothing to update; an unfinished one with a checkpoint is looked at so far
+    // a run without a summary.json (not finished, or the file damaged) is looked at so far from
+    // its checkpoint
     let sp = a.dir.join(granbub_sim::output::SUMMARY_JSON);
     if granbub_sim::restart::newest(&a.dir).is_some() && !finished(&a.dir) {
         return so_far(&a);
@@ -135,6 +137,9 @@ fn so_far(a: &AnalyzeArgs) -> CliResult {
             a.dir.display()
         ))
     })?;
+    for w in &p.warnings {
+        eprintln!("{w}");
+    }
     print(&p.analysis, a.json, Some((p.time, p.end_time)))?;
     if !a.json {
         println!(
