@@ -440,6 +440,17 @@ impl FiniteCluster {
         ny: usize,
         share: Option<&[f64]>,
     ) -> Result<FiniteClusterShift, FiniteClusterError> {
+        self.solve_on_cells_with_field(nx, ny, share)
+            .map(|(s, _)| s)
+    }
+
+    /// [`solve_on_cells`](Self::solve_on_cells) with the field (the cells of the bed, row-major).
+    pub fn solve_on_cells_with_field(
+        &self,
+        nx: usize,
+        ny: usize,
+        share: Option<&[f64]>,
+    ) -> Result<(FiniteClusterShift, Field), FiniteClusterError> {
         self.validate()?;
         if nx < 3 || ny < 3 {
             return Err(ModelError::OutOfRange {
@@ -491,7 +502,8 @@ impl FiniteCluster {
         } else {
             f64::NAN
         };
-        Ok(self.result(&grid, &share, &flow, u_c, u_b))
+        let field = flow.field(&grid, &share);
+        Ok((self.result(&grid, &share, &flow, u_c, u_b), field))
     }
 
     fn result(
@@ -674,8 +686,8 @@ impl Grid {
             let tol = (1e-3 * residual).max(1e-3 * TOLERANCE);
             sys.pcg(&mut p, tol);
             flow = Flow::from_pressure(self, &sys, &p);
-            for i in 0..n {
-                speed[i] = flow.ux[i].hypot(flow.uy[i]);
+            for (v, (ux, uy)) in speed.iter_mut().zip(flow.ux.iter().zip(&flow.uy)) {
+                *v = ux.hypot(*uy);
             }
         }
         if residual >= TOLERANCE {
@@ -835,8 +847,8 @@ impl System {
         let n = p.len();
         let mut r = vec![0.0; n];
         self.apply(p, &mut r);
-        for c in 0..n {
-            r[c] = self.rhs[c] - r[c];
+        for (rc, b) in r.iter_mut().zip(&self.rhs) {
+            *rc = b - *rc;
         }
         let bnorm = self.rhs.iter().map(|b| b * b).sum::<f64>().sqrt();
         let mut z = vec![0.0; n];

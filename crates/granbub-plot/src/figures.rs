@@ -302,16 +302,7 @@ impl Figure for RegimeMapFigure<'_> {
         }
 
         // Legend panel on the right.
-        draw_map_legend(
-            &right,
-            root,
-            w,
-            inputs,
-            cone.is_some(),
-            self.points,
-            !self.unclassified.is_empty(),
-            self.extra,
-        )
+        draw_map_legend(&right, root, w, inputs, cone.is_some(), self)
     }
 }
 
@@ -321,10 +312,9 @@ fn draw_map_legend<DB: DrawingBackend>(
     w: f64,
     inputs: &ModelInputs,
     with_cone: bool,
-    points: &[MapPoint],
-    with_unclassified: bool,
-    extra: &[ExtraCurve],
+    fig: &RegimeMapFigure<'_>,
 ) -> Result<(), String> {
+    let (points, with_unclassified, extra) = (fig.points, !fig.unclassified.is_empty(), fig.extra);
     let (ox, oy) = panel.get_base_pixel();
     let text = |s: &str, x: i32, y: i32, size: u32| {
         panel

@@ -279,6 +279,9 @@ pub struct FiniteGeometry<'a> {
     pub cluster_bottom: &'a [f64],
 }
 
+/// (U_c*, U_b*, Δρ*_NB) per element of [`gas_shift_2d`].
+pub type Shift2d = (Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// The 2-D finite-cluster gas shift (`granbub_model::finite_cluster`, the CLI's
 /// `model --finite-cluster`) at each element: (U_c* on the centre line, U_b*, Δρ*_NB at that
 /// shift). `drag` is `ergun` or `koch-hill`.
@@ -288,7 +291,7 @@ pub fn gas_shift_2d(
     geo: FiniteGeometry,
     drag: &str,
     ph: Physics,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), ArgError> {
+) -> Result<Shift2d, ArgError> {
     use granbub_model::finite_cluster::{FiniteCluster, FiniteClusterError, Resistance};
     let n = d_star.len();
     same_len("w_star", w_star.len(), n)?;

@@ -384,6 +384,7 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
         "U_c* 2-D Koch-Hill (measured ε)",
         "U_c* 2-D on the run's gas grid (its law)",
         "granbub / 2-D (its law)",
+        "granbub / 2-D on its grid",
         "ε_c",
         "ε_b",
         "window periods",
@@ -416,6 +417,7 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
         let eps_b = s.as_ref().and_then(|s| s.measured.eps_bulk);
         let two_d = finite_cluster_at(dir, p, scale, eps_b, eps_c);
         let ratio = line.zip(two_d.own_law).map(|(a, b)| a / b);
+        let ratio_grid = line.zip(two_d.run_grid).map(|(a, b)| a / b);
         let vals = [
             model,
             model0,
@@ -427,6 +429,7 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
             two_d.koch_hill,
             two_d.run_grid,
             ratio,
+            ratio_grid,
             eps_c,
             eps_b,
         ];
@@ -453,7 +456,7 @@ pub(super) fn draw_fig3a(dir: &Path, m: &Manifest, scale: Scale) -> CliResult<Ve
         .map_err(CliError::from)?;
     let mut written = vec![fig];
     let notes = format!(
-        "{}Model: the gas shift of Eqs. 3.1-3.3 at W* = {w:.3} and W* → 0 (ε = 0.4). Centre line: the paper's definition (U* on the cluster's cells of the gas-cell row through the cluster centre, whole vibration periods); cluster cells: the mean over all the cluster's gas cells.\n2-D: the finite-cluster model (granbub_model::finite_cluster: the bed's steady gas flow face on, round the square cluster at the case's geometry and Re_b = U d_b/ν) at the run's measured ε_b, ε_c, with Ergun's and Koch-Hill's resistance, converged (16 cells across the cluster, within 0.2 % of the grid limit); on the run's gas grid: the same with the run's drag law on the run's gas cells over the bed, the cluster as each cell's share, measured as the run measures its centre line. granbub / 2-D: the centre line over the converged 2-D model with the run's law.\n",
+        "{}Model: the gas shift of Eqs. 3.1-3.3 at W* = {w:.3} and W* → 0 (ε = 0.4). Centre line: the paper's definition (U* on the cluster's cells of the gas-cell row through the cluster centre, whole vibration periods); cluster cells: the mean over all the cluster's gas cells.\n2-D: the finite-cluster model (granbub_model::finite_cluster: the bed's steady gas flow face on, round the square cluster at the case's geometry and Re_b = U d_b/ν) at the run's measured ε_b, ε_c, with Ergun's and Koch-Hill's resistance, converged (16 cells across the cluster, within 0.2 % of the grid limit); on the run's gas grid: the same with the run's drag law on the run's gas cells over the bed, the cluster as each cell's share as the run measured it (the cluster's share of the solid per column on the centre row, gas_profile.csv, over the cluster's rows), measured as the run measures its centre line. granbub / 2-D: the centre line over the converged 2-D model with the run's law, and over the 2-D model on the run's grid.\n",
         scale_note(scale)
     );
     written.extend(t.write(
@@ -507,17 +510,40 @@ pub(super) fn finite_cluster_at(
     };
     let own = case.finite_cluster_resistance();
     let (nx, ny) = case.gas_cells_over_bed();
+    let share = profile(dir, p).and_then(|rows| measured_share(&case, nx, ny, &rows));
     TwoD {
         ergun: solve(Resistance::Ergun),
         koch_hill: solve(Resistance::KochHill),
         own_law: own.and_then(solve),
         run_grid: own.and_then(|law| {
             case.finite_cluster(eb, ec, law)
-                .solve_on_cells(nx, ny, None)
+                .solve_on_cells(nx, ny, share.as_deref())
                 .ok()
                 .map(|s| s.u_c_star)
         }),
     }
+}
+
+/// The cluster's share of each gas cell over the bed as the run measured it: the cluster's share
+/// of the solid per column on the centre row (gas_profile.csv), times each row's overlap with
+/// the cluster's initial height (the cluster has not moved in a gas-shift run: its centroid
+/// moves less than 0.5 mm in 0.25 s). None when the profile does not match the grid.
+fn measured_share(case: &Case, nx: usize, ny: usize, rows: &[[f64; 3]]) -> Option<Vec<f64>> {
+    if rows.len() != nx {
+        return None;
+    }
+    let h = case.geometry.fill_height / ny as f64;
+    let y0 = case.cluster.bottom_offset;
+    let y1 = y0 + case.cluster.width;
+    let mut share = vec![0.0; nx * ny];
+    for j in 0..ny {
+        let (a, b) = (j as f64 * h, (j + 1) as f64 * h);
+        let overlap = (b.min(y1) - a.max(y0)).max(0.0) / h;
+        for (i, r) in rows.iter().enumerate() {
+            share[j * nx + i] = overlap * r[2].clamp(0.0, 1.0);
+        }
+    }
+    Some(share)
 }
 
 /// The 2-D model's curves U_c*(d*) at the scale's geometry and ε = the case's model ε, with
