@@ -52,6 +52,18 @@ pub(super) fn criterion_at(
     Some((nb, granbub_sim::output::criterion_direction(drho, nb)))
 }
 
+/// Δρ*_NB with the 2-D finite-cluster shift of a cluster of size ratio `d` in the scale's bed
+/// (`base`'s geometry), in the model's own terms: Ergun, ε and Re_b of the model inputs.
+pub(super) fn nb_2d(inputs: &ModelInputs, base: &Case, d: f64) -> Option<f64> {
+    use granbub_model::finite_cluster::Resistance;
+    let mut m = base.finite_cluster(inputs.eps(), inputs.eps(), Resistance::Ergun);
+    m.d_star = d;
+    m.re_b = inputs.re_b();
+    let s = m.solve().ok()?;
+    let nb = m.delta_rho_nb(s.u_c_star, inputs.ar_b());
+    nb.is_finite().then_some(nb)
+}
+
 /// How the cluster's centroid moved over the run, against the classifier's stagnant limit
 /// ([`granbub_sim::classifier::STAGNANT`], in W_c): "rose", "sank" or "stayed".
 pub(super) fn moved(dy: f64) -> &'static str {
@@ -680,14 +692,18 @@ pub(super) fn draw_fig4(
         "agrees",
         "Δρ*_NB at our U_c*",
         "criterion at our U_c*",
+        "Δρ*_NB 2-D",
+        "criterion 2-D",
         "moved (Δȳ [W_c])",
         "criterion holds",
+        "criterion 2-D holds",
         "u_c/U_mf,c (drag law, ε_c)",
         "status",
     ]);
     let pts = points(FigureName::Fig4, scale);
     // finished points that moved, and of them those the criterion at our U_c* got right
-    let (mut moved_n, mut held_n, mut map_held_n) = (0, 0, 0);
+    let (mut moved_n, mut held_n, mut map_held_n, mut held_2d_n) = (0, 0, 0, 0);
+    let base = scale.case();
     for r in &c.rows {
         let (Some(d), Some(rho)) = (r.d_star, r.drho_star) else {
             continue;
@@ -733,10 +749,14 @@ pub(super) fn draw_fig4(
         let fluidization = r.u_c_over_u_mf_c.filter(|_| done);
         let motion = dy.map_or("", moved);
         let holds = criterion_holds(crit.map_or("", |c| c.1), motion);
+        let nb2 = nb_2d(&inputs, &base, d);
+        let dir2 = nb2.map_or("", |nb| granbub_sim::output::criterion_direction(rho, nb));
+        let holds2 = criterion_holds(dir2, motion);
         if !holds.is_empty() {
             moved_n += 1;
             held_n += usize::from(holds == "yes");
             map_held_n += usize::from(criterion_holds(direction_of(&model), motion) == "yes");
+            held_2d_n += usize::from(holds2 == "yes");
         }
         let motion_md = dy.map_or("–".into(), |y| format!("{motion} ({y:+.2})"));
         t.md.push(vec![
@@ -757,11 +777,18 @@ pub(super) fn draw_fig4(
             },
             f3(crit.map(|c| c.0)),
             crit.map_or("–", |c| c.1).into(),
+            f3(nb2),
+            if dir2.is_empty() { "–" } else { dir2 }.into(),
             motion_md,
             if holds == "no" {
                 "**no**".into()
             } else {
                 holds.into()
+            },
+            if holds2 == "no" {
+                "**no**".into()
+            } else {
+                holds2.into()
             },
             f3(fluidization),
             r.status.clone(),
@@ -776,8 +803,11 @@ pub(super) fn draw_fig4(
             agrees,
             raw(crit.map(|c| c.0)),
             crit.map_or("", |c| c.1).into(),
+            raw(nb2),
+            dir2.into(),
             raw(dy),
             holds.into(),
+            holds2.into(),
             raw(fluidization),
             r.status.clone(),
         ]);
@@ -795,7 +825,7 @@ pub(super) fn draw_fig4(
         collect::agreement_table(&c.agreement)
     );
     notes.push_str(&format!(
-        "\nThe paper's criterion on our own gas shift (Δρ*_NB at our U_c*: the model's limit, App. B at ε = 0.4, with the measured centre-line U_c* in place of the model's; a cluster rises below it): of the {moved_n} finished points whose centroid moved by at least {} W_c, it gives the direction of {held_n}; the model's map (its rising regimes against the sinking droplet) gives the direction of {map_held_n}.\n",
+        "\nThe paper's criterion on our own gas shift (Δρ*_NB at our U_c*: the model's limit, App. B at ε = 0.4, with the measured centre-line U_c* in place of the model's; a cluster rises below it): of the {moved_n} finished points whose centroid moved by at least {} W_c, it gives the direction of {held_n}; the model's map (its rising regimes against the sinking droplet) gives the direction of {map_held_n}; the criterion with the 2-D finite-cluster shift (Δρ*_NB 2-D: granbub_model::finite_cluster at the scale's geometry, Ergun, ε = 0.4, the model's Re_b) gives the direction of {held_2d_n}.\n",
         granbub_sim::classifier::STAGNANT
     ));
     notes.push_str("u_c/U_mf,c (drag law, ε_c): the same criterion in the simulation's own terms, the gas speed U U_c* through the cluster over the homogeneous minimum fluidization velocity of its particles under the run's drag law at the measured ε_c (rise above 1).\n");
