@@ -99,6 +99,14 @@ impl Case {
                 "must be >= 0 m/s",
             ));
         }
+        if gs.enabled && gs.inlet_velocity == 0.0 {
+            // every gas quantity is relative to U: U_c* = u_c/U would divide by zero
+            return Err(bad(
+                "gas.inlet_velocity",
+                gs.inlet_velocity,
+                "must be > 0 m/s with gas.enabled = true (set gas.enabled = false for a bed without gas)",
+            ));
+        }
         one_of("gas.drag", &gs.drag, &DRAG_LAWS)?;
         one_of(
             "gas.void_fraction",
@@ -361,11 +369,44 @@ impl Case {
             )));
         }
         let g = &self.geometry;
+        let key_d = if c.diameter.is_some() {
+            "cluster.diameter"
+        } else {
+            "cluster.d_star"
+        };
+        let key_rho = if c.density.is_some() {
+            "cluster.density"
+        } else {
+            "cluster.drho_star"
+        };
+        // a cluster holds particles: at least three across its width, and they fit the depth
+        if 3.0 * dc > c.width || dc > g.depth {
+            let v = c.diameter.or(c.d_star).unwrap_or(dc);
+            return Err(bad(
+                key_d,
+                v,
+                &format!(
+                    "gives cluster particles d_c = {dc:.4e} m, more than a third of cluster.width = {} m or more than geometry.depth = {} m: the cluster would hold (almost) no particles (at most d_c = {:.4e} m here)",
+                    c.width,
+                    g.depth,
+                    (c.width / 3.0).min(g.depth)
+                ),
+            ));
+        }
         let vb = self.bulk_distribution().mean_volume();
         let vc = self.cluster_distribution().mean_volume();
-        let n = crate::prepare::BED_SOLID_FRACTION
-            * (g.width * g.depth * g.fill_height / vb
-                + c.width * c.width * g.depth / vc.max(f64::MIN_POSITIVE));
+        let n_cluster =
+            crate::prepare::BED_SOLID_FRACTION * c.width * c.width * g.depth / vc.max(f64::MIN_POSITIVE);
+        if !(n_cluster.is_finite() && n_cluster <= 1e8) {
+            let v = c.diameter.or(c.d_star).unwrap_or(dc);
+            return Err(bad(
+                key_d,
+                v,
+                &format!("gives {n_cluster:.3e} cluster particles (at most 1e8): raise it"),
+            ));
+        }
+        let n = crate::prepare::BED_SOLID_FRACTION * g.width * g.depth * g.fill_height / vb
+            + n_cluster;
         if !(n.is_finite() && n <= 1e8) {
             return Err(CaseError(format!(
                 "geometry: the bed would hold {n:.3e} particles (at most 1e8): reduce geometry.width, geometry.depth or geometry.fill_height, or raise bulk.diameter"
@@ -396,10 +437,13 @@ impl Case {
                 "time step dt = {dt:e} s is not usable: it follows from the smallest Rayleigh time, so check material.youngs_modulus, bulk.density and bulk.diameter"
             )));
         }
-        for (what, v) in [("d* = d_c/d_b", self.d_star()), ("Δρ*", self.drho_star())] {
+        for (what, v, key, against) in [
+            ("d* = d_c/d_b", self.d_star(), key_d, "bulk.diameter"),
+            ("Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g)", self.drho_star(), key_rho, "bulk.density and gas.density"),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(CaseError(format!(
-                    "cluster: {what} = {v:e} is not usable: check cluster.diameter/cluster.density against bulk.diameter/bulk.density"
+                    "{key}: gives {what} = {v:e}, which is not usable: raise it (against {against})"
                 )));
             }
         }
@@ -409,6 +453,13 @@ impl Case {
                 "time.end_time",
                 self.time.end_time,
                 "needs more than 1e12 time steps: shorten it",
+            ));
+        }
+        if steps < 1.0 {
+            return Err(bad(
+                "time.end_time",
+                self.time.end_time,
+                &format!("is shorter than one time step dt = {dt:.4e} s: the run would do nothing"),
             ));
         }
         Ok(())
