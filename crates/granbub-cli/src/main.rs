@@ -79,11 +79,39 @@ fn quiet_on_closed_pipe() {
     }
 }
 
+/// The message of a `println!` that could not write standard output (a full disk, a closed
+/// descriptor): the Rust runtime panics with it.
+const STDOUT_PANIC: &str = "failed printing to stdout";
+
+/// A panic of a failed write to standard output becomes a one-line error and exit 2 (a full
+/// disk under `granbub model ... > file`), with the default panic message kept for any other
+/// panic (a defect).
+fn stdout_errors_exit_2() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with(STDOUT_PANIC) {
+            eprintln!(
+                "error: cannot write the output to standard output: {}",
+                &msg[STDOUT_PANIC.len()..].trim_start_matches(':').trim()
+            );
+            std::process::exit(2);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if cli.command.prints_only() {
         quiet_on_closed_pipe();
     }
+    stdout_errors_exit_2();
     let result = match cli.command {
         Command::Model(args) => cmd::model::run(args),
         Command::Map(args) => cmd::map::run(args),

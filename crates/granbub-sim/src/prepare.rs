@@ -140,20 +140,33 @@ pub fn default_cache_dir() -> PathBuf {
 
 #[derive(Debug)]
 struct CachedBed {
+    /// The bed's cache key ([`bulk_cache_key`]); `None` in a version-2 file.
+    key: Option<String>,
     position: Vec<[f64; 3]>,
     radius: Vec<f64>,
     height: f64,
 }
 
-/// Magic of the bulk-bed cache files (version 2: with a checksum).
-const BED_MAGIC: &[u8; 8] = b"GBBED002";
+/// Magic of the bulk-bed cache files (version 3: with its own cache key and a checksum).
+const BED_MAGIC: &[u8; 8] = b"GBBED003";
+/// Magic of version 2 (a checksum, no key), still read.
+const BED_MAGIC_V2: &[u8; 8] = b"GBBED002";
+/// Bytes of the key in a version-3 file (16 hex digits).
+const KEY_BYTES: usize = 16;
 
-/// Bytes of a cached bed: magic, count (u64), height (f64), per particle x, y, z, r (f64), then
-/// the FNV-1a 64 checksum (u64) of everything before it (the checksum of the checkpoints,
-/// [`granbub_dem::checkpoint::fnv1a`]).
+/// Bytes of a cached bed: magic, the cache key (16 ASCII hex digits), count (u64), height (f64),
+/// per particle x, y, z, r (f64), then the FNV-1a 64 checksum (u64) of everything before it (the
+/// checksum of the checkpoints, [`granbub_dem::checkpoint::fnv1a`]).
 fn encode_bed(bed: &CachedBed) -> Vec<u8> {
-    let mut b = Vec::with_capacity(32 + bed.position.len() * 32);
+    let mut b = Vec::with_capacity(48 + bed.position.len() * 32);
     b.extend_from_slice(BED_MAGIC);
+    let mut key = [b'0'; KEY_BYTES];
+    if let Some(k) = &bed.key {
+        for (d, s) in key.iter_mut().zip(k.bytes()) {
+            *d = s;
+        }
+    }
+    b.extend_from_slice(&key);
     b.extend_from_slice(&(bed.position.len() as u64).to_le_bytes());
     b.extend_from_slice(&bed.height.to_le_bytes());
     for (x, r) in bed.position.iter().zip(&bed.radius) {
@@ -176,22 +189,27 @@ fn save_bed(path: &Path, bed: &CachedBed) -> std::io::Result<()> {
 /// Reads a cached bed: `Ok(None)` if there is none, `Err(why)` if the file is damaged (bad
 /// magic, truncated, checksum mismatch, non-finite values).
 fn decode_bed(b: &[u8]) -> Result<CachedBed, String> {
-    if b.len() < 8 || (&b[..8] != BED_MAGIC && &b[..7] != b"GBBED00") {
+    if b.len() < 8 || &b[..7] != b"GBBED00" {
         return Err("not a granbub bulk-bed cache file (bad magic)".into());
     }
-    if &b[..8] != BED_MAGIC {
-        return Err(format!(
-            "an older cache format ({}), without a checksum",
-            String::from_utf8_lossy(&b[..8])
-        ));
-    }
-    if b.len() < 32 {
+    let head = match &b[..8] {
+        m if m == BED_MAGIC => 8 + KEY_BYTES,
+        m if m == BED_MAGIC_V2 => 8,
+        m => {
+            return Err(format!(
+                "an older cache format ({}), without a checksum",
+                String::from_utf8_lossy(m)
+            ))
+        }
+    };
+    if b.len() < head + 24 {
         return Err(format!("truncated ({} bytes)", b.len()));
     }
-    let n = u64::from_le_bytes(b[8..16].try_into().unwrap());
+    let key = (head > 8).then(|| String::from_utf8_lossy(&b[8..head]).into_owned());
+    let n = u64::from_le_bytes(b[head..head + 8].try_into().unwrap());
     let expected = n
         .checked_mul(32)
-        .and_then(|x| x.checked_add(32))
+        .and_then(|x| x.checked_add(head as u64 + 24))
         .unwrap_or(u64::MAX);
     if b.len() as u64 != expected {
         return Err(format!(
@@ -206,11 +224,11 @@ fn decode_bed(b: &[u8]) -> Result<CachedBed, String> {
         return Err("damaged (checksum mismatch)".into());
     }
     let f = |o: usize| f64::from_le_bytes(b[o..o + 8].try_into().unwrap());
-    let height = f(16);
+    let height = f(head + 8);
     let mut position = Vec::with_capacity(n);
     let mut radius = Vec::with_capacity(n);
     for k in 0..n {
-        let o = 24 + 32 * k;
+        let o = head + 16 + 32 * k;
         let x = [f(o), f(o + 8), f(o + 16)];
         let r = f(o + 24);
         if !(x.iter().all(|v| v.is_finite()) && r.is_finite() && r > 0.0) {
@@ -223,10 +241,58 @@ fn decode_bed(b: &[u8]) -> Result<CachedBed, String> {
         return Err(format!("bed height {height:e} is not usable"));
     }
     Ok(CachedBed {
+        key,
         position,
         radius,
         height,
     })
+}
+
+/// Whether a cached bed is the bed of `case` (key `key`): its own key where the file has one,
+/// and its geometry: every particle inside the box, radii within the bulk's size classes, and
+/// the settled height within 15 % of `geometry.fill_height`. `Err(why)` names the difference.
+fn bed_fits(bed: &CachedBed, case: &Case, key: &str) -> Result<(), String> {
+    if let Some(k) = &bed.key {
+        if k != key {
+            return Err(format!("it holds the bed of key {k}, not {key}"));
+        }
+    }
+    let g = &case.geometry;
+    let fill = g.fill_height;
+    if (bed.height - fill).abs() > 0.15 * fill {
+        return Err(format!(
+            "its bed height {:.4} m does not fit geometry.fill_height = {fill} m",
+            bed.height
+        ));
+    }
+    let d = case.bulk_distribution();
+    let (rmin, rmax) = (0.5 * d.min_diameter(), 0.5 * d.max_diameter());
+    let tol = 1e-9;
+    for (k, (x, &r)) in bed.position.iter().zip(&bed.radius).enumerate() {
+        if r < rmin * (1.0 - tol) || r > rmax * (1.0 + tol) {
+            return Err(format!(
+                "particle {k} has radius {r:e} m, outside the bulk's {rmin:e}-{rmax:e} m"
+            ));
+        }
+        let inside = x[0] >= -tol
+            && x[0] <= g.width + tol
+            && x[2] >= -tol
+            && x[2] <= g.depth + tol
+            && x[1] >= -tol
+            && x[1] <= g.fill_height + g.freeboard + tol;
+        if !inside {
+            return Err(format!(
+                "particle {k} at ({:.4}, {:.4}, {:.4}) m lies outside the box {} × {} × {} m",
+                x[0],
+                x[1],
+                x[2],
+                g.width,
+                g.fill_height + g.freeboard,
+                g.depth
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn load_bed(path: &Path) -> Result<Option<CachedBed>, String> {
@@ -372,7 +438,13 @@ pub fn settled_bulk_bed_or_stop(
     let key = bulk_cache_key(case);
     let path = bulk_cache_path(cache_dir, &key);
     let rho = case.bulk.density;
-    match load_bed(&path) {
+    let loaded = load_bed(&path).and_then(|b| match b {
+        Some(bed) => bed_fits(&bed, case, &key)
+            .map(|()| Some(bed))
+            .map_err(|why| format!("not the bed of this case: {why}")),
+        None => Ok(None),
+    });
+    match loaded {
         Ok(Some(bed)) => {
             let mut p = Particles::new();
             for (x, r) in bed.position.iter().zip(&bed.radius) {
@@ -419,6 +491,7 @@ pub fn settled_bulk_bed_or_stop(
         limited_text(rep.speed_limited, opts.speed_limit)
     ));
     let bed = CachedBed {
+        key: Some(key.clone()),
         position: sys.particles.position.clone(),
         radius: sys.particles.radius.clone(),
         height: rep.packed_height,
@@ -741,6 +814,7 @@ mod tests {
     #[test]
     fn a_damaged_bed_cache_is_refused_with_the_reason() {
         let bed = CachedBed {
+            key: Some("0123456789abcdef".into()),
             position: vec![[0.001, 0.002, 0.003], [0.004, 0.005, 0.006]],
             radius: vec![5e-4, 6e-4],
             height: 0.02,
@@ -750,8 +824,9 @@ mod tests {
         assert_eq!(back.position, bed.position);
         assert_eq!(back.radius, bed.radius);
         assert_eq!(back.height, bed.height);
+        assert_eq!(back.key, bed.key);
         // one flipped bit anywhere: checksum mismatch
-        for i in [16, 30, b.len() / 2, b.len() - 1] {
+        for i in [16, 34, b.len() / 2, b.len() - 1] {
             let mut d = b.clone();
             d[i] ^= 0x08;
             let e = decode_bed(&d)
@@ -763,7 +838,7 @@ mod tests {
         let e = decode_bed(&b[..b.len() - 5]).unwrap_err();
         assert!(e.contains("truncated"), "{e}");
         let mut r = b.clone();
-        for (k, x) in r.iter_mut().enumerate().skip(16) {
+        for (k, x) in r.iter_mut().enumerate().skip(32) {
             *x = (k as u8).wrapping_mul(151).wrapping_add(7);
         }
         assert!(decode_bed(&r).unwrap_err().contains("checksum"));
@@ -836,5 +911,61 @@ mod settle_tests {
             "{lines:?}"
         );
         assert!(lines.iter().any(|l| l.contains("ETA ~")), "{lines:?}");
+    }
+}
+
+#[cfg(test)]
+mod cache_identity_tests {
+    use super::*;
+
+    /// Another bed copied under a cache name is not used: a version-3 file names its own key,
+    /// and every file's geometry is held to the case (box, size classes, fill height).
+    #[test]
+    fn a_bed_of_another_case_is_refused() {
+        let case = Case::builtin("demo").unwrap();
+        let key = bulk_cache_key(&case);
+        let g = &case.geometry;
+        let r = 0.5 * case.bulk.diameter;
+        let good = CachedBed {
+            key: Some(key.clone()),
+            position: vec![[0.5 * g.width, 0.5 * g.fill_height, 0.5 * g.depth]],
+            radius: vec![r],
+            height: g.fill_height,
+        };
+        assert_eq!(bed_fits(&good, &case, &key), Ok(()));
+        let v2 = CachedBed { key: None, ..good };
+        assert_eq!(bed_fits(&v2, &case, &key), Ok(()));
+        let other_key = CachedBed {
+            key: Some("0000000000000000".into()),
+            position: v2.position.clone(),
+            radius: v2.radius.clone(),
+            height: v2.height,
+        };
+        assert!(bed_fits(&other_key, &case, &key)
+            .unwrap_err()
+            .contains("key"));
+        // the example: a bed 0.0206 m high against fill_height 0.015
+        let tall = CachedBed {
+            key: None,
+            height: 1.37 * g.fill_height,
+            ..other_key
+        };
+        assert!(bed_fits(&tall, &case, &key).unwrap_err().contains("height"));
+        let outside = CachedBed {
+            key: None,
+            position: vec![[2.0 * g.width, 0.01, 0.005]],
+            radius: vec![r],
+            height: g.fill_height,
+        };
+        assert!(bed_fits(&outside, &case, &key)
+            .unwrap_err()
+            .contains("outside"));
+        let big = CachedBed {
+            key: None,
+            position: vec![[0.5 * g.width, 0.01, 0.5 * g.depth]],
+            radius: vec![3.0 * r],
+            height: g.fill_height,
+        };
+        assert!(bed_fits(&big, &case, &key).unwrap_err().contains("radius"));
     }
 }

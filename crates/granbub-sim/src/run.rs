@@ -577,6 +577,10 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     ));
     let mut state = r.state;
     state.resumes += 1;
+    // frames of a trajectory after this checkpoint (a longer run resumed from an older
+    // checkpoint, or killed after it) are not this run's: removed, so that render and ParaView
+    // see only the run that goes on from here
+    remove_frames_from(&dir, state.strip_index, state.vtk_index);
     let wall0 = Instant::now();
     drive(
         &case,
@@ -588,6 +592,34 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         wall0,
         Some(r.path),
     )
+}
+
+/// Removes the strip snapshots `strip/strip_NNN.bin` with NNN ≥ `strip_from` and the VTK frames
+/// `vtk/particles_NNNNNN.vtu`, `vtk/gas_NNNNNN.vti` with NNNNNN ≥ `vtk_from`.
+fn remove_frames_from(dir: &Path, strip_from: u64, vtk_from: u64) {
+    let index = |name: &str, prefix: &str, ext: &str| -> Option<u64> {
+        name.strip_prefix(prefix)?.strip_suffix(ext)?.parse().ok()
+    };
+    for (sub, rules) in [
+        (output::STRIP_DIR, vec![("strip_", ".bin", strip_from)]),
+        (
+            output::VTK_DIR,
+            vec![("particles_", ".vtu", vtk_from), ("gas_", ".vti", vtk_from)],
+        ),
+    ] {
+        let Ok(rd) = std::fs::read_dir(dir.join(sub)) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let past = rules
+                .iter()
+                .any(|(p, x, from)| index(&name, p, x).is_some_and(|i| i >= *from));
+            if past {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }
 
 /// Whether the run folder holds the outputs of the run that ended at DEM step `step`: a

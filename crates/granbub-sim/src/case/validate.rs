@@ -395,8 +395,8 @@ impl Case {
         }
         let vb = self.bulk_distribution().mean_volume();
         let vc = self.cluster_distribution().mean_volume();
-        let n_cluster =
-            crate::prepare::BED_SOLID_FRACTION * c.width * c.width * g.depth / vc.max(f64::MIN_POSITIVE);
+        let n_cluster = crate::prepare::BED_SOLID_FRACTION * c.width * c.width * g.depth
+            / vc.max(f64::MIN_POSITIVE);
         if !(n_cluster.is_finite() && n_cluster <= 1e8) {
             let v = c.diameter.or(c.d_star).unwrap_or(dc);
             return Err(bad(
@@ -405,8 +405,8 @@ impl Case {
                 &format!("gives {n_cluster:.3e} cluster particles (at most 1e8): raise it"),
             ));
         }
-        let n = crate::prepare::BED_SOLID_FRACTION * g.width * g.depth * g.fill_height / vb
-            + n_cluster;
+        let n =
+            crate::prepare::BED_SOLID_FRACTION * g.width * g.depth * g.fill_height / vb + n_cluster;
         if !(n.is_finite() && n <= 1e8) {
             return Err(CaseError(format!(
                 "geometry: the bed would hold {n:.3e} particles (at most 1e8): reduce geometry.width, geometry.depth or geometry.fill_height, or raise bulk.diameter"
@@ -439,7 +439,12 @@ impl Case {
         }
         for (what, v, key, against) in [
             ("d* = d_c/d_b", self.d_star(), key_d, "bulk.diameter"),
-            ("Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g)", self.drho_star(), key_rho, "bulk.density and gas.density"),
+            (
+                "Δρ* = (ρ_c − ρ_g)/(ρ_b − ρ_g)",
+                self.drho_star(),
+                key_rho,
+                "bulk.density and gas.density",
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(CaseError(format!(
