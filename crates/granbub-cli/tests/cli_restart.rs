@@ -1424,3 +1424,127 @@ fn analyze_changes_nothing_and_refuses_files_that_disagree() {
         text(&o)
     );
 }
+
+/// A tiny one-point sweep planned in `root()/NAME/s`.
+fn tiny_sweep(name: &str) -> PathBuf {
+    let sw = root().join(name);
+    std::fs::create_dir_all(&sw).unwrap();
+    let mut body = String::from("base = \"demo\"\n[set]\n");
+    for t in TINY
+        .iter()
+        .filter(|t| !t.starts_with("name=") && !t.starts_with("cluster.d_star="))
+    {
+        body.push_str(&format!("{t}\n").replacen('=', " = ", 1));
+    }
+    body.push_str("[axes]\n\"cluster.d_star\" = [1.5]\n[run]\nthreads = 1\n");
+    std::fs::write(sw.join("s.toml"), body).unwrap();
+    let o = Command::new(exe())
+        .args(["sweep", "plan", "s.toml", "--out", "s"])
+        .current_dir(&sw)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    sw
+}
+
+/// A pool killed with SIGKILL takes its run with it (no orphan goes on in the point), the point
+/// is read from its run, and the next pool finishes it; re-planning while a pool works is
+/// refused naming its PID.
+#[test]
+fn a_killed_pool_leaves_no_orphan_and_a_replan_waits_for_the_pool() {
+    let _ = reference(); // the bed cache
+    let sw = tiny_sweep("killed-pool");
+    let pool = || {
+        let mut c = Command::new(exe());
+        c.args(["sweep", "run", "s"])
+            .current_dir(&sw)
+            .env("GRANBUB_CACHE", cache());
+        spawn(c)
+    };
+    let mut p = pool();
+    let point = sw.join("s/points/d_star=1.5");
+    let t0 = Instant::now();
+    while checkpoints(&point.join("run")).is_empty() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "the point never checkpointed"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // a re-plan while the pool works: refused, the live run stays
+    let o = Command::new(exe())
+        .args(["sweep", "plan", "s.toml", "--out", "s", "--force"])
+        .current_dir(&sw)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("works on this sweep") && err.contains(&format!("pid {}", p.id())),
+        "{err}"
+    );
+    assert!(!point.join("run.old").exists());
+    p.kill().unwrap();
+    p.wait().unwrap();
+    // the run child dies with its pool: its folder lock is free within seconds
+    let t0 = Instant::now();
+    loop {
+        match granbub_sim::lock::lock_dir(&point.join("run")) {
+            Ok(_) => break,
+            Err(_) => {
+                assert!(
+                    t0.elapsed() < Duration::from_secs(30),
+                    "an orphan run still holds {}",
+                    point.display()
+                );
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+    }
+    // status.json still says running (the pool died): the point is read from its run
+    let mut again = pool();
+    let status = wait_timeout(&mut again, Duration::from_secs(300));
+    let err = read_stderr(&mut again);
+    assert!(status.success(), "{err}");
+    assert!(point.join("run/summary.json").exists(), "{err}");
+    let r = reference();
+    assert_eq!(
+        hash(&point.join("run")),
+        r.hash,
+        "the pool's resumed point is the uninterrupted run"
+    );
+}
+
+/// The lock file is never followed through a symbolic link; a damaged summary.json of a sweep
+/// point is not "done": the next pool finishes the point from its checkpoint.
+#[test]
+fn a_symlinked_lock_is_refused_and_a_damaged_point_summary_is_finished() {
+    let r = reference();
+    let dir = root().join("symlinked-lock");
+    std::fs::create_dir_all(&dir).unwrap();
+    let target = root().join("precious.txt");
+    std::fs::write(&target, "keep me").unwrap();
+    std::os::unix::fs::symlink(&target, dir.join(".granbub.lock")).unwrap();
+    let o = run_cmd(&dir, 1, &[]).output().unwrap();
+    assert_ne!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
+
+    let sw = tiny_sweep("damaged-point");
+    let point = sw.join("s/points/d_star=1.5");
+    copy_dir(&r.dir, &point.join("run"));
+    let case = std::fs::read_to_string(point.join("case.toml")).unwrap();
+    std::fs::write(point.join("run/case.toml"), &case).unwrap();
+    std::fs::write(point.join("run/summary.json"), "{\"regime\": ").unwrap();
+    let o = Command::new(exe())
+        .args(["sweep", "run", "s"])
+        .current_dir(&sw)
+        .env("GRANBUB_CACHE", cache())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        granbub_sim::output::Summary::read(&point.join("run/summary.json")).is_ok(),
+        "{}",
+        text(&o)
+    );
+}

@@ -120,29 +120,89 @@ impl PointState {
     }
 }
 
-/// The state of point `p` of the sweep in `dir`.
+/// A run child dies with its pool: SIGTERM (a checkpoint, then exit 143) when the pool process
+/// ends for any reason, SIGKILL included (Linux `PR_SET_PDEATHSIG`), so that no orphan goes on
+/// preparing or running a point that the next pool takes up.
+fn die_with_the_pool(cmd: &mut Command) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::process::CommandExt;
+        // SAFETY: prctl(2), getppid(2) and raise(3) are async-signal-safe; nothing else runs
+        // between fork and exec.
+        let parent = unsafe { libc::getpid() };
+        unsafe {
+            cmd.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // the pool died between fork and prctl
+                if libc::getppid() != parent {
+                    libc::raise(libc::SIGTERM);
+                }
+                Ok(())
+            });
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = cmd;
+}
+
+/// The state of point `p` of the sweep in `dir`, read from its run where the pool's record
+/// (`status.json`) may be out of date: a summary.json that reads is done (even if the record says
+/// failed: a run that finished after its pool died), a damaged one is not; a record that says
+/// running while no process holds the point is interrupted (with a checkpoint) or pending.
 pub fn point_state(dir: &Path, p: &PointEntry) -> PointState {
     let pdir = Manifest::point_dir(dir, p);
     if !p.valid {
         return PointState::Invalid(p.error.clone().unwrap_or_default());
     }
-    if pdir.join(RUN_DIR).join(SUMMARY_JSON).exists() {
-        return if extend_to(&pdir).is_some() {
-            PointState::Interrupted
-        } else {
-            PointState::Done
-        };
+    let run = pdir.join(RUN_DIR);
+    let resumable = granbub_sim::restart::newest(&run).is_some();
+    let summary = run.join(SUMMARY_JSON);
+    if summary.exists() {
+        if granbub_sim::output::Summary::read(&summary).is_ok() {
+            return if extend_to(&pdir).is_some() {
+                PointState::Interrupted
+            } else {
+                PointState::Done
+            };
+        }
+        if !resumable {
+            return PointState::Failed(format!(
+                "{}: damaged, and no checkpoint to finish it from",
+                summary.display()
+            ));
+        }
+        return PointState::Interrupted;
     }
     match Status::load(&pdir) {
         None => PointState::Pending,
         Some(s) => match s.state.as_str() {
             "failed" => PointState::Failed(s.error.unwrap_or_default()),
             "interrupted" => PointState::Interrupted,
+            "running" if !held(&pdir) => {
+                if resumable {
+                    PointState::Interrupted
+                } else {
+                    PointState::Pending
+                }
+            }
             "running" => PointState::Running,
             "invalid" => PointState::Invalid(s.error.unwrap_or_default()),
             _ => PointState::Pending,
         },
     }
+}
+
+/// Whether a process holds the point folder's lock now (a pool or `run-one` runs it).
+fn held(pdir: &Path) -> bool {
+    if !pdir.join(granbub_sim::lock::LOCK_FILE).exists() {
+        return false;
+    }
+    matches!(
+        granbub_sim::lock::lock_dir(pdir),
+        Err(granbub_sim::lock::LockError::Busy { .. })
+    )
 }
 
 pub use granbub_sim::output::END_TIME_TOLERANCE;
@@ -381,7 +441,8 @@ pub fn run_point(
         Err(e) => return Err(SweepError(e.to_string())),
     };
     let extend = extend_to(&pdir);
-    if summary.exists() && extend.is_none() {
+    // a damaged summary.json is not a finished point: its run is finished from its checkpoint
+    if granbub_sim::output::Summary::read(&summary).is_ok() && extend.is_none() {
         return Ok(Outcome::AlreadyDone);
     }
     let case = pdir.join("case.toml");
@@ -416,6 +477,14 @@ pub fn run_point(
         return Ok(Outcome::Failed(msg));
     }
     if run.exists() && !resume {
+        // a run that still works there (an orphan of a pool that was killed) keeps its folder
+        match granbub_sim::lock::lock_dir(&run) {
+            Err(e @ granbub_sim::lock::LockError::Busy { .. }) => {
+                return Ok(Outcome::Busy(format!("{}: {e}", run.display())))
+            }
+            Ok(l) => drop(l),
+            Err(_) => {}
+        }
         std::fs::remove_dir_all(&run).map_err(|e| io(&run, e))?;
     }
     if resume {
@@ -476,6 +545,7 @@ pub fn run_point(
         status.wall_seconds = Some(t0.elapsed().as_secs_f64());
         status.save(&pdir)
     };
+    die_with_the_pool(&mut cmd);
     let mut child = match cmd.spawn() {
         Ok(c) => c,
         Err(e) => {

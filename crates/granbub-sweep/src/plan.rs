@@ -232,6 +232,26 @@ fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v}")).unwrap_or_default()
 }
 
+/// Refuses to re-plan a sweep while a pool (`granbub sweep run`, `granbub reproduce`) works on
+/// it: the plan would move a live point's run aside.
+pub fn refuse_while_a_pool_runs(dir: &Path) -> Result<(), SweepError> {
+    let locks = dir.join(crate::exec::LOCK_DIR);
+    if !locks.join(POOL_LOCK).exists() {
+        return Ok(());
+    }
+    match granbub_sim::lock::lock_file(&locks, POOL_LOCK) {
+        Err(granbub_sim::lock::LockError::Busy { pid, .. }) => Err(SweepError(format!(
+            "{}: a `granbub sweep run` or `granbub reproduce` ({}) works on this sweep now; plan again once it has stopped",
+            dir.display(),
+            pid.map_or("pid unknown".to_string(), |p| format!("pid {p}"))
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The pool's lock file in `DIR/locks/`.
+pub const POOL_LOCK: &str = "pool.lock";
+
 /// Refuses a folder that holds a run (`granbub run`'s case.toml beside its summary.json,
 /// cluster.csv or checkpoints/): planning a sweep there would overwrite the run's case.toml,
 /// after which it could not be resumed.
@@ -379,6 +399,7 @@ pub fn plan_with(
     force: bool,
 ) -> Result<(Manifest, PlanReport), SweepError> {
     refuse_run_folder(out)?;
+    refuse_while_a_pool_runs(out)?;
     let sweep = Sweep::load(sweep_path)?;
     let abs = std::fs::canonicalize(sweep_path)
         .map_err(|e| SweepError(format!("{}: {e}", sweep_path.display())))?;

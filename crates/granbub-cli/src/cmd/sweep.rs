@@ -127,9 +127,9 @@ pub(crate) fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
     let locks = dir.join(exec::LOCK_DIR);
     std::fs::create_dir_all(&locks)
         .map_err(|e| CliError::failure(format!("{}: {e}", locks.display())))?;
-    let l = granbub_sim::lock::lock_file(&locks, "pool.lock").map_err(|e| match e {
+    let l = granbub_sim::lock::lock_file(&locks, plan::POOL_LOCK).map_err(|e| match e {
         granbub_sim::lock::LockError::Busy { .. } => CliError::usage(format!(
-            "{}: another `granbub sweep run` works on this sweep: {e}",
+            "{}: another `granbub sweep run` or `granbub reproduce` works on this sweep: {e}",
             dir.display()
         )),
         e => CliError::failure(e.to_string()),
