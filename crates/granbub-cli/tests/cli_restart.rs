@@ -1548,3 +1548,263 @@ fn a_symlinked_lock_is_refused_and_a_damaged_point_summary_is_finished() {
         text(&o)
     );
 }
+
+/// The smaller faults, one row each: what a user does, and what granbub must say (exit 2 and a
+/// message naming the thing at fault), or do.
+#[test]
+fn small_faults_exit_2_naming_the_right_thing() {
+    let r = reference();
+    let tmp = root().join("small-faults");
+    std::fs::create_dir_all(&tmp).unwrap();
+    let tiny = env!("CARGO_MANIFEST_DIR").to_string() + "/../../cases/tiny.toml";
+    let csv_out = tmp.join("x.png");
+    let full = || std::fs::File::create("/dev/full").unwrap();
+    let sw = tiny_sweep("slurm-options");
+    let rows: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "check".into(),
+                tiny.clone(),
+                "--set".into(),
+                "foo=1".into(),
+                "--no-probe".into(),
+            ],
+            "--set foo",
+        ),
+        (
+            vec![
+                "check".into(),
+                "--case".into(),
+                tiny.clone(),
+                "--no-probe".into(),
+            ],
+            "first argument",
+        ),
+        (
+            vec![
+                "check".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "cluster.d_star=16".into(),
+                "--no-probe".into(),
+            ],
+            "cluster.d_star = 16",
+        ),
+        (
+            vec![
+                "check".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "gas.inlet_velocity=0".into(),
+                "--no-probe".into(),
+            ],
+            "gas.inlet_velocity",
+        ),
+        (
+            vec![
+                "check".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "cluster.d_star=1e-9".into(),
+                "--no-probe".into(),
+            ],
+            "cluster.d_star",
+        ),
+        (
+            vec![
+                "check".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "cluster.drho_star=1e-300".into(),
+                "--no-probe".into(),
+            ],
+            "cluster.drho_star",
+        ),
+        (
+            vec![
+                "check".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "time.end_time=5e-324".into(),
+                "--no-probe".into(),
+            ],
+            "time.end_time",
+        ),
+        (
+            vec![
+                "run".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "name=\" sp \"".into(),
+            ],
+            "no spaces",
+        ),
+        (
+            vec![
+                "run".into(),
+                "--case".into(),
+                "demo".into(),
+                "--set".into(),
+                "name=\"-rf\"".into(),
+            ],
+            "not starting with",
+        ),
+        (
+            vec![
+                "sweep".into(),
+                "run".into(),
+                sw.join("s").display().to_string(),
+                "--jobs".into(),
+                "100000".into(),
+            ],
+            "--jobs 100000",
+        ),
+        (
+            vec![
+                "compare".into(),
+                r.dir.display().to_string(),
+                "--out".into(),
+                csv_out.display().to_string(),
+                "--csv".into(),
+                csv_out.display().to_string(),
+            ],
+            "the same file",
+        ),
+    ];
+    for (args, want) in rows {
+        let o = Command::new(exe())
+            .args(&args)
+            .current_dir(&tmp)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "{args:?}: wants {want:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line: {err}");
+    }
+    // --set errors do not blame the case file
+    let o = Command::new(exe())
+        .args(["check", &tiny, "--set", "foo=1", "--no-probe"])
+        .output()
+        .unwrap();
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("case file"),
+        "{}",
+        text(&o)
+    );
+    // Slurm options that make a script that cannot run
+    for (flag, v) in [("--time", "bogus"), ("--cpus-per-task", "0")] {
+        let o = Command::new(exe())
+            .args(["sweep", "slurm", "s", flag, v])
+            .current_dir(&sw)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{flag} {v}: {}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(flag),
+            "{}",
+            text(&o)
+        );
+    }
+    // a full disk under stdout: exit 2 with a message, no panic
+    for args in [
+        vec!["model", "--d-star", "1.5"],
+        vec!["model", "curve", "--csv"],
+        vec!["check", "--case", "demo", "--json", "--no-probe"],
+        vec!["analyze", r.dir.to_str().unwrap(), "--json"],
+        vec!["compare", r.dir.to_str().unwrap()],
+    ] {
+        let o = Command::new(exe())
+            .args(&args)
+            .stdout(full())
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("cannot write"),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+    // analyze while the bed is prepared (only case.toml): no advice to resume
+    let prep = tmp.join("preparing");
+    std::fs::create_dir_all(&prep).unwrap();
+    std::fs::copy(r.dir.join("case.toml"), prep.join("case.toml")).unwrap();
+    let o = analyze(&prep);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no checkpoint yet") && !err.contains("resume"),
+        "{err}"
+    );
+    // a rate of 1e-300 in rates.json gives no estimate of 1e306 s
+    let rates = tmp.join("rates-cache");
+    std::fs::create_dir_all(&rates).unwrap();
+    std::fs::write(
+        rates.join("rates.json"),
+        "{\"case\": \"x\", \"particles\": 1, \"gas\": true, \"particle_steps_per_second\": 1e-300, \"unix_time\": 0}",
+    )
+    .unwrap();
+    let o = Command::new(exe())
+        .args(["check", "--case", "demo", "--no-probe"])
+        .env("GRANBUB_CACHE", &rates)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        !String::from_utf8_lossy(&o.stdout).contains("e30"),
+        "{}",
+        text(&o)
+    );
+    // an empty GRANBUB_CACHE is the default cache folder, not the working folder
+    let cwd = tmp.join("empty-cache-env");
+    std::fs::create_dir_all(&cwd).unwrap();
+    let mut c = run_cmd_cache(&cwd.join("out"), 1, &["time.end_time=0.002"], Path::new(""));
+    c.env("GRANBUB_CACHE", "").current_dir(&cwd);
+    let o = c.output().unwrap();
+    let stray = std::fs::read_dir(&cwd)
+        .unwrap()
+        .flatten()
+        .any(|e| e.file_name().to_string_lossy().starts_with("bulk-"));
+    assert!(
+        !stray,
+        "a bed was cached in the working folder: {}",
+        text(&o)
+    );
+    // a lost or damaged VTK series is rebuilt from its frames when the run is resumed
+    for (i, damage) in ["missing", "damaged"].iter().enumerate() {
+        let dir = tmp.join(format!("pvd-{i}"));
+        copy_dir(&r.dir, &dir);
+        for f in [
+            "summary.json",
+            "cluster.csv",
+            "gas_profile.csv",
+            "gas_map.csv",
+        ] {
+            std::fs::remove_file(dir.join(f)).unwrap();
+        }
+        let pvd = dir.join("vtk/series.pvd");
+        if *damage == "missing" {
+            std::fs::remove_file(&pvd).unwrap();
+        } else {
+            std::fs::write(&pvd, "<VTKFile type=\"Collection\"><Coll").unwrap();
+        }
+        let o = ok(resume_cmd(&dir, 1));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("rebuilt"),
+            "{}",
+            text(&o)
+        );
+        assert_eq!(
+            std::fs::read_to_string(&pvd).unwrap(),
+            r.pvd,
+            "{damage}: the rebuilt series"
+        );
+    }
+}

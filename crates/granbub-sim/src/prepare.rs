@@ -133,7 +133,9 @@ pub fn bulk_cache_path(cache_dir: &Path, key: &str) -> PathBuf {
 
 /// Default cache folder: `$GRANBUB_CACHE`, else `.granbub-cache` in the working directory.
 pub fn default_cache_dir() -> PathBuf {
+    // an empty GRANBUB_CACHE is unset (not the working folder itself)
     std::env::var_os("GRANBUB_CACHE")
+        .filter(|v| !v.is_empty())
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(".granbub-cache"))
 }

@@ -50,9 +50,17 @@ fn now() -> u64 {
         .map_or(0, |d| d.as_secs())
 }
 
+/// The range of particle-steps per second a recorded rate must lie in to be used for an
+/// estimate: a run of a few particles or a damaged file gives numbers outside any machine's.
+pub const PLAUSIBLE_RATE: (f64, f64) = (1e3, 1e11);
+
+fn plausible(rate: f64) -> bool {
+    rate.is_finite() && rate >= PLAUSIBLE_RATE.0 && rate <= PLAUSIBLE_RATE.1
+}
+
 /// Records a finished run's rate (best effort: a cache folder that cannot be written is skipped).
 pub fn record(cache_dir: &Path, case: &str, particles: usize, gas: bool, rate: f64) {
-    if !(rate.is_finite() && rate > 0.0) {
+    if !plausible(rate) {
         return;
     }
     let r = Record {
@@ -73,7 +81,7 @@ pub fn record(cache_dir: &Path, case: &str, particles: usize, gas: bool, rate: f
 pub fn recorded(cache_dir: &Path) -> Option<Measured> {
     let text = std::fs::read_to_string(cache_dir.join(RATES_FILE)).ok()?;
     let r: Record = serde_json::from_str(&text).ok()?;
-    if !(r.particle_steps_per_second.is_finite() && r.particle_steps_per_second > 0.0) {
+    if !plausible(r.particle_steps_per_second) {
         return None;
     }
     let age = now().saturating_sub(r.unix_time) as f64;

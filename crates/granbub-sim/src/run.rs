@@ -418,7 +418,8 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
         let _ = std::fs::remove_file(out.join(stale));
     }
     let _ = std::fs::remove_dir_all(out.join(restart::CHECKPOINT_DIR));
-    output::write_text(&out.join(output::CASE_FILE), &case_text).map_err(|e| out_err(&out, e))?;
+    let case_path = out.join(output::CASE_FILE);
+    output::write_text(&case_path, &case_text).map_err(|e| out_err(&case_path, e))?;
     let wall0 = Instant::now();
     let Some((prepared, prep)) =
         prepare::prepare_or_stop(case, &opts.cache_dir, opts.threads, opts.log, opts.stop)?
@@ -564,10 +565,42 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
             .map_err(|e| SimError::Input(format!("--end-time: {e}")))?;
         output::write_text(&case_path, &case.to_toml()).map_err(|e| out_err(&dir, e))?;
     }
-    let mut pvd = PvdCollection::open_or_create(dir.join(output::VTK_DIR).join(output::PVD_FILE))
-        .map_err(|e| out_err(&dir, e))?;
+    let pvd_path = dir.join(output::VTK_DIR).join(output::PVD_FILE);
+    let loaded = PvdCollection::load(&pvd_path).and_then(|p| {
+        // a series that does not list the frames before the checkpoint is damaged too
+        let listed: std::collections::BTreeSet<&str> =
+            p.entries().iter().map(|e| e.file.as_str()).collect();
+        let present = frame_names(&dir, r.state.vtk_index);
+        if present.iter().all(|n| listed.contains(n.as_str())) {
+            Ok(p)
+        } else {
+            Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "it does not list every frame before the checkpoint",
+            ))
+        }
+    });
+    let mut pvd = match loaded {
+        Ok(p) => p,
+        // lost or damaged: rebuilt from the frames the checkpoint counts, each with its own time
+        Err(e) if case.output.vtk_interval > 0.0 => {
+            let why = if e.kind() == std::io::ErrorKind::NotFound {
+                "missing".to_string()
+            } else {
+                format!("damaged ({e})")
+            };
+            let entries = frames_of(&dir, r.state.vtk_index);
+            (opts.log)(&format!(
+                "warning: {} is {why}; rebuilt from the {} frame file(s) before the checkpoint",
+                pvd_path.display(),
+                entries.len()
+            ));
+            PvdCollection::from_entries(&pvd_path, entries).map_err(|e| out_err(&pvd_path, e))?
+        }
+        Err(_) => PvdCollection::create(&pvd_path).map_err(|e| out_err(&pvd_path, e))?,
+    };
     pvd.truncate_after(t + 1e-12)
-        .map_err(|e| out_err(&dir, e))?;
+        .map_err(|e| out_err(&pvd_path, e))?;
     std::fs::create_dir_all(dir.join(output::STRIP_DIR)).map_err(|e| out_err(&dir, e))?;
     (opts.log)(&format!(
         "resuming {} from {} (t = {t:.6} s, step {})",
@@ -592,6 +625,39 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         wall0,
         Some(r.path),
     )
+}
+
+/// The names of the frame files `vtk/particles_NNNNNN.vtu`, `vtk/gas_NNNNNN.vti` with
+/// NNNNNN < `count` that exist.
+fn frame_names(dir: &Path, count: u64) -> Vec<String> {
+    let vtk = dir.join(output::VTK_DIR);
+    (0..count)
+        .flat_map(|k| [format!("particles_{k:06}.vtu"), format!("gas_{k:06}.vti")])
+        .filter(|n| vtk.join(n).is_file())
+        .collect()
+}
+
+/// The VTK series entries of the frames `vtk/particles_NNNNNN.vtu` (part 0) and
+/// `vtk/gas_NNNNNN.vti` (part 1) with NNNNNN < `count`, in the order the run adds them, each at
+/// the time it carries ([`granbub_dem::io::read_frame_time`]); unreadable frames are left out.
+fn frames_of(dir: &Path, count: u64) -> Vec<granbub_dem::io::PvdEntry> {
+    let vtk = dir.join(output::VTK_DIR);
+    let mut v = Vec::new();
+    for k in 0..count {
+        for (part, name) in [
+            (0, format!("particles_{k:06}.vtu")),
+            (1, format!("gas_{k:06}.vti")),
+        ] {
+            if let Ok(time) = granbub_dem::io::read_frame_time(&vtk.join(&name)) {
+                v.push(granbub_dem::io::PvdEntry {
+                    time,
+                    part,
+                    file: name,
+                });
+            }
+        }
+    }
+    v
 }
 
 /// Removes the strip snapshots `strip/strip_NNN.bin` with NNN ≥ `strip_from` and the VTK frames
@@ -765,7 +831,8 @@ fn drive(
         summary.particle_steps_per_second,
     );
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    output::write_text(&out.join(output::SUMMARY_JSON), &json).map_err(|e| io_err(out, e))?;
+    let summary_path = out.join(output::SUMMARY_JSON);
+    output::write_text(&summary_path, &json).map_err(|e| io_err(&summary_path, e))?;
     Ok(summary)
 }
 

@@ -46,11 +46,18 @@ pub fn run(mut a: AnalyzeArgs) -> CliResult {
         return so_far(&a);
     }
     let text = std::fs::read_to_string(&sp).map_err(|e| {
-        CliError::usage(format!(
-            "{}: {e} (the run has not finished: `granbub resume {}` completes it and writes it)",
-            sp.display(),
-            a.dir.display()
-        ))
+        CliError::usage(if granbub_sim::restart::newest(&a.dir).is_none() {
+            format!(
+                "{}: {e} (the run has no checkpoint yet: it is preparing its bed, or it stopped before its first checkpoint; wait for it, or start it again with `granbub run`)",
+                sp.display()
+            )
+        } else {
+            format!(
+                "{}: {e} (the run has not finished: `granbub resume {}` completes it and writes it)",
+                sp.display(),
+                a.dir.display()
+            )
+        })
     })?;
     if let Err(e) = serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&text) {
         return Err(CliError::usage(format!(

@@ -49,11 +49,23 @@ impl CaseArgs {
                 return Case::from_toml_str(&text, &self.sets).map_err(|e| {
                     CliError::usage(match e.0.strip_prefix("case file:") {
                         Some(rest) => format!("case file {}:{rest}", path.display()),
+                        // a --set error is the flag's, not the file's
+                        None if e.0.starts_with("--set") => e.0.clone(),
                         None => format!("case file {}: {e}", path.display()),
                     })
                 });
             }
-            (None, Some(name)) => Case::builtin_with(name, &self.sets),
+            (None, Some(name)) => {
+                let looks_like_a_file = name.ends_with(".toml")
+                    || name.contains('/')
+                    || std::path::Path::new(name).is_file();
+                if looks_like_a_file && !granbub_sim::case::BUILTIN.contains(&name.as_str()) {
+                    return Err(CliError::usage(format!(
+                        "--case {name}: --case names a built-in case (paper, demo); a case file is the first argument: `granbub ... {name}`"
+                    )));
+                }
+                Case::builtin_with(name, &self.sets)
+            }
         };
         r.map_err(|e| CliError::usage(e.to_string()))
     }

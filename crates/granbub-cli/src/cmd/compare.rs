@@ -31,6 +31,19 @@ pub struct CompareArgs {
 }
 
 pub fn run(a: CompareArgs) -> CliResult {
+    if let (Some(o), Some(c)) = (&a.out, &a.csv) {
+        let same = o == c
+            || std::fs::canonicalize(o)
+                .ok()
+                .zip(std::fs::canonicalize(c).ok())
+                .is_some_and(|(x, y)| x == y);
+        if same {
+            return Err(CliError::usage(format!(
+                "--out and --csv are the same file {}: give each its own (the figure would overwrite the table)",
+                o.display()
+            )));
+        }
+    }
     let mut runs = Vec::new();
     for d in &a.dirs {
         runs.push(read_run(d, a.label.as_deref()).map_err(CliError::usage)?);

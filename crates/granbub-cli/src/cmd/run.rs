@@ -50,13 +50,14 @@ fn default_out(name: &str) -> CliResult<PathBuf> {
     let plain = !name.is_empty()
         && name.len() <= 200
         && !name.starts_with('.')
+        && !name.starts_with('-')
         && name
             .chars()
-            .all(|c| c.is_alphanumeric() || "_-+=.,@ ".contains(c));
+            .all(|c| c.is_alphanumeric() || "_-+=.,@".contains(c));
     if !plain {
         let shown: String = name.chars().take(60).collect();
         return Err(CliError::usage(format!(
-            "name = {shown:?}: not usable as the folder runs/NAME (use letters, digits and _ - + = . , @, not starting with `.`, at most 200 characters), or give --out DIR"
+            "name = {shown:?}: not usable as the folder runs/NAME (use letters, digits and _ - + = . , @, not starting with `.` or `-`, no spaces, at most 200 characters), or give --out DIR"
         )));
     }
     Ok(PathBuf::from("runs").join(name))

@@ -143,6 +143,35 @@ pub(crate) fn lock_pool(dir: &Path) -> CliResult<granbub_sim::lock::DirLock> {
     Ok(l)
 }
 
+/// The most runs `sweep run --jobs` starts at a time.
+pub const MAX_JOBS: usize = 1024;
+
+/// Checks a Slurm time limit: minutes, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (sbatch's
+/// forms), or `infinite`/`unlimited`.
+fn check_slurm_time(t: &str) -> CliResult {
+    let num = |s: &str| !s.is_empty() && s.len() <= 6 && s.bytes().all(|b| b.is_ascii_digit());
+    let ok = matches!(t, "infinite" | "unlimited")
+        || match t.split_once('-') {
+            Some((d, rest)) => {
+                num(d) && {
+                    let p: Vec<&str> = rest.split(':').collect();
+                    (1..=3).contains(&p.len()) && p.iter().all(|x| num(x))
+                }
+            }
+            None => {
+                let p: Vec<&str> = t.split(':').collect();
+                (1..=3).contains(&p.len()) && p.iter().all(|x| num(x))
+            }
+        };
+    if ok {
+        Ok(())
+    } else {
+        Err(CliError::usage(format!(
+            "--time {t:?}: not a Slurm time limit; use minutes, HH:MM:SS or D-HH:MM:SS (e.g. 02:00:00)"
+        )))
+    }
+}
+
 pub(crate) fn runner(dir: &Path, threads: Option<usize>) -> CliResult<Runner> {
     // GRANBUB_SWEEP_RUNNER replaces the executable that runs the points (`EXE run CASE --out
     // DIR`): a wrapper (profiler, container) or a stand-in in tests.
@@ -243,8 +272,10 @@ pub fn run(a: SweepArgs) -> CliResult {
             threads_per_run,
             rerun_failed,
         } => {
-            if jobs == 0 {
-                return Err(CliError::usage("--jobs 0: must be >= 1"));
+            if jobs == 0 || jobs > MAX_JOBS {
+                return Err(CliError::usage(format!(
+                    "--jobs {jobs}: must be in 1..={MAX_JOBS} (runs at a time on this machine; each run also takes --threads-per-run threads)"
+                )));
             }
             granbub_sim::resources::check_threads("--threads-per-run", threads_per_run)
                 .map_err(CliError::usage)?;
@@ -321,6 +352,14 @@ pub fn run(a: SweepArgs) -> CliResult {
             submit,
             wait,
         } => {
+            if let Some(t) = &time {
+                check_slurm_time(t)?;
+            }
+            if cpus_per_task == Some(0) {
+                return Err(CliError::usage(
+                    "--cpus-per-task 0: must be >= 1 (threads of each array task)",
+                ));
+            }
             let exe = std::env::current_exe()
                 .map_err(|e| CliError::failure(format!("cannot find granbub: {e}")))?;
             let o = slurm::SlurmOptions {

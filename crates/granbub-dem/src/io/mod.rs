@@ -11,7 +11,9 @@ pub mod vtk;
 
 pub use atomic::{write_atomic, write_atomic_bytes};
 pub use lammps_data::{LammpsData, LammpsDataError};
-pub use vtk::{write_vti_cell_data, write_vtu, CellField, PvdCollection, PvdEntry};
+pub use vtk::{
+    read_frame_time, write_vti_cell_data, write_vtu, CellField, PvdCollection, PvdEntry,
+};
 
 /// Borrowed per-particle arrays, all of the same length (one entry per particle).
 #[derive(Debug, Clone, Copy)]

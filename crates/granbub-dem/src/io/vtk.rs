@@ -342,6 +342,45 @@ pub struct PvdEntry {
     pub file: String,
 }
 
+/// The simulation time a frame written by [`write_vtu`] or [`write_vti_cell_data`] carries (its
+/// `TIME` field data, raw appended Float64): how a lost `.pvd` series is rebuilt.
+pub fn read_frame_time(path: &Path) -> io::Result<f64> {
+    let bad = |m: &str| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{}: {m}", path.display()),
+        )
+    };
+    let file = fs::read(path)?;
+    let tag = b"<AppendedData encoding=\"raw\">";
+    let at = file
+        .windows(tag.len())
+        .position(|w| w == tag)
+        .ok_or_else(|| bad("no raw appended data"))?;
+    // the data start after the tag, its newline and spaces, and the `_` marker
+    let marker = file[at..]
+        .iter()
+        .position(|&b| b == b'_')
+        .map(|p| at + p)
+        .ok_or_else(|| bad("no appended-data marker"))?;
+    let head = std::str::from_utf8(&file[..at]).map_err(|_| bad("header not UTF-8"))?;
+    let line = head
+        .lines()
+        .find(|l| l.contains("Name=\"TIME\""))
+        .ok_or_else(|| bad("no TIME field"))?;
+    let off: usize = line
+        .split("offset=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| bad("TIME has no offset"))?;
+    let base = marker + 1 + off;
+    let v = file
+        .get(base + 8..base + 16)
+        .ok_or_else(|| bad("truncated at TIME"))?;
+    Ok(f64::from_le_bytes(v.try_into().expect("8 bytes")))
+}
+
 /// A ParaView `.pvd` time collection (VTK XML `type="Collection"`), rewritten
 /// atomically after every [`add`](Self::add) so it can be opened at any time.
 #[derive(Debug, Clone)]
@@ -375,6 +414,17 @@ impl PvdCollection {
             path: path.to_path_buf(),
             entries,
         })
+    }
+
+    /// A collection at `path` of the given entries, written (a series rebuilt from its frames
+    /// when the `.pvd` is lost or damaged: [`read_frame_time`]).
+    pub fn from_entries<P: AsRef<Path>>(path: P, entries: Vec<PvdEntry>) -> io::Result<Self> {
+        let c = Self {
+            path: path.as_ref().to_path_buf(),
+            entries,
+        };
+        c.write()?;
+        Ok(c)
     }
 
     /// [`load`](Self::load) if `path` exists, else [`create`](Self::create).
@@ -586,6 +636,29 @@ mod tests {
         assert_eq!(i64::from_le_bytes(off[8 * 6..].try_into().unwrap()), 7);
         assert_eq!(appended_array(&buf, "types"), &[VTK_VERTEX; 7][..]);
         assert!(buf.ends_with(b"</AppendedData>\n</VTKFile>\n"));
+    }
+
+    #[test]
+    fn a_frame_tells_its_time() {
+        let o = Owned::new(3);
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("p.vtu");
+        write_vtu(&f, &o.view(), 0.123456789).unwrap();
+        assert_eq!(read_frame_time(&f).unwrap(), 0.123456789);
+        let g = dir.path().join("g.vti");
+        let data = vec![1.0; 8];
+        write_vti_cell_data(
+            &g,
+            [0.0; 3],
+            [1.0; 3],
+            [2, 2, 2],
+            &[("x", 1, &data[..])],
+            7.5,
+        )
+        .unwrap();
+        assert_eq!(read_frame_time(&g).unwrap(), 7.5);
+        std::fs::write(&f, b"not a frame").unwrap();
+        assert!(read_frame_time(&f).is_err());
     }
 
     #[test]
