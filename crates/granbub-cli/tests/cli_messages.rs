@@ -332,7 +332,7 @@ fn bad_input_names_its_field_and_exits_2() {
         row(
             "analyze, no summary",
             &["analyze", &unfinished],
-            &["summary.json", "resume"],
+            &["summary.json", "no checkpoint yet"],
         ),
         row(
             "analyze, damaged summary",

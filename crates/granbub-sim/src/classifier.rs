@@ -250,42 +250,42 @@ fn drift(frames: &[FrameMetrics], y: impl Fn(&FrameMetrics) -> f64) -> f64 {
 /// The measured quantities the rules use (see the module table).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Observables {
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// Δȳ: centroid rise of all cluster particles, in W_c.
     pub dy: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// Δȳ_body: rise of the body's centroid, in W_c.
     pub dy_body: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// Δy_top: rise of the 95 % height quantile, in W_c.
     pub dtop: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// Δy_bottom: rise of the 5 % height quantile, in W_c.
     pub dbottom: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// drift_late: centroid drift over the late half, in W_c.
     pub drift_late: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// C_early: largest body share in the first third.
     pub c_early: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// C_end: body share at the end.
     pub c_end: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// T_end: trail share at the end.
     pub trail_end: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// F_end: fragment share at the end.
     pub fragment_end: f64,
     /// Fragments at the end.
     pub fragments_end: usize,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// L_end: vertical extent at the end, in W_c.
     pub length_end: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// λ_end: width of the leading part at the end, in W_c.
     pub lead_end: f64,
-    #[serde(deserialize_with = "crate::output::f64_or_nan")]
+    #[serde(deserialize_with = "crate::json::f64_or_nan")]
     /// κ_end: top-quarter width / bottom-quarter width of the body at the end.
     pub cone_ratio_end: f64,
 }

@@ -3,7 +3,7 @@
 //! coupling interval, the guards after it, and the hash of its complete state.
 
 use crate::case::Case;
-use crate::run::SimError;
+use crate::error::SimError;
 use granbub_cfd::coupling::CfdDem;
 use granbub_cfd::CfdError;
 use granbub_dem::checkpoint;

@@ -34,6 +34,8 @@ pub mod classifier;
 pub mod compare;
 pub mod contacts;
 pub mod engine;
+pub mod error;
+mod json;
 pub mod lock;
 mod observe;
 pub mod output;

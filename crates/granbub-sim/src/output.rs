@@ -12,8 +12,9 @@
 use crate::analysis::{from_csv, FrameMetrics};
 use crate::case::Case;
 use crate::classifier::{classify, Observables, StopReason, Verdict, MIN_FRAMES};
+use crate::json::f64_or_nan;
 use granbub_dem::io::write_atomic_bytes;
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// File names.
@@ -208,11 +209,6 @@ impl Summary {
         let summary = Summary::deserialize(v).map_err(|e| e.to_string())?;
         Ok(ReadSummary { summary, lacks })
     }
-}
-
-/// Reads a number that may be written as `null` (NaN, ±inf) as NaN.
-pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
 }
 
 /// Writes a text file atomically.

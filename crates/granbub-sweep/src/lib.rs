@@ -22,6 +22,7 @@ pub mod exec;
 pub mod plan;
 pub mod slurm;
 pub mod spec;
+pub mod status;
 
 use std::fmt;
 use std::path::Path;

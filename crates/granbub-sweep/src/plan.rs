@@ -235,7 +235,7 @@ fn opt(x: Option<f64>) -> String {
 /// Refuses to re-plan a sweep while a pool (`granbub sweep run`, `granbub reproduce`) works on
 /// it: the plan would move a live point's run aside.
 pub fn refuse_while_a_pool_runs(dir: &Path) -> Result<(), SweepError> {
-    let locks = dir.join(crate::exec::LOCK_DIR);
+    let locks = dir.join(crate::status::LOCK_DIR);
     if !locks.join(POOL_LOCK).exists() {
         return Ok(());
     }
@@ -369,7 +369,7 @@ fn check_replan(
             .filter(|p| {
                 Manifest::point_dir(out, p)
                     .join("run")
-                    .join(crate::exec::SUMMARY_JSON)
+                    .join(crate::status::SUMMARY_JSON)
                     .exists()
             })
             .count();
@@ -530,7 +530,7 @@ pub fn plan_with(
                         std::fs::rename(&run, &old_run).map_err(|er| io(&run, er))?;
                         report.stale.push(e.name.clone());
                     }
-                    let st = pdir.join(crate::exec::STATUS_JSON);
+                    let st = pdir.join(crate::status::STATUS_JSON);
                     if st.exists() {
                         std::fs::remove_file(&st).map_err(|er| io(&st, er))?;
                     }
@@ -540,8 +540,8 @@ pub fn plan_with(
             }
             None => {
                 report.invalid += 1;
-                let status = crate::exec::Status::invalid(e.error.clone().unwrap_or_default());
-                let st = pdir.join(crate::exec::STATUS_JSON);
+                let status = crate::status::Status::invalid(e.error.clone().unwrap_or_default());
+                let st = pdir.join(crate::status::STATUS_JSON);
                 if write_if_changed(&st, &status.to_json())? {
                     report.written += 1;
                 }

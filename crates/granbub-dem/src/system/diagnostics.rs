@@ -1,6 +1,6 @@
 //! Diagnostics: output fields, memory, energy and the state hash.
 
-use super::pairs::ContactSum;
+use super::particle::ContactSum;
 use super::DemSystem;
 use crate::particles::Particles;
 use crate::vec3::Vec3;

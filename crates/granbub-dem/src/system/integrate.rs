@@ -1,6 +1,6 @@
 //! Step (1), the half kick and drift, and step (2), the neighbour-list rebuild.
 
-use super::pairs::ContactSum;
+use super::particle::ContactSum;
 use super::DemSystem;
 use crate::parallel::{chunk_range, map_chunks, SharedMut};
 use crate::vec3::Vec3;

@@ -36,7 +36,7 @@ use crate::parallel::n_chunks;
 use crate::particles::Particles;
 use crate::timestep::{self, TimeStep};
 use crate::vec3::Vec3;
-use pairs::ContactSum;
+use particle::ContactSum;
 use std::sync::Arc;
 
 /// The contact law of the particle pairs and the walls, fixed at compile time (another law is

@@ -2,7 +2,7 @@
 //! [`ContactBatch`] lanes, computed by the contact law eight at a time, and their force and torque
 //! added to both particles (the row particle's share summed in registers).
 
-use super::particle::{ParticlePass, PassStats};
+use super::particle::{ContactSum, ParticlePass, PassStats};
 use super::Law;
 use crate::contact::batch::LANES;
 use crate::contact::{contact_batch, ContactBatch, NormalForceMode, ParamLanes};
@@ -14,14 +14,6 @@ use std::ops::Range;
 
 /// Candidates of one row tested at a time by the gather loop.
 const GATHER: usize = 32;
-
-/// Contact force and torque summed on one particle by the pair pass (zero outside
-/// [`DemSystem::compute_forces`]: the per-particle pass reads and clears it).
-#[derive(Debug, Clone, Copy, Default)]
-pub(super) struct ContactSum {
-    pub(super) f: Vec3,
-    pub(super) t: Vec3,
-}
 
 /// A partly filled [`ContactBatch`], where each lane's result goes, and the running sums of the
 /// row particle whose lanes are being flushed.

@@ -1,13 +1,20 @@
 //! The per-particle work of a force evaluation: contact sums, body forces and drag, the walls,
 //! the final half kick, and in a fused step the next step's half kick and drift.
 
-use super::pairs::ContactSum;
 use crate::contact::NormalForceMode;
 use crate::material::MaterialTable;
 use crate::parallel::SharedMut;
 use crate::simd::prefetch;
 use crate::vec3::Vec3;
 use std::ops::Range;
+
+/// Contact force and torque summed on one particle by the pair pass (zero outside
+/// [`super::DemSystem::compute_forces`]: the per-particle pass reads and clears it).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct ContactSum {
+    pub(super) f: Vec3,
+    pub(super) t: Vec3,
+}
 
 /// What the per-particle work of a range of particles reports.
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,6 +1,6 @@
 //! Saving and restoring the complete dynamic state (checkpoint section `dem`).
 
-use super::pairs::ContactSum;
+use super::particle::ContactSum;
 use super::{DemConfig, DemSystem, StepStats};
 use crate::checkpoint::{CheckpointError, Decoder, Encoder};
 use crate::container::BoxContainer;
