@@ -95,10 +95,10 @@ fn stdout_errors_exit_2() {
             .map(String::as_str)
             .or_else(|| info.payload().downcast_ref::<&str>().copied())
             .unwrap_or("");
-        if msg.starts_with(STDOUT_PANIC) {
+        if let Some(why) = msg.strip_prefix(STDOUT_PANIC) {
             eprintln!(
                 "error: cannot write the output to standard output: {}",
-                &msg[STDOUT_PANIC.len()..].trim_start_matches(':').trim()
+                why.trim_start_matches(':').trim()
             );
             std::process::exit(2);
         }

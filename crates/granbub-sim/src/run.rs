@@ -612,22 +612,10 @@ fn drive(
         after_interval,
         ..
     } = opts;
-    let n = engine.dem().particles.len();
-    let n_c = prep.cluster_particles;
-    log(&format!(
-        "running {}: {n} particles ({n_c} cluster), dt = {:.3e} s, gas {}, to t = {} s",
-        case.name,
-        engine.dem().dt,
-        if case.gas.enabled {
-            "on"
-        } else {
-            "off (DEM only, drag zero)"
-        },
-        case.time.end_time
-    ));
+    log_start(case, &engine, &prep, log);
     let mut observers: Vec<Box<dyn Observer + '_>> = vec![
         Box::new(ClusterMetrics {
-            particles: n,
+            particles: engine.dem().particles.len(),
             progress: &mut **progress,
         }),
         Box::new(GasProfiles {
@@ -641,6 +629,7 @@ fn drive(
         Box::new(TimeStrips),
         Box::new(Checkpoints { prepare: &prep }),
     ];
+    // a run resumed from the checkpoint of its end (or early stop) finishes its outputs only
     let early_stop = StopReason::from_code(st.stopped_early);
     let finishing = resumed_from.is_some()
         && (early_stop != StopReason::EndTime || engine.dem().time() + EPS >= case.time.end_time);
@@ -650,7 +639,6 @@ fn drive(
         steps_before: st.steps_done,
         st,
         t: 0.0,
-        // a run resumed from the checkpoint of its early stop finishes its outputs only
         stop: early_stop,
         done: false,
         finishing,
@@ -660,25 +648,58 @@ fn drive(
         last_checkpoint: resumed_from,
         interrupted: None,
     };
-    let mut result: Result<(), SimError> = Ok(());
+    let result = time_loop(&mut cx, &mut engine, &mut observers, after_interval);
+    let wall_run = cx.st.run_wall_before + cx.run0.elapsed().as_secs_f64();
+    for o in observers.iter_mut() {
+        o.finish(&mut cx, &engine, result.is_ok())?;
+    }
+    drop(observers);
+    result?;
+    write_summary(&cx, &engine, prep, wall_run, cache_dir, log)
+}
+
+fn log_start(case: &Case, engine: &Engine, prep: &PrepareReport, log: &mut dyn FnMut(&str)) {
+    log(&format!(
+        "running {}: {} particles ({} cluster), dt = {:.3e} s, gas {}, to t = {} s",
+        case.name,
+        engine.dem().particles.len(),
+        prep.cluster_particles,
+        engine.dem().dt,
+        if case.gas.enabled {
+            "on"
+        } else {
+            "off (DEM only, drag zero)"
+        },
+        case.time.end_time
+    ));
+}
+
+/// Advances the engine by coupling intervals to the end, with the observers at each frame and
+/// each pass; a guard's blow-up names the last good checkpoint.
+fn time_loop(
+    cx: &mut Cx,
+    engine: &mut Engine,
+    observers: &mut [Box<dyn Observer + '_>],
+    after_interval: &mut Option<&mut dyn FnMut(&mut DemSystem)>,
+) -> Result<(), SimError> {
+    let case = cx.case;
     loop {
         cx.t = engine.dem().time();
         if cx.t + EPS >= cx.st.next_metrics {
-            let frame = Frame::measure(&engine, &cx.st.frames, case);
+            let frame = Frame::measure(engine, &cx.st.frames, case);
             for o in observers.iter_mut() {
-                o.at_frame(&mut cx, &engine, &frame)?;
+                o.at_frame(cx, engine, &frame)?;
             }
         }
         cx.done = cx.stop != StopReason::EndTime || cx.t + EPS >= case.time.end_time;
         for o in observers.iter_mut() {
-            o.on_step(&mut cx, &engine)?;
+            o.on_step(cx, engine)?;
         }
         if let Some(e) = cx.interrupted.take() {
-            result = Err(e);
-            break;
+            return Err(e);
         }
         if cx.done {
-            break;
+            return Ok(());
         }
         let step = engine.advance().and_then(|s| {
             if let Some(f) = after_interval.as_mut() {
@@ -690,25 +711,28 @@ fn drive(
         match step {
             Ok(s) => cx.st.steps_done += s,
             Err(SimError::BlowUp { what, .. }) => {
-                result = Err(SimError::BlowUp {
+                return Err(SimError::BlowUp {
                     what,
                     checkpoint: cx.last_checkpoint.clone(),
-                });
-                break;
+                })
             }
-            Err(e) => {
-                result = Err(e);
-                break;
-            }
+            Err(e) => return Err(e),
         }
     }
-    let wall_run = cx.st.run_wall_before + cx.run0.elapsed().as_secs_f64();
-    for o in observers.iter_mut() {
-        o.finish(&mut cx, &engine, result.is_ok())?;
-    }
-    drop(observers);
-    result?;
-    let summary = summarize(&cx, &engine, prep, wall_run);
+}
+
+/// The summary of a run that ended well, written to summary.json, its rate recorded in the bed
+/// cache ([`crate::rate`]).
+fn write_summary(
+    cx: &Cx,
+    engine: &Engine,
+    prep: PrepareReport,
+    wall_run: f64,
+    cache_dir: &Path,
+    log: &mut dyn FnMut(&str),
+) -> Result<Summary, SimError> {
+    let case = cx.case;
+    let summary = summarize(cx, engine, prep, wall_run);
     log(&format!(
         "run ended at t = {:.4} s ({:?}): {} steps in {wall_run:.1} s, {:.3e} particle-steps/s",
         summary.simulated_time,
@@ -719,12 +743,12 @@ fn drive(
     crate::rate::record(
         cache_dir,
         &case.name,
-        n,
+        summary.particles,
         case.gas.enabled,
         summary.particle_steps_per_second,
     );
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    let summary_path = out.join(output::SUMMARY_JSON);
+    let summary_path = cx.out.join(output::SUMMARY_JSON);
     output::write_text(&summary_path, &json).map_err(|e| io_err(&summary_path, e))?;
     Ok(summary)
 }

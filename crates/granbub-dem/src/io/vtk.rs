@@ -646,7 +646,7 @@ mod tests {
         write_vtu(&f, &o.view(), 0.123456789).unwrap();
         assert_eq!(read_frame_time(&f).unwrap(), 0.123456789);
         let g = dir.path().join("g.vti");
-        let data = vec![1.0; 8];
+        let data = [1.0; 8];
         write_vti_cell_data(
             &g,
             [0.0; 3],
