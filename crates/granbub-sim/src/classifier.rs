@@ -1,7 +1,18 @@
 //! Regime classifier: maps a cluster's metric history to the five regimes of section 5 of the
 //! paper, or says "ambiguous". Each rule is the paper's own description of a regime, turned into
 //! measured quantities ([`crate::analysis`]). Lengths are in units of the initial cluster width
-//! W_c; "start" is the first frame, "end" the last, "late" the second half of the run.
+//! W_c; "start" is the first frame, "late" the second half of the run, and "end" the last
+//! [`END_WINDOW`] of frames: the end state's shape quantities (C_end, T_end, F_end, the
+//! fragments, L_end, λ_end, κ_end) are each the median over the frames of the last two whole
+//! vibration periods, not the last frame's values. Why a median of each quantity and not a
+//! majority of per-frame verdicts: the shares that decide a disintegrating bubble flicker from
+//! frame to frame as pieces part and rejoin (the reduced-scale (0.5, 1.1) run's body share moves
+//! between 0.26 and 0.83 over its last 2 s), so one frame decides nothing; a median over whole
+//! periods averages the vibration's phase out, ignores single outlying frames, and keeps each
+//! quantity a measured value, so the rules and the confidence margins read as before. A
+//! majority of verdicts would need ties broken and would lose the margins. The displacements
+//! (Δȳ, Δy_top, Δy_bottom, Δȳ_body) are read at the last frame: the centroid does not flicker,
+//! and a run stopped at the surface must be judged where it stopped.
 //!
 //! | quantity | meaning |
 //! |---|---|
@@ -47,6 +58,9 @@ use serde::{Deserialize, Serialize};
 
 /// Minimum number of frames to classify.
 pub const MIN_FRAMES: usize = 5;
+/// The span of frames at the end of a history over which the end state is read \[s\]: two
+/// whole periods of the paper's 10 Hz vibration (every case of this project vibrates at 10 Hz).
+pub const END_WINDOW: f64 = 0.2;
 /// Displacement (in W_c) that counts as rising or sinking.
 pub const MOVE: f64 = 0.5;
 /// Largest displacement (in W_c) of the centroid and the base of a stagnant cluster.
@@ -308,6 +322,13 @@ impl Observables {
                 f.centroid_y
             }
         };
+        // the end state: the frames of the last END_WINDOW (at least the last frame)
+        let end_from = frames
+            .iter()
+            .position(|f| f.time >= e.time - END_WINDOW - 1e-9)
+            .unwrap_or(frames.len() - 1);
+        let tail = &frames[end_from..];
+        let end = |q: &dyn Fn(&FrameMetrics) -> f64| median(tail.iter().map(q));
         Observables {
             dy: (e.centroid_y - s.centroid_y) / w_c,
             dy_body: (body(e) - body(s)) / w_c,
@@ -318,17 +339,19 @@ impl Observables {
                 .iter()
                 .map(|f| f.coherence)
                 .fold(0.0, f64::max),
-            c_end: e.coherence,
-            trail_end: e.trail_share,
-            fragment_end: e.fragment_share,
-            fragments_end: e.fragments,
-            length_end: e.extent_y / w_c,
-            lead_end: e.lead_width / w_c,
-            cone_ratio_end: if e.bottom_width > 0.0 {
-                e.top_width / e.bottom_width
-            } else {
-                f64::INFINITY
-            },
+            c_end: end(&|f| f.coherence),
+            trail_end: end(&|f| f.trail_share),
+            fragment_end: end(&|f| f.fragment_share),
+            fragments_end: end(&|f| f.fragments as f64).floor() as usize,
+            length_end: end(&|f| f.extent_y) / w_c,
+            lead_end: end(&|f| f.lead_width) / w_c,
+            cone_ratio_end: end(&|f| {
+                if f.bottom_width > 0.0 {
+                    f.top_width / f.bottom_width
+                } else {
+                    f64::INFINITY
+                }
+            }),
         }
     }
 
@@ -350,6 +373,17 @@ impl Observables {
             self.cone_ratio_end
         )
     }
+}
+
+/// The median of some values (the lower of the two middle ones for an even count; NaN for
+/// none; NaNs sort last).
+fn median(v: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = v.collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[(v.len() - 1) / 2]
 }
 
 /// Classifies a history of frames of a cluster of initial width `w_c` \[m\].
@@ -468,4 +502,70 @@ pub fn classify(frames: &[FrameMetrics], w_c: f64, stop: StopReason) -> Verdict 
     ambiguous(format!(
         "neither stagnant nor moved by {MOVE} W_c (stagnant: |Δȳ|, |Δy_bottom| < {STAGNANT}, late drift < {STAGNANT_DRIFT}): {nums}"
     ))
+}
+
+/// One shipped run read again by the current rules: its folder (relative), the verdict its
+/// summary.json holds (the rules of the day it ran: the last frame's end state), and the
+/// verdict of the current rules on its cluster.csv.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reread {
+    /// The point folder, relative to the root given.
+    pub point: String,
+    /// `regime (confidence)` as shipped.
+    pub shipped: String,
+    /// `regime (confidence)` by the current rules.
+    pub now: String,
+}
+
+/// Re-reads every exported run under `root` (`*/points/*/` with case.toml, summary.json and
+/// cluster.csv: `docs/reproduction`), sorted by folder.
+pub fn reread_exports(root: &std::path::Path) -> Vec<Reread> {
+    let mut out = Vec::new();
+    let Ok(figs) = std::fs::read_dir(root) else {
+        return out;
+    };
+    let mut figs: Vec<_> = figs.flatten().map(|e| e.path()).collect();
+    figs.sort();
+    for fig in figs {
+        let Ok(points) = std::fs::read_dir(fig.join("points")) else {
+            continue;
+        };
+        let mut points: Vec<_> = points.flatten().map(|e| e.path()).collect();
+        points.sort();
+        for p in points {
+            let (Some(case), Ok(csv), Ok(s)) = (
+                crate::Case::read_file(&p.join(crate::output::CASE_FILE)),
+                std::fs::read_to_string(p.join(crate::output::CLUSTER_CSV)),
+                crate::output::Summary::read(&p.join(crate::output::SUMMARY_JSON)),
+            ) else {
+                continue;
+            };
+            let Ok(frames) = crate::analysis::from_csv(&csv) else {
+                continue;
+            };
+            let v = classify(&frames, case.cluster.width, s.summary.stop_reason);
+            let rel = p.strip_prefix(root).unwrap_or(&p).display().to_string();
+            out.push(Reread {
+                point: rel,
+                shipped: format!("{} ({})", s.summary.regime, s.summary.confidence),
+                now: format!("{} ({})", v.name(), v.confidence),
+            });
+        }
+    }
+    out
+}
+
+/// [`reread_exports`] as a Markdown table.
+pub fn reread_table(rows: &[Reread]) -> String {
+    let mut t = String::from("| point | verdict shipped (last frame) | verdict now (last two periods) | changed |\n|---|---|---|---|\n");
+    for r in rows {
+        t.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            r.point,
+            r.shipped,
+            r.now,
+            if r.shipped == r.now { "" } else { "**yes**" }
+        ));
+    }
+    t
 }

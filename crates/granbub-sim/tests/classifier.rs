@@ -130,7 +130,9 @@ fn rising_bubble_with_a_trail_is_not_disintegrating() {
     assert_eq!(e.fragment_share, 0.0, "{e:?}");
     let v = classify(&h, WC, StopReason::EndTime);
     check(&v, Some(Regime::RisingBubble));
-    assert!(v.reason.contains("trail of 25 %"), "{v:?}");
+    // the end state is the median over the last two vibration periods (0.2 s of the 1 s
+    // history): the trail still grows there, 22 % at the middle of that span, 25 % at its end
+    assert!(v.reason.contains("trail of 22 %"), "{v:?}");
 }
 
 #[test]
@@ -490,4 +492,68 @@ fn which_verdicts_may_still_change() {
     assert!(!may_still_change(Regime::RisingBubble, 0.5, 1.0));
     assert!(!may_still_change(Regime::RisingBubble, 1.0, 1.1));
     assert!(!may_still_change(Regime::RisingBubble, 1.75, 0.5));
+}
+
+/// The end state does not hang on one frame: a history whose body share flickers frame to frame
+/// over its end (pieces parting and rejoining) gets the same verdict whichever way its last
+/// frame falls, and a verdict that a single last frame would flip stays.
+#[test]
+fn a_flickering_end_is_read_over_the_last_periods() {
+    // 201 frames over 8 s (0.04 s apart, as a run's metrics): a coherent rise, then, from 6 s,
+    // a body share that alternates between a broken and a whole cluster, mostly broken
+    let base: Vec<FrameMetrics> = (0..201)
+        .map(|k| {
+            let t = 0.04 * k as f64;
+            let y = 0.03 + 0.3 * WC * t;
+            let mut m = metrics(t, &rect(WC, WC, y));
+            if t >= 6.0 {
+                let broken = k % 3 != 0;
+                m.coherence = if broken { 0.30 } else { 0.85 };
+                m.fragment_share = if broken { 0.6 } else { 0.1 };
+                m.fragments = if broken { 3 } else { 1 };
+            }
+            m
+        })
+        .collect();
+    let with_last = |c: f64| {
+        let mut h = base.clone();
+        let e = h.last_mut().unwrap();
+        e.coherence = c;
+        e.fragment_share = if c < 0.5 { 0.6 } else { 0.1 };
+        e.fragments = if c < 0.5 { 3 } else { 1 };
+        h
+    };
+    let broken_last = classify(&with_last(0.30), WC, StopReason::EndTime);
+    let whole_last = classify(&with_last(0.85), WC, StopReason::EndTime);
+    assert_eq!(
+        broken_last.regime,
+        Some(Regime::DisintegratingBubble),
+        "{broken_last:?}"
+    );
+    assert_eq!(whole_last.regime, broken_last.regime, "{whole_last:?}");
+    // the other way round: whole over the end, one broken last frame
+    let mostly_whole: Vec<FrameMetrics> = base
+        .iter()
+        .map(|m| {
+            let mut m = *m;
+            if m.time >= 6.0 {
+                m.coherence = 0.85;
+                m.fragment_share = 0.1;
+                m.fragments = 1;
+            }
+            m
+        })
+        .collect();
+    let mut flick = mostly_whole.clone();
+    let e = flick.last_mut().unwrap();
+    e.coherence = 0.30;
+    e.fragment_share = 0.6;
+    e.fragments = 3;
+    let a = classify(&mostly_whole, WC, StopReason::EndTime);
+    let b = classify(&flick, WC, StopReason::EndTime);
+    assert_ne!(a.regime, Some(Regime::DisintegratingBubble), "{a:?}");
+    assert_eq!(
+        b.regime, a.regime,
+        "one broken last frame flips nothing: {b:?}"
+    );
 }

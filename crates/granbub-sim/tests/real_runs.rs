@@ -97,3 +97,18 @@ fn demo_rising_bubble() {
 fn demo_sinking_droplet() {
     check("demo_sinking_droplet", Regime::SinkingDroplet);
 }
+
+/// Every exported run under docs/reproduction, re-read with the current rules, gives the
+/// verdict that docs/reproduction/verdicts.md publishes (a rule change must re-publish it).
+#[test]
+fn shipped_verdicts_are_the_table() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/reproduction");
+    let rows = granbub_sim::classifier::reread_exports(std::path::Path::new(root));
+    assert!(rows.len() >= 14, "{} exported runs found", rows.len());
+    let doc = std::fs::read_to_string(format!("{root}/verdicts.md")).unwrap();
+    let table = granbub_sim::classifier::reread_table(&rows);
+    assert!(
+        doc.contains(&table),
+        "docs/reproduction/verdicts.md does not hold the current verdicts:\n{table}"
+    );
+}
