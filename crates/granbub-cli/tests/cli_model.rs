@@ -441,3 +441,117 @@ fn a_reader_that_goes_away_ends_the_output_quietly() {
         o.status
     );
 }
+
+/// `--finite-cluster`: the 2-D model's keys in the JSON, its columns in the curve, its curves in
+/// the figures, and bad geometry or void fractions exit 2 naming the flag.
+#[test]
+fn finite_cluster_flags() {
+    let j = json(&[
+        "model",
+        "--d-star",
+        "2.5",
+        "--w-star",
+        "0.15",
+        "--finite-cluster",
+        "--json",
+    ]);
+    for k in [
+        "U_c_star_2d",
+        "U_b_star_2d",
+        "drho_nb_2d",
+        "U_c_star_2d_mean",
+        "pressure_drop_2d",
+    ] {
+        assert!(j[k].is_f64(), "{k}: {j}");
+    }
+    // a finite square draws less gas than the paper's columns, and continuity holds on its line
+    let (uc, ub) = (f(&j, "U_c_star_2d"), f(&j, "U_b_star_2d"));
+    assert!(uc > 1.0 && uc < f(&j, "U_c_star"), "{j}");
+    assert!((0.15 * uc + 0.85 * ub - 1.0).abs() < 1e-9, "{j}");
+    assert!(f(&j, "drho_nb_2d") < f(&j, "drho_nb"), "{j}");
+    // without the flag, no 2-D keys
+    let plain = json(&["model", "--d-star", "2.5", "--json"]);
+    assert!(plain.get("U_c_star_2d").is_none());
+    // the drag law and the geometry are flags
+    let kh = json(&[
+        "model",
+        "--d-star",
+        "2",
+        "--finite-cluster",
+        "--drag",
+        "koch-hill",
+        "--cluster-aspect",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(kh["drag_2d"], "koch-hill");
+    let o = run(&[
+        "model",
+        "curve",
+        "--d-star-range",
+        "1:2:0.5",
+        "--finite-cluster",
+        "--csv",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let mut lines = o.stdout.lines();
+    assert_eq!(
+        lines.next(),
+        Some("d_star,U_c_star,U_b_star,drho_nb,U_c_star_2d,U_b_star_2d,drho_nb_2d")
+    );
+    assert_eq!(lines.count(), 3);
+    assert_usage_error(
+        &[
+            "model",
+            "--d-star",
+            "2",
+            "--finite-cluster",
+            "--eps-c",
+            "1.2",
+        ],
+        &["--eps-c"],
+    );
+    assert_usage_error(
+        &[
+            "model",
+            "--d-star",
+            "2",
+            "--finite-cluster",
+            "--cluster-bottom",
+            "1.2",
+        ],
+        &["--cluster-bottom"],
+    );
+    assert_usage_error(
+        &[
+            "model",
+            "--d-star",
+            "2",
+            "--w-star",
+            "0",
+            "--finite-cluster",
+        ],
+        &["--w-star"],
+    );
+    let d = tempfile::tempdir().unwrap();
+    for (args, name) in [
+        (
+            vec![
+                "plot",
+                "gas-shift",
+                "--finite-cluster",
+                "--w-stars",
+                "0,0.15",
+            ],
+            "g.png",
+        ),
+        (vec!["map", "--finite-cluster"], "m.png"),
+    ] {
+        let out = d.path().join(name);
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = run(&a);
+        assert_eq!(o.code, 0, "{a:?}: {}", o.stderr);
+        assert_png(&out);
+    }
+}
