@@ -901,23 +901,7 @@ fn concurrent_runs_resumes_and_sweeps_of_one_folder_are_refused() {
     winner.wait().unwrap();
 
     // two sweep pools on one sweep
-    let sw = root().join("race-sweep");
-    std::fs::create_dir_all(&sw).unwrap();
-    let mut body = String::from("base = \"demo\"\n[set]\n");
-    for t in TINY
-        .iter()
-        .filter(|t| !t.starts_with("name=") && !t.starts_with("cluster.d_star="))
-    {
-        body.push_str(&format!("{t}\n").replacen('=', " = ", 1));
-    }
-    body.push_str("[axes]\n\"cluster.d_star\" = [1.5]\n[run]\nthreads = 1\n");
-    std::fs::write(sw.join("s.toml"), body).unwrap();
-    let o = Command::new(exe())
-        .args(["sweep", "plan", "s.toml", "--out", "s"])
-        .current_dir(&sw)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let sw = tiny_sweep("race-sweep");
     let pool = || {
         let mut c = Command::new(exe());
         c.args(["sweep", "run", "s"])
@@ -1113,6 +1097,20 @@ fn assert_outputs_equal(dir: &Path, reference: &Path, what: &str) {
     }
 }
 
+/// A copy of the finished run `from` in `to` as a kill right after its final checkpoint leaves
+/// it: the checkpoints, frames and strips, but no summary.json, cluster.csv or gas CSVs.
+fn killed_after_final_checkpoint(from: &Path, to: &Path) {
+    copy_dir(from, to);
+    for f in [
+        "summary.json",
+        "cluster.csv",
+        "gas_profile.csv",
+        "gas_map.csv",
+    ] {
+        std::fs::remove_file(to.join(f)).unwrap();
+    }
+}
+
 /// A run killed (or whose writes failed) after its final checkpoint but before its outputs:
 /// `resume` (with or without the same `--end-time`) writes them from that checkpoint, to the
 /// uninterrupted run's bytes; a complete run is still refused.
@@ -1124,15 +1122,7 @@ fn a_kill_after_the_final_checkpoint_is_finished_by_resume() {
         .enumerate()
     {
         let dir = root().join(format!("after-final-{i}"));
-        copy_dir(&r.dir, &dir);
-        for f in [
-            "summary.json",
-            "cluster.csv",
-            "gas_profile.csv",
-            "gas_map.csv",
-        ] {
-            std::fs::remove_file(dir.join(f)).unwrap();
-        }
+        killed_after_final_checkpoint(&r.dir, &dir);
         if *damage == "damaged summary" {
             std::fs::copy(r.dir.join("cluster.csv"), dir.join("cluster.csv")).unwrap();
             std::fs::write(dir.join("summary.json"), "{\"regime\": ").unwrap();
@@ -1780,15 +1770,7 @@ fn small_faults_exit_2_naming_the_right_thing() {
     // a lost or damaged VTK series is rebuilt from its frames when the run is resumed
     for (i, damage) in ["missing", "damaged"].iter().enumerate() {
         let dir = tmp.join(format!("pvd-{i}"));
-        copy_dir(&r.dir, &dir);
-        for f in [
-            "summary.json",
-            "cluster.csv",
-            "gas_profile.csv",
-            "gas_map.csv",
-        ] {
-            std::fs::remove_file(dir.join(f)).unwrap();
-        }
+        killed_after_final_checkpoint(&r.dir, &dir);
         let pvd = dir.join("vtk/series.pvd");
         if *damage == "missing" {
             std::fs::remove_file(&pvd).unwrap();

@@ -1005,7 +1005,7 @@ impl Flow {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gas_shift;
+    use crate::{ergun, gas_shift};
 
     const RE_B: f64 = 88.75;
 
@@ -1038,9 +1038,14 @@ mod tests {
                 assert_eq!(s.u_c_star_columns, columns);
                 eprintln!("{drag:?} d*={d}: 2-D {} columns {columns}", s.u_c_star);
                 if drag == Resistance::Ergun {
-                    // The paper's Eq. 3.3 (with the void-fraction contrast of App. A).
-                    let paper = gas_shift::solve_contrast(d, w, RE_B, eb, ec).u_c_star;
-                    assert!((columns / paper - 1.0).abs() < 1e-12, "{columns} {paper}");
+                    // The paper's Eq. 3.2 in dimensional form: both columns see one Ergun
+                    // pressure gradient at the columns' velocities (the paper's bed and gas).
+                    let (db, nu, rho) = (1.16e-3, 1.5e-5, 1.2);
+                    let u = RE_B * nu / db;
+                    let g = fc.columns();
+                    let pb = ergun::pressure_gradient(u * g.u_b_star, db, eb, rho, nu);
+                    let pc = ergun::pressure_gradient(u * g.u_c_star, d * db, ec, rho, nu);
+                    assert!((pb / pc - 1.0).abs() < 1e-12, "{pb} {pc}");
                     if eb == ec {
                         let closed = gas_shift::solve(d, w, RE_B, eb).u_c_star;
                         assert!((s.u_c_star / closed - 1.0).abs() < 1e-3);
