@@ -564,6 +564,49 @@ pub fn analyze_frames(case: &Case, frames: &[FrameMetrics], stop: StopReason) ->
     }
 }
 
+/// The summary of a finished run folder as the current rules read it: its summary.json, with the
+/// verdict (regime, confidence, reason) and the measurements (the one gas window of every run,
+/// the end state over the last periods) recomputed from its cluster.csv and case.toml
+/// ([`analyze_dir`]) where those agree with the summary. The file itself is not changed; the
+/// tables of `granbub reproduce` and `sweep collect` are drawn from this, so that every point of a
+/// table is read by one rule and one window, whenever it ran.
+pub fn read_current(run_dir: &Path) -> Result<ReadSummary, String> {
+    let mut r = Summary::read(&run_dir.join(SUMMARY_JSON))?;
+    if let Ok(a) = analyze_dir(run_dir) {
+        r.summary.regime = a.verdict.name().to_string();
+        r.summary.confidence = a.verdict.confidence.to_string();
+        r.summary.reason = a.verdict.reason;
+        // the run's own measurements at full precision where its window is today's; else
+        // today's window over cluster.csv (7 significant digits)
+        let same_window = r
+            .summary
+            .measured
+            .gas_window
+            .iter()
+            .zip(&a.measured.gas_window)
+            .all(|(x, y)| (x - y).abs() < 1e-6);
+        if same_window {
+            // the end state by today's rule, the displacements at the run's full precision
+            if let (Some(o), Some(n)) = (
+                r.summary.measured.observables.as_mut(),
+                a.measured.observables,
+            ) {
+                o.c_end = n.c_end;
+                o.trail_end = n.trail_end;
+                o.fragment_end = n.fragment_end;
+                o.fragments_end = n.fragments_end;
+                o.length_end = n.length_end;
+                o.lead_end = n.lead_end;
+                o.cone_ratio_end = n.cone_ratio_end;
+            }
+        } else {
+            r.summary.measured = a.measured;
+            r.summary.u_c_star_sim = a.u_c_star_sim;
+        }
+    }
+    Ok(r)
+}
+
 /// Re-analyses a run folder: reads `case.toml`, `cluster.csv` and the stop reason of
 /// `summary.json` (end time if absent) and classifies; writes nothing (summary.json stays the
 /// run's own, at full precision). Refuses a cluster.csv whose frame count, or a case.toml whose

@@ -132,7 +132,8 @@ fn row(dir: &Path, p: &PointEntry) -> Row {
     let summary_path = pdir.join(RUN_DIR).join(SUMMARY_JSON);
     let state = point_state(dir, p);
     if summary_path.exists() {
-        match Summary::read(&summary_path) {
+        // every point read by today's rules and gas window (summary.json as the run wrote it)
+        match granbub_sim::output::read_current(&pdir.join(RUN_DIR)) {
             Ok(ReadSummary { summary: v, lacks }) => {
                 r.regime = text(&v.regime);
                 r.confidence = text(&v.confidence);

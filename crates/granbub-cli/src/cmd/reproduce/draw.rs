@@ -3,12 +3,14 @@
 
 use super::*;
 
-/// The point's summary.json, read through the one typed [`Summary`] (None: absent or unreadable).
+/// The point's summary.json, read through the one typed [`Summary`], its verdict and
+/// measurements by today's rules ([`granbub_sim::output::read_current`]; None: absent or
+/// unreadable).
 pub(super) fn summary(dir: &Path, p: &PointEntry) -> Option<Summary> {
-    let path = Manifest::point_dir(dir, p)
-        .join(exec::RUN_DIR)
-        .join(exec::SUMMARY_JSON);
-    Summary::read(&path).ok().map(|r| r.summary)
+    let run = Manifest::point_dir(dir, p).join(exec::RUN_DIR);
+    granbub_sim::output::read_current(&run)
+        .ok()
+        .map(|r| r.summary)
 }
 
 pub(super) fn find(m: &Manifest, d: f64, rho: f64) -> Option<&PointEntry> {
