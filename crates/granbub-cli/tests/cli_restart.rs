@@ -1790,3 +1790,59 @@ fn small_faults_exit_2_naming_the_right_thing() {
         );
     }
 }
+
+/// A resume from an older checkpoint with a shorter `--end-time` leaves no strip or VTK frame of
+/// the discarded trajectory: every frame in the folder is of the run that goes on.
+#[test]
+fn frames_past_the_checkpoint_resumed_from_are_removed() {
+    let _ = reference(); // the bed cache
+    let dir = root().join("shorter-from-older");
+    // frames every 5 ms: the trajectory past the older checkpoint (0.03 s) holds two of each
+    ok(run_cmd(
+        &dir,
+        2,
+        &["output.vtk_interval=0.005", "output.strip_interval=0.005"],
+    ));
+    for f in [
+        "summary.json",
+        "cluster.csv",
+        "gas_profile.csv",
+        "gas_map.csv",
+    ] {
+        std::fs::remove_file(dir.join(f)).unwrap();
+    }
+    let ck = checkpoints(&dir);
+    std::fs::remove_file(ck.last().unwrap()).unwrap();
+    let mut c = resume_cmd(&dir, 2);
+    c.args(["--end-time", "0.032"]);
+    ok(c);
+    let end = summary(&dir)["simulated_time"].as_f64().unwrap();
+    assert!(end < 0.04 - 1e-6, "{end}");
+    let mut strips: Vec<PathBuf> = std::fs::read_dir(dir.join("strip"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    strips.sort();
+    for p in &strips {
+        let t = granbub_sim::output::read_snapshot(p).unwrap().time;
+        assert!(
+            t <= end + 1e-9,
+            "{}: a frame of the discarded run at t = {t}",
+            p.display()
+        );
+    }
+    // the VTK frames on disk are exactly those of the series
+    let series = std::fs::read_to_string(dir.join("vtk/series.pvd")).unwrap();
+    for e in std::fs::read_dir(dir.join("vtk")).unwrap().flatten() {
+        let n = e.file_name().to_string_lossy().to_string();
+        if n.ends_with(".vtu") || n.ends_with(".vti") {
+            assert!(series.contains(&n), "{n} is on disk but not in the series");
+            let t = granbub_dem::io::read_frame_time(&e.path()).unwrap();
+            assert!(
+                t <= end + 1e-9,
+                "{n}: a frame of the discarded run at t = {t}"
+            );
+        }
+    }
+}
