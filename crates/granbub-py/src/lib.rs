@@ -492,7 +492,7 @@ pub fn case_json(toml: &str) -> Result<String, String> {
 /// Re_b, Ar_b, W*, gas cells, cost, the model's U_c* and regime, plus `case` and `gas`.
 pub fn check_json(toml: &str) -> Result<String, String> {
     let c = parse_case(toml)?;
-    let mut v = serde_json::to_value(c.derived()).map_err(|e| e.to_string())?;
+    let mut v = serde_json::to_value(c.derived_with_gas_grid()).map_err(|e| e.to_string())?;
     v["case"] = c.name.clone().into();
     v["gas"] = c.gas.enabled.into();
     Ok(v.to_string())
