@@ -158,40 +158,9 @@ impl Coefficients {
 /// width W* and a bulk column beside it, both as tall as the bed, with equal pressure drops,
 /// U_b* + β_b U_b*² = α_c U_c* + β_c U_c*², and continuity (Eq. 3.1). With Ergun this is
 /// [`crate::gas_shift::solve_contrast`]; with Koch-Hill the same balance under the simulations'
-/// law. Solved by bisection on 0 ≤ U_c* ≤ 1/W*, where the balance changes sign once.
+/// law ([`crate::gas_shift::solve_balance`]).
 pub fn columns(c: Coefficients, w_star: f64) -> GasShift {
-    let u_b_of = |u_c: f64| {
-        if w_star == 0.0 {
-            1.0
-        } else {
-            ((1.0 - w_star * u_c) / (1.0 - w_star)).max(0.0)
-        }
-    };
-    let f = |u_c: f64| {
-        let u_b = u_b_of(u_c);
-        (u_b + c.beta_b * u_b * u_b) - (c.alpha_c * u_c + c.beta_c * u_c * u_c)
-    };
-    let mut hi = if w_star > 0.0 { 1.0 / w_star } else { 1.0 };
-    while w_star == 0.0 && f(hi) > 0.0 {
-        hi *= 2.0;
-    }
-    let mut lo = 0.0f64;
-    for _ in 0..2000 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if f(mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let u_c = 0.5 * (lo + hi);
-    GasShift {
-        u_c_star: u_c,
-        u_b_star: u_b_of(u_c),
-    }
+    crate::gas_shift::solve_balance(c.beta_b, c.alpha_c, c.beta_c, w_star)
 }
 
 /// A cluster in a bed, in the dimensionless inputs of the 2-D model.

@@ -102,12 +102,52 @@ pub fn try_solve(d_star: f64, w_star: f64, re_b: f64, eps: f64) -> Result<GasShi
 /// physical interval 0 ≤ U_c* ≤ 1/W* (U_b* ≥ 0), so the root is unique; it is found by bisection
 /// to the last bit. With ε_b = ε_c it is [`solve`]'s U_c*.
 pub fn solve_contrast(d_star: f64, w_star: f64, re_b: f64, eps_b: f64, eps_c: f64) -> GasShift {
-    // the columns' balance with Ergun's coefficients: one definition, in finite_cluster
-    use crate::finite_cluster::{columns, Coefficients, Resistance};
-    columns(
-        Coefficients::new(Resistance::Ergun, d_star, re_b, eps_b, eps_c),
-        w_star,
-    )
+    let r = re_b / ergun::k(eps_b);
+    let fv = |e: f64| (1.0 - e) * (1.0 - e) / (e * e * e);
+    let fi = |e: f64| (1.0 - e) / (e * e * e);
+    let a = fv(eps_c) / fv(eps_b) / (d_star * d_star);
+    let b = r * fi(eps_c) / fi(eps_b) / d_star;
+    solve_balance(r, a, b, w_star)
+}
+
+/// The two columns' balance with given resistances (the bulk's viscous one 1):
+/// U_b* + r_b U_b*² = a U_c* + b U_c*², with continuity (Eq. 3.1), U_b* = (1 − W* U_c*)/(1 − W*).
+/// The left side falls and the right side rises with U_c* on 0 ≤ U_c* ≤ 1/W*, so the root is
+/// unique; bisection to the last bit. [`solve_contrast`] (Ergun) and the finite-cluster model's
+/// columns (`finite_cluster::columns`, either drag law) are this balance.
+pub fn solve_balance(r_b: f64, a: f64, b: f64, w_star: f64) -> GasShift {
+    let u_b_of = |u_c: f64| {
+        if w_star == 0.0 {
+            1.0
+        } else {
+            ((1.0 - w_star * u_c) / (1.0 - w_star)).max(0.0)
+        }
+    };
+    let f = |u_c: f64| {
+        let u_b = u_b_of(u_c);
+        (u_b + r_b * u_b * u_b) - (a * u_c + b * u_c * u_c)
+    };
+    let mut hi = if w_star > 0.0 { 1.0 / w_star } else { 1.0 };
+    while w_star == 0.0 && f(hi) > 0.0 {
+        hi *= 2.0;
+    }
+    let mut lo = 0.0f64;
+    for _ in 0..2000 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let u_c = 0.5 * (lo + hi);
+    GasShift {
+        u_c_star: u_c,
+        u_b_star: u_b_of(u_c),
+    }
 }
 
 /// Validating version of [`solve_contrast`]: d* > 0, 0 ≤ W* < 1, Re_b > 0, 0 < ε_b, ε_c < 1.

@@ -8,6 +8,6 @@ fn main() {
     let root = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "docs/reproduction".to_string());
-    let rows = granbub_sim::classifier::reread_exports(std::path::Path::new(&root));
-    print!("{}", granbub_sim::classifier::reread_table(&rows));
+    let rows = granbub_sim::output::reread_exports(std::path::Path::new(&root));
+    print!("{}", granbub_sim::output::reread_table(&rows));
 }

@@ -650,6 +650,72 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
     Ok(analyze_frames(&case, &frames, stop))
 }
 
+/// One shipped run read again by the current rules: its folder (relative), the verdict its
+/// summary.json holds (the rules of the day it ran: the last frame's end state), and the
+/// verdict of the current rules on its cluster.csv.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reread {
+    /// The point folder, relative to the root given.
+    pub point: String,
+    /// `regime (confidence)` as shipped.
+    pub shipped: String,
+    /// `regime (confidence)` by the current rules.
+    pub now: String,
+}
+
+/// Re-reads every exported run under `root` (`*/points/*/` with case.toml, summary.json and
+/// cluster.csv: `docs/reproduction`), sorted by folder.
+pub fn reread_exports(root: &std::path::Path) -> Vec<Reread> {
+    let mut out = Vec::new();
+    let Ok(figs) = std::fs::read_dir(root) else {
+        return out;
+    };
+    let mut figs: Vec<_> = figs.flatten().map(|e| e.path()).collect();
+    figs.sort();
+    for fig in figs {
+        let Ok(points) = std::fs::read_dir(fig.join("points")) else {
+            continue;
+        };
+        let mut points: Vec<_> = points.flatten().map(|e| e.path()).collect();
+        points.sort();
+        for p in points {
+            let (Some(case), Ok(csv), Ok(s)) = (
+                Case::read_file(&p.join(CASE_FILE)),
+                std::fs::read_to_string(p.join(CLUSTER_CSV)),
+                Summary::read(&p.join(SUMMARY_JSON)),
+            ) else {
+                continue;
+            };
+            let Ok(frames) = from_csv(&csv) else {
+                continue;
+            };
+            let v = classify(&frames, case.cluster.width, s.summary.stop_reason);
+            let rel = p.strip_prefix(root).unwrap_or(&p).display().to_string();
+            out.push(Reread {
+                point: rel,
+                shipped: format!("{} ({})", s.summary.regime, s.summary.confidence),
+                now: format!("{} ({})", v.name(), v.confidence),
+            });
+        }
+    }
+    out
+}
+
+/// [`reread_exports`] as a Markdown table.
+pub fn reread_table(rows: &[Reread]) -> String {
+    let mut t = String::from("| point | verdict shipped (last frame) | verdict now (last two periods) | changed |\n|---|---|---|---|\n");
+    for r in rows {
+        t.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            r.point,
+            r.shipped,
+            r.now,
+            if r.shipped == r.now { "" } else { "**yes**" }
+        ));
+    }
+    t
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

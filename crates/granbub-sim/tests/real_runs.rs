@@ -103,10 +103,10 @@ fn demo_sinking_droplet() {
 #[test]
 fn shipped_verdicts_are_the_table() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/reproduction");
-    let rows = granbub_sim::classifier::reread_exports(std::path::Path::new(root));
+    let rows = granbub_sim::output::reread_exports(std::path::Path::new(root));
     assert!(rows.len() >= 14, "{} exported runs found", rows.len());
     let doc = std::fs::read_to_string(format!("{root}/verdicts.md")).unwrap();
-    let table = granbub_sim::classifier::reread_table(&rows);
+    let table = granbub_sim::output::reread_table(&rows);
     assert!(
         doc.contains(&table),
         "docs/reproduction/verdicts.md does not hold the current verdicts:\n{table}"

@@ -229,7 +229,7 @@ class Run:
     @property
     def case(self):
         """The run's resolved case."""
-        from ._case import Case
+        from ._casefile import Case
 
         return Case.load(self.dir / "case.toml")
 
