@@ -1101,13 +1101,18 @@ fn assert_outputs_equal(dir: &Path, reference: &Path, what: &str) {
 /// it: the checkpoints, frames and strips, but no summary.json, cluster.csv or gas CSVs.
 fn killed_after_final_checkpoint(from: &Path, to: &Path) {
     copy_dir(from, to);
+    remove_final_outputs(to);
+}
+
+/// Removes what a run writes after its final checkpoint: summary.json, cluster.csv, gas CSVs.
+fn remove_final_outputs(dir: &Path) {
     for f in [
         "summary.json",
         "cluster.csv",
         "gas_profile.csv",
         "gas_map.csv",
     ] {
-        std::fs::remove_file(to.join(f)).unwrap();
+        std::fs::remove_file(dir.join(f)).unwrap();
     }
 }
 
@@ -1803,14 +1808,7 @@ fn frames_past_the_checkpoint_resumed_from_are_removed() {
         2,
         &["output.vtk_interval=0.005", "output.strip_interval=0.005"],
     ));
-    for f in [
-        "summary.json",
-        "cluster.csv",
-        "gas_profile.csv",
-        "gas_map.csv",
-    ] {
-        std::fs::remove_file(dir.join(f)).unwrap();
-    }
+    remove_final_outputs(&dir);
     let ck = checkpoints(&dir);
     std::fs::remove_file(ck.last().unwrap()).unwrap();
     let mut c = resume_cmd(&dir, 2);
