@@ -355,6 +355,18 @@ impl Observables {
         }
     }
 
+    /// Takes the end-state quantities (C_end, T_end, F_end, the fragments, L_end, λ_end, κ_end)
+    /// of `other`, keeping this one's displacements and early quantities.
+    pub fn take_end_state(&mut self, other: &Observables) {
+        self.c_end = other.c_end;
+        self.trail_end = other.trail_end;
+        self.fragment_end = other.fragment_end;
+        self.fragments_end = other.fragments_end;
+        self.length_end = other.length_end;
+        self.lead_end = other.lead_end;
+        self.cone_ratio_end = other.cone_ratio_end;
+    }
+
     fn describe(&self, stop: StopReason) -> String {
         format!(
             "Δȳ = {:+.2} W_c (body {:+.2}), Δy_top = {:+.2} W_c, Δy_bottom = {:+.2} W_c, late drift {:+.2} W_c, body share {:.2} early → {:.2} end, trail {:.2}, fragments {:.2} ({} groups), extent {:.2} W_c, lead width {:.2} W_c, cone ratio {:.2}, stop: {stop:?}",

@@ -311,7 +311,7 @@ impl Observer for TimeStrips {
             let path = cx
                 .out
                 .join(output::STRIP_DIR)
-                .join(format!("strip_{:03}.bin", cx.st.strip_index));
+                .join(output::strip_file(cx.st.strip_index));
             output::write_snapshot(&path, &s).map_err(|e| io_err(&path, e))?;
             cx.st.strip_index += 1;
             cx.st.next_strip += cx.case.output.strip_interval;
@@ -519,9 +519,11 @@ fn write_vtk(
         }
         Engine::DemOnly(d, _) => {
             let pf = d.particle_fields();
-            let name = format!("particles_{index:06}.vtu");
+            use granbub_cfd::output::{frame_file, PARTICLES_PART};
+            let name = frame_file(PARTICLES_PART, index as u64);
             write_vtu(dir.join(&name), &pf, d.time()).map_err(|e| io_err(&dir, e))?;
-            pvd.add(d.time(), &name, 0).map_err(|e| io_err(&dir, e))
+            pvd.add(d.time(), &name, PARTICLES_PART)
+                .map_err(|e| io_err(&dir, e))
         }
     }
 }

@@ -29,6 +29,20 @@ pub const PROFILE_CSV: &str = "gas_profile.csv";
 pub const GAS_MAP_CSV: &str = "gas_map.csv";
 /// Folder of the strip snapshots.
 pub const STRIP_DIR: &str = "strip";
+
+/// The file of strip snapshot `index` in [`STRIP_DIR`]: `strip_NNN.bin`.
+pub fn strip_file(index: u64) -> String {
+    format!("strip_{index:03}.bin")
+}
+
+/// The index of a strip file name of [`strip_file`] (None for any other name).
+pub fn strip_of_file(name: &str) -> Option<u64> {
+    name.strip_prefix("strip_")?
+        .strip_suffix(".bin")
+        .filter(|d| !d.is_empty())?
+        .parse()
+        .ok()
+}
 /// Folder of the VTK series.
 pub const VTK_DIR: &str = "vtk";
 /// ParaView collection of the VTK series.
@@ -572,7 +586,7 @@ pub fn analyze_frames(case: &Case, frames: &[FrameMetrics], stop: StopReason) ->
 /// table is read by one rule and one window, whenever it ran.
 pub fn read_current(run_dir: &Path) -> Result<ReadSummary, String> {
     let mut r = Summary::read(&run_dir.join(SUMMARY_JSON))?;
-    if let Ok(a) = analyze_dir(run_dir) {
+    if let Ok(a) = analyze_with_summary(run_dir, Some(&r.summary)) {
         r.summary.regime = a.verdict.name().to_string();
         r.summary.confidence = a.verdict.confidence.to_string();
         r.summary.reason = a.verdict.reason;
@@ -591,13 +605,7 @@ pub fn read_current(run_dir: &Path) -> Result<ReadSummary, String> {
                 r.summary.measured.observables.as_mut(),
                 a.measured.observables,
             ) {
-                o.c_end = n.c_end;
-                o.trail_end = n.trail_end;
-                o.fragment_end = n.fragment_end;
-                o.fragments_end = n.fragments_end;
-                o.length_end = n.length_end;
-                o.lead_end = n.lead_end;
-                o.cone_ratio_end = n.cone_ratio_end;
+                o.take_end_state(&n);
             }
         } else {
             r.summary.measured = a.measured;
@@ -612,6 +620,14 @@ pub fn read_current(run_dir: &Path) -> Result<ReadSummary, String> {
 /// run's own, at full precision). Refuses a cluster.csv whose frame count, or a case.toml whose
 /// d* or Δρ*, disagree with summary.json.
 pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
+    let summary = Summary::read(&dir.join(SUMMARY_JSON))
+        .ok()
+        .map(|r| r.summary);
+    analyze_with_summary(dir, summary.as_ref())
+}
+
+/// [`analyze_dir`] with the folder's summary.json already read (None: it has none).
+fn analyze_with_summary(dir: &Path, summary: Option<&Summary>) -> Result<RunAnalysis, String> {
     let case_text = std::fs::read_to_string(dir.join(CASE_FILE))
         .map_err(|e| format!("{}: {e}", dir.join(CASE_FILE).display()))?;
     let case = Case::from_toml_str(&case_text, &[]).map_err(|e| format!("case.toml: {e}"))?;
@@ -619,8 +635,7 @@ pub fn analyze_dir(dir: &Path) -> Result<RunAnalysis, String> {
         .map_err(|e| format!("{}: {e}", dir.join(CLUSTER_CSV).display()))?;
     let frames = from_csv(&csv)?;
     let summary_path = dir.join(SUMMARY_JSON);
-    let summary = Summary::read(&summary_path).ok().map(|r| r.summary);
-    if let Some(s) = &summary {
+    if let Some(s) = summary {
         // the three files are one run's: refuse a truncated cluster.csv or an edited case.toml
         if s.frames != frames.len() {
             return Err(format!(
@@ -679,22 +694,18 @@ pub fn reread_exports(root: &std::path::Path) -> Vec<Reread> {
         let mut points: Vec<_> = points.flatten().map(|e| e.path()).collect();
         points.sort();
         for p in points {
-            let (Some(case), Ok(csv), Ok(s)) = (
-                Case::read_file(&p.join(CASE_FILE)),
-                std::fs::read_to_string(p.join(CLUSTER_CSV)),
-                Summary::read(&p.join(SUMMARY_JSON)),
-            ) else {
+            // a point whose files disagree with each other is left out, as analyze refuses it
+            let Ok(s) = Summary::read(&p.join(SUMMARY_JSON)) else {
                 continue;
             };
-            let Ok(frames) = from_csv(&csv) else {
+            let Ok(a) = analyze_with_summary(&p, Some(&s.summary)) else {
                 continue;
             };
-            let v = classify(&frames, case.cluster.width, s.summary.stop_reason);
             let rel = p.strip_prefix(root).unwrap_or(&p).display().to_string();
             out.push(Reread {
                 point: rel,
                 shipped: format!("{} ({})", s.summary.regime, s.summary.confidence),
-                now: format!("{} ({})", v.name(), v.confidence),
+                now: format!("{} ({})", a.verdict.name(), a.verdict.confidence),
             });
         }
     }

@@ -31,6 +31,7 @@ use crate::output::{self, Summary};
 use crate::prepare::{self, PrepareReport};
 use crate::restart::{self, LoopState};
 use granbub_cfd::coupling::{CfdDem, CouplingConfig, InletFrame};
+use granbub_cfd::output::{frame_file, frame_of_file, GAS_PART, PARTICLES_PART};
 use granbub_cfd::Gas;
 use granbub_dem::checkpoint::CheckpointError;
 use granbub_dem::container::{Vibration, VibrationFrame};
@@ -87,16 +88,12 @@ fn is_temp(name: &str) -> bool {
 
 /// What granbub writes in a run folder's `vtk/` and `strip/`.
 fn is_frame_file(sub: &str, name: &str) -> bool {
-    if is_temp(name) {
-        return true;
-    }
-    if sub == output::VTK_DIR {
-        name == output::PVD_FILE
-            || ((name.starts_with("particles_") || name.starts_with("gas_"))
-                && (name.ends_with(".vtu") || name.ends_with(".vti")))
-    } else {
-        name.starts_with("strip_") && name.ends_with(".bin")
-    }
+    is_temp(name)
+        || if sub == output::VTK_DIR {
+            name == output::PVD_FILE || frame_of_file(name).is_some()
+        } else {
+            output::strip_of_file(name).is_some()
+        }
 }
 
 /// The entries of a run folder that granbub did not write (relative paths, sorted): anything
@@ -463,8 +460,8 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
         // a series that does not list the frames before the checkpoint is damaged too
         let listed: std::collections::BTreeSet<&str> =
             p.entries().iter().map(|e| e.file.as_str()).collect();
-        let present = frame_names(&dir, r.state.vtk_index);
-        if present.iter().all(|n| listed.contains(n.as_str())) {
+        let present = frame_files(&dir, r.state.vtk_index);
+        if present.iter().all(|(_, n)| listed.contains(n.as_str())) {
             Ok(p)
         } else {
             Err(std::io::Error::new(
@@ -520,61 +517,44 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     )
 }
 
-/// The names of the frame files `vtk/particles_NNNNNN.vtu`, `vtk/gas_NNNNNN.vti` with
-/// NNNNNN < `count` that exist.
-fn frame_names(dir: &Path, count: u64) -> Vec<String> {
+/// The frame files (part, name) `vtk/particles_NNNNNN.vtu`, `vtk/gas_NNNNNN.vti` with
+/// NNNNNN < `count` that exist, in the order the run writes them.
+fn frame_files(dir: &Path, count: u64) -> Vec<(u32, String)> {
     let vtk = dir.join(output::VTK_DIR);
     (0..count)
-        .flat_map(|k| [format!("particles_{k:06}.vtu"), format!("gas_{k:06}.vti")])
-        .filter(|n| vtk.join(n).is_file())
+        .flat_map(|k| [PARTICLES_PART, GAS_PART].map(|part| (part, frame_file(part, k))))
+        .filter(|(_, n)| vtk.join(n).is_file())
         .collect()
 }
 
-/// The VTK series entries of the frames `vtk/particles_NNNNNN.vtu` (part 0) and
-/// `vtk/gas_NNNNNN.vti` (part 1) with NNNNNN < `count`, in the order the run adds them, each at
-/// the time it carries ([`granbub_dem::io::read_frame_time`]); unreadable frames are left out.
+/// The VTK series entries of the frames of [`frame_files`], each at the time it carries
+/// ([`granbub_dem::io::read_frame_time`]); unreadable frames are left out.
 fn frames_of(dir: &Path, count: u64) -> Vec<granbub_dem::io::PvdEntry> {
     let vtk = dir.join(output::VTK_DIR);
-    let mut v = Vec::new();
-    for k in 0..count {
-        for (part, name) in [
-            (0, format!("particles_{k:06}.vtu")),
-            (1, format!("gas_{k:06}.vti")),
-        ] {
-            if let Ok(time) = granbub_dem::io::read_frame_time(&vtk.join(&name)) {
-                v.push(granbub_dem::io::PvdEntry {
-                    time,
-                    part,
-                    file: name,
-                });
-            }
-        }
-    }
-    v
+    frame_files(dir, count)
+        .into_iter()
+        .filter_map(|(part, file)| {
+            let time = granbub_dem::io::read_frame_time(&vtk.join(&file)).ok()?;
+            Some(granbub_dem::io::PvdEntry { time, part, file })
+        })
+        .collect()
 }
 
-/// Removes the strip snapshots `strip/strip_NNN.bin` with NNN ≥ `strip_from` and the VTK frames
-/// `vtk/particles_NNNNNN.vtu`, `vtk/gas_NNNNNN.vti` with NNNNNN ≥ `vtk_from`.
+/// Removes the strip snapshots with index ≥ `strip_from` and the VTK frames with index ≥
+/// `vtk_from`.
 fn remove_frames_from(dir: &Path, strip_from: u64, vtk_from: u64) {
-    let index = |name: &str, prefix: &str, ext: &str| -> Option<u64> {
-        name.strip_prefix(prefix)?.strip_suffix(ext)?.parse().ok()
-    };
-    for (sub, rules) in [
-        (output::STRIP_DIR, vec![("strip_", ".bin", strip_from)]),
-        (
-            output::VTK_DIR,
-            vec![("particles_", ".vtu", vtk_from), ("gas_", ".vti", vtk_from)],
-        ),
-    ] {
+    for (sub, from) in [(output::STRIP_DIR, strip_from), (output::VTK_DIR, vtk_from)] {
         let Ok(rd) = std::fs::read_dir(dir.join(sub)) else {
             continue;
         };
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().to_string();
-            let past = rules
-                .iter()
-                .any(|(p, x, from)| index(&name, p, x).is_some_and(|i| i >= *from));
-            if past {
+            let index = if sub == output::STRIP_DIR {
+                output::strip_of_file(&name)
+            } else {
+                frame_of_file(&name).map(|(_, i)| i)
+            };
+            if index.is_some_and(|i| i >= from) {
                 let _ = std::fs::remove_file(e.path());
             }
         }
