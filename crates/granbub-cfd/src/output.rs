@@ -75,7 +75,11 @@ mod name_tests {
 
     #[test]
     fn frame_names_read_back() {
-        for (part, i) in [(PARTICLES_PART, 0), (GAS_PART, 7), (PARTICLES_PART, 1_234_567)] {
+        for (part, i) in [
+            (PARTICLES_PART, 0),
+            (GAS_PART, 7),
+            (PARTICLES_PART, 1_234_567),
+        ] {
             assert_eq!(frame_of_file(&frame_file(part, i)), Some((part, i)));
         }
         assert_eq!(frame_file(GAS_PART, 3), "gas_000003.vti");
