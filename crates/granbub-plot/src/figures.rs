@@ -119,6 +119,18 @@ pub struct ExtraCurve {
     pub label: String,
     /// (d*, value) in increasing d*.
     pub points: Vec<(f64, f64)>,
+    /// Drawn in the colour of the figure's curve of this index (the model's curve of the same
+    /// W* in Fig. 3); `None`: the extra curves' own colours in turn.
+    pub like_series: Option<usize>,
+}
+
+impl ExtraCurve {
+    fn colour(&self, i: usize) -> RGBColor {
+        match self.like_series {
+            Some(k) => SERIES[k % SERIES.len()],
+            None => EXTRA_COLOURS[i % EXTRA_COLOURS.len()],
+        }
+    }
 }
 
 const EXTRA_COLOURS: [RGBColor; 3] = [
@@ -251,7 +263,7 @@ impl Figure for RegimeMapFigure<'_> {
                 .map_err(msg)?;
         }
         for (i, c) in self.extra.iter().enumerate() {
-            let colour = EXTRA_COLOURS[i % EXTRA_COLOURS.len()];
+            let colour = c.colour(i);
             for piece in clip_top(&c.points, y1) {
                 chart
                     .draw_series(DashedLineSeries::new(piece, 5, 7, colour.stroke_width(5)))
@@ -382,7 +394,7 @@ fn draw_map_legend<DB: DrawingBackend>(
     text("W* → 0 (Δρ* = 1)", 76, y + 2, 26)?;
     y += 46;
     for (i, c) in extra.iter().enumerate() {
-        let colour = EXTRA_COLOURS[i % EXTRA_COLOURS.len()];
+        let colour = c.colour(i);
         panel
             .draw(&DashedPathElement::new(
                 vec![(10, y + 14), (62, y + 14)],
@@ -617,7 +629,7 @@ impl Figure for Fig3Figure<'_> {
             }
         }
         for (i, c) in self.extra.iter().enumerate() {
-            let colour = EXTRA_COLOURS[i % EXTRA_COLOURS.len()];
+            let colour = c.colour(i);
             chart
                 .draw_series(DashedLineSeries::new(
                     c.points.clone(),

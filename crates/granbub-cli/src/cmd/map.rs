@@ -87,7 +87,7 @@ pub fn run(args: MapArgs) -> CliResult {
     let map = RegimeMap::new(resolved.inputs, args.w_star, cone)?;
     crate::error::check_out_file(&args.out)?;
     let extra = if args.w_star > 0.0 {
-        super::plot::finite_curves(&args.finite, &resolved.inputs, &[args.w_star], true)?
+        super::plot::finite_curves(&args.finite, &resolved.inputs, &[args.w_star], true, true)?
     } else {
         Vec::new()
     };

@@ -54,27 +54,38 @@ pub fn finite_d_stars() -> Vec<f64> {
 }
 
 /// The 2-D model's curves (U_c* or Δρ*_NB) for each W* in (0, 1), or none without
-/// --finite-cluster.
+/// --finite-cluster. In a Fig. 3 panel (`alone` false) each is drawn in the colour of the
+/// model's curve of the same W*; on the map (`alone`: one W*, the model's line black) in the
+/// extra curves' own colour, with a label that fits its legend.
 pub fn finite_curves(
     fc: &FiniteClusterArgs,
     inputs: &granbub_model::ModelInputs,
     w_stars: &[f64],
     limit: bool,
+    alone: bool,
 ) -> CliResult<Vec<ExtraCurve>> {
     if !fc.finite_cluster {
         return Ok(Vec::new());
     }
     let ds = finite_d_stars();
     let mut out = Vec::new();
-    for &w in w_stars.iter().filter(|&&w| w > 0.0 && w < 1.0) {
+    for (k, &w) in w_stars.iter().enumerate() {
+        if !(w > 0.0 && w < 1.0) {
+            continue;
+        }
         let solved = fc.solve_all(&ds, w, inputs)?;
         out.push(ExtraCurve {
-            label: fc.label(w),
+            label: if alone {
+                format!("2-D finite cluster ({})", fc.drag)
+            } else {
+                fc.label(w)
+            },
             points: ds
                 .iter()
                 .zip(&solved)
                 .map(|(&d, s)| (d, if limit { s.drho_nb } else { s.shift.u_c_star }))
                 .collect(),
+            like_series: (!alone).then_some(k),
         });
     }
     Ok(out)
@@ -96,7 +107,7 @@ pub fn run(args: PlotArgs) -> CliResult {
     }
     let resolved = args_inputs(&f.physics)?;
     crate::error::check_out_file(&f.out)?;
-    let extra = finite_curves(&f.finite, &resolved, &f.w_stars, !gas)?;
+    let extra = finite_curves(&f.finite, &resolved, &f.w_stars, !gas, false)?;
     let drawn = if gas {
         gas_shift_figure_with(&f.out, &resolved, &f.w_stars, &[], &extra)
     } else {

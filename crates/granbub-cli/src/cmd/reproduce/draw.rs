@@ -580,6 +580,7 @@ fn finite_cluster_curves(scale: Scale) -> CliResult<Vec<granbub_plot::ExtraCurve
         out.push(granbub_plot::ExtraCurve {
             label: format!("2-D finite cluster ({}, ε = {eps})", law.name()),
             points: pts.map_err(super::super::finite::fc_error)?,
+            like_series: None,
         });
     }
     Ok(out)
