@@ -923,11 +923,8 @@ impl Flow {
     fn line_means(&self, g: &Grid, row: usize, x: [f64; 2]) -> (f64, f64) {
         let (mut qi, mut wi, mut qo, mut wo) = (0.0, 0.0, 0.0, 0.0);
         for i in 0..g.nx {
-            let q = if row < g.ny {
-                self.flux_south[row * g.nx + i]
-            } else {
-                self.outflow_of(g, i)
-            };
+            // the centre line lies half_rows ≥ 1 cells below the cluster top: a face row below the top
+            let q = self.flux_south[row * g.nx + i];
             let xc = 0.5 * (g.xf[i] + g.xf[i + 1]);
             if xc > x[0] && xc < x[1] {
                 qi += q;
@@ -938,11 +935,6 @@ impl Flow {
             }
         }
         (qi / wi, qo / wo)
-    }
-
-    fn outflow_of(&self, g: &Grid, i: usize) -> f64 {
-        let c = (g.ny - 1) * g.nx + i;
-        2.0 * self.uy[c] * g.dx[i] - self.flux_south[c]
     }
 
     /// The pressure at the inlet face of column `i`: p of the bottom cell plus the drop over its
