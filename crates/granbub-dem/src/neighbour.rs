@@ -194,6 +194,15 @@ impl NeighbourList {
     /// Builds the list for the current positions. `old_of_new[i]` is the index that particle i had at
     /// the previous build (identity if the particles were not re-sorted); history of pairs that
     /// persist is carried over (negated where the pair's orientation flipped).
+    ///
+    /// The search runs in two parts when a few particles are much larger than the rest (a
+    /// cluster of coarse particles in a bed, d* > 1): the particles up to the
+    /// [`search_radius`] R_s look for each other in cells of edge 2 R_s + skin (27 cells each),
+    /// and each larger particle looks for all its partners in as many of those cells as its reach
+    /// R_i + R_max + skin spans. One grid sized for the largest particles would make every bulk
+    /// particle test (2 R_max + skin)³ / (2 R_s + skin)³ times as many candidates (5.8x in the
+    /// paper's d* = 2 case). The rows hold the same pairs either way (each row is sorted), so the
+    /// list, and every bit of a run, do not depend on the split.
     pub fn build(
         &mut self,
         pos: &[Vec3],
@@ -203,7 +212,8 @@ impl NeighbourList {
     ) {
         let n = pos.len();
         let skin = self.skin;
-        let grid = Grid::new(pos, 2.0 * max_radius + skin);
+        let r_small = search_radius(radius, max_radius, skin);
+        let grid = Grid::new(pos, 2.0 * r_small + skin);
         self.bin(pos, &grid);
 
         assert!(
@@ -215,9 +225,21 @@ impl NeighbourList {
         std::mem::swap(&mut self.history, &mut self.old_history);
         let have_old = self.old_row_start.len() == n + 1;
 
-        // rows by chunk of particles: each chunk collects its candidates j > i (sorted by j)
         let cell_start = &self.cell_start;
         let cell_particles = &self.cell_particles;
+        // the pairs of the large particles, as (row, partner), sorted
+        let large_pairs = large_particle_pairs(
+            pos,
+            radius,
+            max_radius,
+            r_small,
+            skin,
+            &grid,
+            cell_start,
+            cell_particles,
+        );
+
+        // rows by chunk of particles: each chunk collects its candidates j > i (sorted by j)
         let old = OldLists {
             row_start: &self.old_row_start,
             partner: &self.old_partner,
@@ -228,36 +250,43 @@ impl NeighbourList {
             let mut counts = Vec::with_capacity(r.len());
             let mut out: Vec<u32> = Vec::with_capacity(r.len() * 8);
             let mut hist: Vec<Vec3> = Vec::with_capacity(r.len() * 8);
+            let mut e = large_pairs.partition_point(|p| (p.0 as usize) < r.start);
             for i in r {
                 let start = out.len();
                 let pi = pos[i];
                 let ri = radius[i];
-                let ci = grid.coords(pi);
-                let lo = ci.map(|x| x.saturating_sub(1));
-                let hi = [0, 1, 2].map(|k| (ci[k] + 1).min(grid.dims[k] - 1));
-                let [oa, ob, of] = grid.order;
-                for ca in lo[oa]..=hi[oa] {
-                    for cb in lo[ob]..=hi[ob] {
-                        // the cells along the fastest axis are contiguous in the index
-                        let mut c = [0; 3];
-                        (c[oa], c[ob], c[of]) = (ca, cb, lo[of]);
-                        let a = grid.index(c);
-                        c[of] = hi[of];
-                        let b = grid.index(c);
-                        for &j in
-                            &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize]
-                        {
-                            let j = j as usize;
-                            if j <= i {
-                                continue;
-                            }
-                            let d = [pos[j][0] - pi[0], pos[j][1] - pi[1], pos[j][2] - pi[2]];
-                            let cut = ri + radius[j] + skin;
-                            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
-                                out.push(j as u32);
+                if ri <= r_small {
+                    let ci = grid.coords(pi);
+                    let lo = ci.map(|x| x.saturating_sub(1));
+                    let hi = [0, 1, 2].map(|k| (ci[k] + 1).min(grid.dims[k] - 1));
+                    let [oa, ob, of] = grid.order;
+                    for ca in lo[oa]..=hi[oa] {
+                        for cb in lo[ob]..=hi[ob] {
+                            // the cells along the fastest axis are contiguous in the index
+                            let mut c = [0; 3];
+                            (c[oa], c[ob], c[of]) = (ca, cb, lo[of]);
+                            let a = grid.index(c);
+                            c[of] = hi[of];
+                            let b = grid.index(c);
+                            for &j in
+                                &cell_particles[cell_start[a] as usize..cell_start[b + 1] as usize]
+                            {
+                                let j = j as usize;
+                                if j <= i || radius[j] > r_small {
+                                    continue;
+                                }
+                                let d = [pos[j][0] - pi[0], pos[j][1] - pi[1], pos[j][2] - pi[2]];
+                                let cut = ri + radius[j] + skin;
+                                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
+                                    out.push(j as u32);
+                                }
                             }
                         }
                     }
+                }
+                while e < large_pairs.len() && large_pairs[e].0 as usize == i {
+                    out.push(large_pairs[e].1);
+                    e += 1;
                 }
                 out[start..].sort_unstable();
                 for s in &mut out[start..] {
@@ -357,6 +386,88 @@ impl NeighbourList {
     }
 }
 
+/// At most this share of the particles (1/16) is searched as large by [`NeighbourList::build`].
+const LARGE_SHARE_DENOMINATOR: usize = 16;
+
+/// The radius R_s up to which [`NeighbourList::build`] searches particles in the fine grid: the
+/// radius of rank n − n/16 (so at most one particle in 16 is larger), or R_max where that grid's
+/// cells (2 R_s + skin) would not be at least a quarter smaller than those of one grid for all
+/// (2 R_max + skin): then the second search would cost more than the (3/4)³ of the candidates
+/// it saves. A bed of one material's size spread (0.9-1.1 d) is thus one grid, a bed with a
+/// cluster of coarse particles two.
+pub fn search_radius(radius: &[f64], max_radius: f64, skin: f64) -> f64 {
+    let n = radius.len();
+    if n < LARGE_SHARE_DENOMINATOR {
+        return max_radius;
+    }
+    let mut r = radius.to_vec();
+    let k = n - 1 - n / LARGE_SHARE_DENOMINATOR;
+    let (_, &mut r_s, _) = r.select_nth_unstable_by(k, f64::total_cmp);
+    if 2.0 * r_s + skin <= 0.75 * (2.0 * max_radius + skin) {
+        r_s
+    } else {
+        max_radius
+    }
+}
+
+/// Every pair with a particle larger than `r_small`, as (i, j) with i < j, sorted: each large
+/// particle scans the cells within its reach R_i + R_max + skin and keeps the partners within
+/// R_i + R_j + skin; a pair of two large particles is kept by the lower index.
+#[allow(clippy::too_many_arguments)]
+fn large_particle_pairs(
+    pos: &[Vec3],
+    radius: &[f64],
+    max_radius: f64,
+    r_small: f64,
+    skin: f64,
+    grid: &Grid,
+    cell_start: &[u32],
+    cell_particles: &[u32],
+) -> Vec<(u32, u32)> {
+    let large: Vec<u32> = (0..pos.len() as u32)
+        .filter(|&i| radius[i as usize] > r_small)
+        .collect();
+    let mut pairs: Vec<(u32, u32)> = map_chunks(large.len(), |c| {
+        let mut out = Vec::new();
+        for &b in &large[chunk_range(c, large.len())] {
+            let b = b as usize;
+            let (pb, rb) = (pos[b], radius[b]);
+            // |Δx| < k h puts the partner's cell at most k cells away on each axis
+            let k = ((rb + max_radius + skin) * grid.inv_cell).ceil() as usize;
+            let cb = grid.coords(pb);
+            let lo = cb.map(|x| x.saturating_sub(k));
+            let hi = [0, 1, 2].map(|a| (cb[a] + k).min(grid.dims[a] - 1));
+            let [oa, ob, of] = grid.order;
+            for ca in lo[oa]..=hi[oa] {
+                for cc in lo[ob]..=hi[ob] {
+                    let mut c = [0; 3];
+                    (c[oa], c[ob], c[of]) = (ca, cc, lo[of]);
+                    let first = grid.index(c);
+                    c[of] = hi[of];
+                    let last = grid.index(c);
+                    for &j in
+                        &cell_particles[cell_start[first] as usize..cell_start[last + 1] as usize]
+                    {
+                        let j = j as usize;
+                        if j == b || (radius[j] > r_small && j < b) {
+                            continue;
+                        }
+                        let d = [pos[j][0] - pb[0], pos[j][1] - pb[1], pos[j][2] - pb[2]];
+                        let cut = rb + radius[j] + skin;
+                        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < cut * cut {
+                            out.push((b.min(j) as u32, b.max(j) as u32));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    })
+    .concat();
+    pairs.sort_unstable();
+    pairs
+}
+
 /// The lists of the previous build, for the history carry-over.
 struct OldLists<'a> {
     row_start: &'a [u32],
@@ -395,42 +506,61 @@ mod tests {
 
     /// The half list holds exactly the pairs within R_i + R_j + skin (against all pairs), each
     /// once with j > i and partners ascending, in boxes elongated along each axis in turn (the
-    /// cell order puts the longest axis slowest, so each box takes another order).
+    /// cell order puts the longest axis slowest, so each box takes another order), for a bed of
+    /// one size spread (one grid) and for the same bed with 3 % of particles 2.3-2.9 times as
+    /// large (the two-part search of the large particles' pairs).
     #[test]
     fn list_holds_exactly_the_pairs_within_the_cutoff_in_any_cell_order() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let skin = 0.3e-3;
-        for long_axis in 0..3 {
-            let mut extent = [8e-3; 3];
-            extent[long_axis] = 40e-3;
-            let n = 1500;
-            let pos: Vec<Vec3> = (0..n)
-                .map(|_| [0, 1, 2].map(|k| rng.gen_range(0.0..extent[k])))
-                .collect();
-            let radius: Vec<f64> = (0..n).map(|_| rng.gen_range(0.4e-3..0.7e-3)).collect();
-            let grid = Grid::new(&pos, 2.0 * 0.7e-3 + skin);
-            assert_eq!(grid.order[0], long_axis, "longest axis slowest");
-            let mut nl = NeighbourList::new(skin);
-            nl.build(&pos, &radius, 0.7e-3, None);
-            let mut want = 0;
-            for i in 0..n {
-                let row: Vec<usize> = nl.row(i).map(|q| nl.j(q)).collect();
-                assert!(row.windows(2).all(|w| w[0] < w[1]), "row {i} ascending");
-                let expect: Vec<usize> = (i + 1..n)
-                    .filter(|&j| {
-                        let d2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
-                        let cut = radius[i] + radius[j] + skin;
-                        d2 < cut * cut
+        for large_share in [0.0, 0.03] {
+            for long_axis in 0..3 {
+                let mut extent = [8e-3; 3];
+                extent[long_axis] = 40e-3;
+                let n = 1500;
+                let pos: Vec<Vec3> = (0..n)
+                    .map(|_| [0, 1, 2].map(|k| rng.gen_range(0.0..extent[k])))
+                    .collect();
+                let radius: Vec<f64> = (0..n)
+                    .map(|_| {
+                        if rng.gen_bool(large_share) {
+                            rng.gen_range(1.6e-3..2.0e-3)
+                        } else {
+                            rng.gen_range(0.4e-3..0.7e-3)
+                        }
                     })
                     .collect();
-                want += expect.len();
-                assert_eq!(row, expect, "row {i}, long axis {long_axis}");
+                let r_max = radius.iter().cloned().fold(0.0, f64::max);
+                let grid = Grid::new(&pos, 2.0 * r_max + skin);
+                assert_eq!(grid.order[0], long_axis, "longest axis slowest");
+                let r_s = search_radius(&radius, r_max, skin);
+                if large_share > 0.0 {
+                    assert!(r_s < 0.7e-3, "two-part search: R_s {r_s} of R_max {r_max}");
+                } else {
+                    assert_eq!(r_s, r_max, "one size spread: one grid");
+                }
+                let mut nl = NeighbourList::new(skin);
+                nl.build(&pos, &radius, r_max, None);
+                let mut want = 0;
+                for i in 0..n {
+                    let row: Vec<usize> = nl.row(i).map(|q| nl.j(q)).collect();
+                    assert!(row.windows(2).all(|w| w[0] < w[1]), "row {i} ascending");
+                    let expect: Vec<usize> = (i + 1..n)
+                        .filter(|&j| {
+                            let d2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
+                            let cut = radius[i] + radius[j] + skin;
+                            d2 < cut * cut
+                        })
+                        .collect();
+                    want += expect.len();
+                    assert_eq!(row, expect, "row {i}, long axis {long_axis}");
+                }
+                assert!(
+                    want > 2 * n,
+                    "the test bed must be dense enough ({want} pairs)"
+                );
+                assert_eq!(nl.n_pairs(), want);
             }
-            assert!(
-                want > 2 * n,
-                "the test bed must be dense enough ({want} pairs)"
-            );
-            assert_eq!(nl.n_pairs(), want);
         }
     }
 }
