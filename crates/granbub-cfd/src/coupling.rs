@@ -129,6 +129,21 @@ pub struct CouplingReport {
     pub time: f64,
 }
 
+/// Wall seconds of the coupling's tasks in [`CfdDem::step`], for the profile of a run
+/// (summary.json `step_profile`); not part of the state.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CouplingPhaseSeconds {
+    /// The particles' mean velocity over the interval and the exchange coefficients K_sl on
+    /// cells and faces.
+    pub exchange: f64,
+    /// The particle volume spread onto the cells (ε) and the faces' solid shares.
+    pub void_fraction: f64,
+    /// The gas step: momentum predictor and the pressure solve.
+    pub gas_solve: f64,
+    /// Each particle's drag coefficient, gas velocity and pressure-gradient force.
+    pub particle_update: f64,
+}
+
 /// A coupled CFD-DEM system.
 pub struct CfdDem {
     /// The particles (in the box frame).
@@ -152,6 +167,8 @@ pub struct CfdDem {
     pub wall_dem: f64,
     /// The coupling part of that wall-clock time \[s\].
     pub wall_coupling: f64,
+    /// The coupling part split by task (a profile, not state).
+    pub phase_seconds: CouplingPhaseSeconds,
     weights: ParticleWeights,
     /// Per cell and component: the (up to two) faces that receive the cell's share and their
     /// fractions (see [`CfdDem::cell_faces`]).
@@ -213,6 +230,7 @@ impl CfdDem {
             time: dem.time(),
             wall_dem: 0.0,
             wall_coupling: 0.0,
+            phase_seconds: CouplingPhaseSeconds::default(),
             weights: ParticleWeights::default(),
             shares: Vec::new(),
             correction: Vec::new(),
@@ -536,8 +554,11 @@ impl CfdDem {
         for d in 0..3 {
             self.ledger.to_particles[d] += to_p[d];
         }
+        self.phase_seconds.exchange += clock2.elapsed().as_secs_f64();
         self.fields.eps_old = std::mem::take(&mut self.fields.eps);
+        let clock3 = std::time::Instant::now();
         let floor = self.update_void_fraction()?;
+        self.phase_seconds.void_fraction += clock3.elapsed().as_secs_f64();
         let r = self.gas_step(&vbar, t0, floor);
         self.wall_coupling += clock2.elapsed().as_secs_f64();
         r
@@ -571,7 +592,10 @@ impl CfdDem {
         t0: f64,
         floor: FloorReport,
     ) -> Result<CouplingReport, CfdError> {
+        let clock = std::time::Instant::now();
         self.exchange_coefficients(vbar);
+        let clock2 = std::time::Instant::now();
+        self.phase_seconds.exchange += (clock2 - clock).as_secs_f64();
         let t_mid = t0 + 0.5 * self.gas_dt();
         if self.config.inlet_frame == InletFrame::Lab {
             // with the inlet fixed to the box the solver keeps the U it was given (a caller,
@@ -580,10 +604,13 @@ impl CfdDem {
         }
         let g_eff = self.gravity(t_mid);
         let rep = self.solver.step(&self.grid, &mut self.fields, g_eff)?;
+        let clock3 = std::time::Instant::now();
+        self.phase_seconds.gas_solve += (clock3 - clock2).as_secs_f64();
         for d in 0..3 {
             self.ledger.to_gas[d] += rep.drag_impulse_on_gas[d];
         }
         self.update_particles(true);
+        self.phase_seconds.particle_update += clock3.elapsed().as_secs_f64();
         self.last = CouplingReport {
             gas: rep,
             floor,

@@ -47,6 +47,14 @@ impl Engine {
         }
     }
 
+    /// Restarts the wall-time profile of the step (the DEM's and the coupling's phase clocks).
+    pub(crate) fn reset_profile(&mut self) {
+        self.dem_mut().phase_seconds = Default::default();
+        if let Engine::Coupled(c) = self {
+            c.phase_seconds = Default::default();
+        }
+    }
+
     /// One coupling interval (N DEM steps and a gas step); returns the DEM steps done.
     pub(crate) fn advance(&mut self) -> Result<u64, SimError> {
         match self {

@@ -62,6 +62,12 @@ pub(crate) struct Cx<'a> {
     pub last_checkpoint: Option<PathBuf>,
     /// Set by an observer that stops the run early with an error (a signal).
     pub interrupted: Option<SimError>,
+    /// Wall seconds of this segment in the observers (frames, strips, VTK, checkpoints,
+    /// progress) and in the guards after each interval, for the step profile.
+    pub observer_seconds: f64,
+    /// Wall seconds of this segment in the guards after each interval (finite, inside the box,
+    /// gas mass).
+    pub check_seconds: f64,
 }
 
 /// One hook set of the run loop; every hook does nothing unless implemented.

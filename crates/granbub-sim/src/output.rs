@@ -129,6 +129,75 @@ pub struct Summary {
     pub resumes: u64,
     /// What the preparation did.
     pub prepare: crate::prepare::PrepareReport,
+    /// Where the time loop of the segment that finished the run spent its wall time.
+    #[serde(default)]
+    pub step_profile: StepProfile,
+}
+
+/// Where the time loop of one segment of a run (the process that finished it; a resumed run
+/// profiles its last segment only) spent its wall time, in seconds: the DEM's phases, the
+/// coupling's tasks, the observers and guards of the run loop, and `other`, the rest of
+/// `time_loop` (the pool's hand-offs, the per-interval bookkeeping). summary.json
+/// `step_profile`; `granbub run` prints the shares at its end.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepProfile {
+    /// Threads of the DEM's pool.
+    pub threads: usize,
+    /// DEM steps in the segment.
+    pub steps: u64,
+    /// Wall seconds of the segment's time loop.
+    pub time_loop: f64,
+    /// Neighbour-list builds with the periodic re-sort.
+    pub neighbour_build: f64,
+    /// Force evaluations: the pair pass with the per-particle work inside it (walls, body
+    /// forces, kicks, the next drift).
+    pub force_pass: f64,
+    /// Drifts apart from a force pass (the first DEM step of each coupling interval).
+    pub drift: f64,
+    /// The blow-up guards (overlap after each DEM step; finite, inside and gas mass after each
+    /// interval).
+    pub guards: f64,
+    /// The particles' mean velocity over the interval and the exchange coefficients.
+    pub exchange: f64,
+    /// ε and the faces' solid shares from the particles.
+    pub void_fraction: f64,
+    /// The gas step (predictor and pressure solve).
+    pub gas_solve: f64,
+    /// The particles' drag coefficient, gas velocity and pressure-gradient force.
+    pub particle_update: f64,
+    /// Metrics frames, gas profiles, stop rules, VTK, strips, checkpoints and progress.
+    pub observers: f64,
+    /// The rest of the time loop.
+    pub other: f64,
+}
+
+impl StepProfile {
+    /// The parts with their names, in the order of the struct.
+    pub fn parts(&self) -> [(&'static str, f64); 10] {
+        [
+            ("neighbour build", self.neighbour_build),
+            ("force pass", self.force_pass),
+            ("drift", self.drift),
+            ("guards", self.guards),
+            ("exchange", self.exchange),
+            ("void fraction", self.void_fraction),
+            ("gas solve", self.gas_solve),
+            ("particle update", self.particle_update),
+            ("observers", self.observers),
+            ("other", self.other),
+        ]
+    }
+
+    /// One line of the shares of `time_loop`, largest first, e.g. "force pass 78.1 %, ...".
+    pub fn shares_line(&self) -> String {
+        let mut p = self.parts();
+        p.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let total = self.time_loop.max(1e-12);
+        p.iter()
+            .map(|(name, s)| format!("{name} {:.1} %", 100.0 * s / total))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 impl Default for Summary {
@@ -165,6 +234,7 @@ impl Default for Summary {
             state_hash: String::new(),
             resumes: 0,
             prepare: crate::prepare::PrepareReport::default(),
+            step_profile: StepProfile::default(),
         }
     }
 }

@@ -627,7 +627,10 @@ fn drive(
         run0: Instant::now(),
         last_checkpoint: resumed_from,
         interrupted: None,
+        observer_seconds: 0.0,
+        check_seconds: 0.0,
     };
+    engine.reset_profile();
     let result = time_loop(&mut cx, &mut engine, &mut observers, after_interval);
     let wall_run = cx.st.run_wall_before + cx.run0.elapsed().as_secs_f64();
     for o in observers.iter_mut() {
@@ -665,6 +668,7 @@ fn time_loop(
     let case = cx.case;
     loop {
         cx.t = engine.dem().time();
+        let clock = Instant::now();
         if cx.t + EPS >= cx.st.next_metrics {
             let frame = Frame::measure(engine, &cx.st.frames, case);
             for o in observers.iter_mut() {
@@ -675,6 +679,7 @@ fn time_loop(
         for o in observers.iter_mut() {
             o.on_step(cx, engine)?;
         }
+        cx.observer_seconds += clock.elapsed().as_secs_f64();
         if let Some(e) = cx.interrupted.take() {
             return Err(e);
         }
@@ -685,8 +690,10 @@ fn time_loop(
             if let Some(f) = after_interval.as_mut() {
                 f(engine.dem_mut());
             }
-            engine.check(case)?;
-            Ok(s)
+            let clock = Instant::now();
+            let checked = engine.check(case);
+            cx.check_seconds += clock.elapsed().as_secs_f64();
+            checked.map(|_| s)
         });
         match step {
             Ok(s) => cx.st.steps_done += s,
@@ -719,6 +726,11 @@ fn write_summary(
         summary.stop_reason,
         cx.st.steps_done,
         summary.particle_steps_per_second
+    ));
+    log(&format!(
+        "where the time loop went ({} threads): {}",
+        summary.step_profile.threads,
+        summary.step_profile.shares_line()
     ));
     crate::rate::record(
         cache_dir,
@@ -770,5 +782,42 @@ fn summarize(cx: &Cx, engine: &Engine, prep: PrepareReport, wall_run: f64) -> Su
         state_hash: format!("{:016x}", engine.state_hash()),
         resumes: st.resumes,
         prepare: prep,
+        step_profile: step_profile(cx, engine),
+    }
+}
+
+/// Where this segment's time loop spent its wall time ([`output::StepProfile`]).
+fn step_profile(cx: &Cx, engine: &Engine) -> output::StepProfile {
+    let d = engine.dem().phase_seconds;
+    let c = match engine {
+        Engine::Coupled(c) => c.phase_seconds,
+        Engine::DemOnly(..) => Default::default(),
+    };
+    let time_loop = cx.run0.elapsed().as_secs_f64();
+    let parts = [
+        d.neighbour_build,
+        d.force_pass,
+        d.drift,
+        d.guards + cx.check_seconds,
+        c.exchange,
+        c.void_fraction,
+        c.gas_solve,
+        c.particle_update,
+        cx.observer_seconds,
+    ];
+    output::StepProfile {
+        threads: engine.dem().threads(),
+        steps: engine.dem().step - cx.steps_before,
+        time_loop,
+        neighbour_build: parts[0],
+        force_pass: parts[1],
+        drift: parts[2],
+        guards: parts[3],
+        exchange: parts[4],
+        void_fraction: parts[5],
+        gas_solve: parts[6],
+        particle_update: parts[7],
+        observers: parts[8],
+        other: time_loop - parts.iter().sum::<f64>(),
     }
 }

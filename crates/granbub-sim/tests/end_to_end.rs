@@ -61,6 +61,31 @@ fn short_coupled_run_writes_every_output() {
         "{}",
         s.simulated_time
     );
+    // the step profile: every DEM step of the segment, the parts within the time loop, the
+    // force pass the largest part of a coupled step, each coupling task timed
+    let p = s.step_profile;
+    assert_eq!(p.steps, s.steps, "{p:?}");
+    assert_eq!(p.threads, 2);
+    let parts: f64 = p.parts().iter().map(|x| x.1).sum();
+    assert!(
+        (parts - p.time_loop).abs() < 1e-9 * p.time_loop.max(1.0),
+        "{p:?}"
+    );
+    assert!(p.other >= 0.0 && p.other < 0.2 * p.time_loop, "{p:?}");
+    assert!(p.parts().iter().all(|x| x.1 >= 0.0), "{p:?}");
+    assert!(
+        p.parts().iter().all(|x| x.1 <= p.force_pass),
+        "the force pass is the largest part: {p:?}"
+    );
+    for x in [
+        p.neighbour_build,
+        p.exchange,
+        p.void_fraction,
+        p.gas_solve,
+        p.particle_update,
+    ] {
+        assert!(x > 0.0, "{p:?}");
+    }
 
     // case.toml: the resolved case, parses back to the same case.
     let text = std::fs::read_to_string(out.join("case.toml")).unwrap();

@@ -85,6 +85,30 @@ pub struct StepStats {
     pub contacts: usize,
 }
 
+/// Wall seconds spent in each part of the DEM step since the system was made, for the profile
+/// of a run (summary.json `step_profile`); not part of the state (not hashed, not checkpointed).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DemPhaseSeconds {
+    /// Neighbour-list builds with the periodic re-sort of the particles.
+    pub neighbour_build: f64,
+    /// Force evaluations: the pair pass with the per-particle work done inside it (walls, body
+    /// forces, both half kicks and the next step's drift).
+    pub force_pass: f64,
+    /// Drifts done apart from a force pass (the first step of each [`DemSystem::run`]).
+    pub drift: f64,
+    /// The overlap guard after each step.
+    pub guards: f64,
+}
+
+/// Adds the wall time of `f` to `*acc` and returns what `f` returned.
+#[inline]
+fn timed<R>(acc: &mut f64, f: impl FnOnce() -> R) -> R {
+    let t0 = std::time::Instant::now();
+    let r = f();
+    *acc += t0.elapsed().as_secs_f64();
+    r
+}
+
 /// A DEM system: particles, materials, container and the state of the time loop.
 pub struct DemSystem {
     /// The particles.
@@ -112,6 +136,8 @@ pub struct DemSystem {
     pub wall_load: [Vec3; 6],
     /// Diagnostics of the last force evaluation.
     pub stats: StepStats,
+    /// Wall time per part of the step (a profile, not state).
+    pub phase_seconds: DemPhaseSeconds,
     /// Contact sums of the pair pass, per particle (zero between force evaluations).
     contact_sum: Vec<ContactSum>,
     pool: Option<Arc<rayon::ThreadPool>>,
@@ -188,6 +214,7 @@ impl DemSystem {
             step: 0,
             wall_load: [[0.0; 3]; 6],
             stats: StepStats::default(),
+            phase_seconds: DemPhaseSeconds::default(),
             contact_sum: vec![ContactSum::default(); n],
             pool,
             initialized: false,
@@ -199,6 +226,13 @@ impl DemSystem {
         (0..p.len())
             .map(|i| timestep::rayleigh_time(p.radius[i], &m.materials[p.material[i] as usize]))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Threads the system's steps run on: its own pool's, or rayon's global pool's.
+    pub fn threads(&self) -> usize {
+        self.pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
     /// Current time \[s\].
@@ -239,27 +273,34 @@ impl DemSystem {
         }
         self.with_pool(|s| {
             let mut drifted: Option<f64> = None;
-            for k in 0..n {
-                let max_d2 = match drifted.take() {
-                    Some(m) => m,
-                    None => s.initial_integrate(),
-                };
-                if !max_d2.is_finite() {
-                    return Err(s.nonfinite_error());
+            let mut clock = s.phase_seconds;
+            let r = (|| {
+                for k in 0..n {
+                    let max_d2 = match drifted.take() {
+                        Some(m) => m,
+                        None => timed(&mut clock.drift, || s.initial_integrate()),
+                    };
+                    if !max_d2.is_finite() {
+                        return Err(s.nonfinite_error());
+                    }
+                    if s.neighbours.needs_rebuild(max_d2) {
+                        timed(&mut clock.neighbour_build, || s.rebuild());
+                    }
+                    let t = (s.step + 1) as f64 * s.dt;
+                    if k + 1 < n {
+                        drifted = Some(timed(&mut clock.force_pass, || {
+                            s.compute_forces::<true, true>(t)
+                        }));
+                    } else {
+                        timed(&mut clock.force_pass, || s.compute_forces::<true, false>(t));
+                    }
+                    s.step += 1;
+                    timed(&mut clock.guards, || s.check_overlap())?;
                 }
-                if s.neighbours.needs_rebuild(max_d2) {
-                    s.rebuild();
-                }
-                let t = (s.step + 1) as f64 * s.dt;
-                if k + 1 < n {
-                    drifted = Some(s.compute_forces::<true, true>(t));
-                } else {
-                    s.compute_forces::<true, false>(t);
-                }
-                s.step += 1;
-                s.check_overlap()?;
-            }
-            Ok(())
+                Ok(())
+            })();
+            s.phase_seconds = clock;
+            r
         })
     }
 
