@@ -270,10 +270,71 @@ where
         .collect()
 }
 
+/// The wall time of [`map_blocks_dataflow`] on `workers` threads for blocks whose run times are
+/// `work` (any unit), by the same schedule: the tasks are taken in the order 0, 2, 1, 4, 3, ...
+/// by whichever worker is free first, and an odd block starts only when it and its two even
+/// neighbours may (a worker waits for them). The model of the force pass's thread scaling
+/// (`bench threads`): `work[0..].sum() / dataflow_makespan(work, t)` is the speed-up on t
+/// threads with every block costing the same on any thread (no shared memory bandwidth).
+pub fn dataflow_makespan(work: &[f64], workers: usize) -> f64 {
+    let n = work.len();
+    let workers = workers.max(1).min(n.div_ceil(2).max(1));
+    let mut free = vec![0.0_f64; workers];
+    let mut finish = vec![0.0_f64; n];
+    for k in dataflow_tasks(n) {
+        let Some(b) = dataflow_block(k, n) else {
+            continue;
+        };
+        // the worker free first takes the task (ties: the lowest, as any would)
+        let (w, &at) = free
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .expect("at least one worker");
+        let mut start = at;
+        if b % 2 == 1 {
+            for dep in [b - 1, b + 1] {
+                if dep < n {
+                    start = start.max(finish[dep]);
+                }
+            }
+        }
+        finish[b] = start + work[b];
+        free[w] = finish[b];
+    }
+    finish.iter().cloned().fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::sync::Mutex;
+
+    /// The schedule model: one worker runs the blocks one after the other; equal blocks on two
+    /// workers: the even blocks in pairs, then each odd block once its neighbours are done, so
+    /// 10 blocks take 5 units as traced below; many workers: at most ⌈n/2⌉ = 5 run (as in the
+    /// pass), taking the tasks in order, so the odd block 5 waits for the even block 6 taken
+    /// after it: 3 units, not the critical path of 2; a long block dominates.
+    #[test]
+    fn dataflow_makespan_follows_the_schedule() {
+        let w = vec![1.0; 10];
+        assert_eq!(dataflow_makespan(&w, 1), 10.0);
+        assert_eq!(dataflow_makespan(&w, 64), 3.0);
+        // 2 workers, tasks 0, 2, 1, 4, 3, 6, 5, 8, 7, (10 skipped), 9:
+        // t=0: 0, 2 → done 1; t=1: 1 (deps 0, 2 done at 1), 4 → done 2; t=2: 3, 6 → 3;
+        // t=3: 5, 8 → 4; t=4: 7, 9 (9 waits for 8 only, done at 4) → 5
+        assert_eq!(dataflow_makespan(&w, 2), 5.0);
+        let mut w = vec![1.0; 6];
+        w[3] = 20.0;
+        assert!(dataflow_makespan(&w, 3) >= 21.0);
+        // the model never beats the work over the workers nor the longest block
+        let w: Vec<f64> = (0..37).map(|i| 1.0 + (i % 5) as f64).collect();
+        for t in 1..10 {
+            let m = dataflow_makespan(&w, t);
+            assert!(m >= w.iter().sum::<f64>() / t as f64 - 1e-12, "{t}: {m}");
+            assert!(m <= w.iter().sum::<f64>() + 1e-12, "{t}: {m}");
+        }
+    }
 
     /// Every block is completed once, by a task that runs after every other task touching the
     /// block (the tasks b − 1 and b, whose spans hold block b): itself or one it waits for.

@@ -55,6 +55,41 @@ impl Engine {
         }
     }
 
+    /// The step profile of a time loop of `time_loop` wall seconds and `steps` DEM steps since
+    /// [`Engine::reset_profile`], with the seconds of the guards after each interval (`checks`)
+    /// and of the observers, which the caller timed.
+    pub(crate) fn profile(
+        &self,
+        time_loop: f64,
+        checks: f64,
+        observers: f64,
+        steps: u64,
+    ) -> crate::output::StepProfile {
+        let d = self.dem().phase_seconds;
+        let c = match self {
+            Engine::Coupled(c) => c.phase_seconds,
+            Engine::DemOnly(..) => Default::default(),
+        };
+        let mut p = crate::output::StepProfile {
+            threads: self.dem().threads(),
+            steps,
+            time_loop,
+            neighbour_build: d.neighbour_build,
+            force_pass: d.force_pass,
+            drift: d.drift,
+            guards: d.guards + checks,
+            exchange: c.exchange,
+            void_fraction: c.void_fraction,
+            gas_solve: c.gas_solve,
+            particle_update: c.particle_update,
+            observers,
+            other: 0.0,
+        };
+        let parts: f64 = p.parts().iter().map(|x| x.1).sum();
+        p.other = time_loop - parts;
+        p
+    }
+
     /// One coupling interval (N DEM steps and a gas step); returns the DEM steps done.
     pub(crate) fn advance(&mut self) -> Result<u64, SimError> {
         match self {

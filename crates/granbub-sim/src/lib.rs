@@ -45,5 +45,6 @@ pub mod render;
 pub mod resources;
 pub mod restart;
 pub mod run;
+pub mod scaling;
 
 pub use case::{Case, CaseError};

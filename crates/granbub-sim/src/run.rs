@@ -340,6 +340,38 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     drive(case, engine, LoopState::new(), prep, pvd, opts, wall0, None)
 }
 
+/// The engine of the checkpoint `r` of a run of `case`, on `threads` threads.
+pub fn engine_from_checkpoint(
+    case: &Case,
+    r: &restart::Restored,
+    threads: Option<usize>,
+) -> Result<Engine, SimError> {
+    let mut dem = DemSystem::restore(
+        prepare::materials(case)?,
+        prepare::container(case),
+        run_dem_config(case, threads),
+        &r.dem,
+    )
+    .map_err(ckpt_err)?;
+    set_vibration(case, &mut dem);
+    match (&r.gas, case.gas.enabled) {
+        (Some(gas), true) => {
+            let mut c = CfdDem::new(dem, coupling_config(case))?;
+            c.load_state(gas, &r.dem).map_err(ckpt_err)?;
+            Ok(Engine::Coupled(Box::new(c)))
+        }
+        (None, false) => Ok(Engine::DemOnly(
+            Box::new(dem),
+            case.gas.dem_steps_per_gas_step,
+        )),
+        _ => Err(SimError::Input(format!(
+            "{}: gas section does not match gas.enabled = {}",
+            r.path.display(),
+            case.gas.enabled
+        ))),
+    }
+}
+
 /// Continues the run in `opts.out` from its newest valid checkpoint (falling back to the older
 /// one if the newest is damaged, and saying so). `end_time` extends (or shortens) the run: it
 /// must lie after the checkpoint. The continued run is bitwise the run that was not stopped.
@@ -382,30 +414,8 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     for w in restart::skipped_warnings(&r.skipped) {
         (opts.log)(&w);
     }
-    let mut dem = DemSystem::restore(
-        prepare::materials(&case)?,
-        prepare::container(&case),
-        run_dem_config(&case, opts.threads),
-        &r.dem,
-    )
-    .map_err(ckpt_err)?;
-    set_vibration(&case, &mut dem);
-    let t = dem.time();
-    let engine = match (&r.gas, case.gas.enabled) {
-        (Some(gas), true) => {
-            let mut c = CfdDem::new(dem, coupling_config(&case))?;
-            c.load_state(gas, &r.dem).map_err(ckpt_err)?;
-            Engine::Coupled(Box::new(c))
-        }
-        (None, false) => Engine::DemOnly(Box::new(dem), case.gas.dem_steps_per_gas_step),
-        _ => {
-            return Err(SimError::Input(format!(
-                "{}: gas section does not match gas.enabled = {}",
-                r.path.display(),
-                case.gas.enabled
-            )))
-        }
-    };
+    let engine = engine_from_checkpoint(&case, &r, opts.threads)?;
+    let t = engine.dem().time();
     let finished = t + 1e-9 >= case.time.end_time;
     // A run whose final checkpoint was written but not its outputs (killed, or a write failed,
     // after it): finish them from that checkpoint. A complete run is not run again.
@@ -788,36 +798,10 @@ fn summarize(cx: &Cx, engine: &Engine, prep: PrepareReport, wall_run: f64) -> Su
 
 /// Where this segment's time loop spent its wall time ([`output::StepProfile`]).
 fn step_profile(cx: &Cx, engine: &Engine) -> output::StepProfile {
-    let d = engine.dem().phase_seconds;
-    let c = match engine {
-        Engine::Coupled(c) => c.phase_seconds,
-        Engine::DemOnly(..) => Default::default(),
-    };
-    let time_loop = cx.run0.elapsed().as_secs_f64();
-    let parts = [
-        d.neighbour_build,
-        d.force_pass,
-        d.drift,
-        d.guards + cx.check_seconds,
-        c.exchange,
-        c.void_fraction,
-        c.gas_solve,
-        c.particle_update,
+    engine.profile(
+        cx.run0.elapsed().as_secs_f64(),
+        cx.check_seconds,
         cx.observer_seconds,
-    ];
-    output::StepProfile {
-        threads: engine.dem().threads(),
-        steps: engine.dem().step - cx.steps_before,
-        time_loop,
-        neighbour_build: parts[0],
-        force_pass: parts[1],
-        drift: parts[2],
-        guards: parts[3],
-        exchange: parts[4],
-        void_fraction: parts[5],
-        gas_solve: parts[6],
-        particle_update: parts[7],
-        observers: parts[8],
-        other: time_loop - parts.iter().sum::<f64>(),
-    }
+        engine.dem().step - cx.steps_before,
+    )
 }

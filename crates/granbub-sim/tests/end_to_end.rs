@@ -190,6 +190,39 @@ fn short_coupled_run_writes_every_output() {
         let b = std::fs::read(f).unwrap();
         assert_eq!(&b[..4], b"\x89PNG", "{}", f.display());
     }
+    // bench threads continues the final checkpoint on 1 and 2 threads and writes nothing
+    let listing = |d: &std::path::Path| {
+        let mut v: Vec<_> = walkdir(d);
+        v.sort();
+        v
+    };
+    let before = listing(&out);
+    let r = granbub_sim::scaling::measure(&out, 2, 1, &mut |m: &str| eprintln!("{m}")).unwrap();
+    assert_eq!(
+        listing(&out),
+        before,
+        "bench threads wrote to the run folder"
+    );
+    assert_eq!(r.particles, s.particles);
+    assert_eq!(r.measured.len(), 2);
+    assert_eq!([r.measured[0].threads, r.measured[1].threads], [1, 2]);
+    assert!(r
+        .measured
+        .iter()
+        .all(|m| m.steps == r.steps_per_turn && m.steps > 0));
+    assert!(r.blocks >= 1 && r.block_rows >= 512, "{r:?}");
+    assert!(r.block_work_min_mean_max[0] <= r.block_work_min_mean_max[2]);
+    assert!(
+        (r.estimate[0].step - 1.0).abs() < 1e-9 && (r.estimate[0].force_pass - 1.0).abs() < 1e-12
+    );
+    assert!(r
+        .estimate
+        .windows(2)
+        .all(|w| w[1].force_pass >= w[0].force_pass - 1e-12));
+    assert!(r
+        .estimate
+        .iter()
+        .all(|e| e.force_pass <= r.blocks as f64 + 1e-9));
 
     // The folder holds a run: refused without force.
     let mut opts = RunOptions {
@@ -260,4 +293,23 @@ fn a_nan_stops_the_run_with_a_blow_up_and_keeps_the_checkpoint() {
     }
     assert!(!out.join("summary.json").exists());
     assert!(out.join("cluster.csv").exists());
+}
+
+/// Every file under `d` with its size, relative to `d`.
+fn walkdir(d: &std::path::Path) -> Vec<(String, u64)> {
+    let mut out = Vec::new();
+    let mut stack = vec![d.to_path_buf()];
+    while let Some(p) = stack.pop() {
+        for e in std::fs::read_dir(&p).unwrap() {
+            let e = e.unwrap();
+            let m = e.metadata().unwrap();
+            if m.is_dir() {
+                stack.push(e.path());
+            } else {
+                let rel = e.path().strip_prefix(d).unwrap().display().to_string();
+                out.push((rel, m.len()));
+            }
+        }
+    }
+    out
 }

@@ -37,6 +37,14 @@ enum BenchWhat {
     /// Time the coupled CFD-DEM step on the same bed with gas at U (box-frame vibration), and the
     /// DEM alone on that bed: same keys as `dem`, plus `dem_alone_*` and `coupling_overhead`.
     CfdDem(crate::cmd::bench_cfd::CfdDemBenchArgs),
+    /// Thread scaling of a run's step: the newest checkpoint of a run folder continued on 1 and
+    /// on 2 threads in turns (one process, nothing written to the folder), the wall time of each
+    /// part of the step on each, and an estimate for 4-64 threads: the force pass by the
+    /// schedule of its blocks, the other parts by Amdahl's law with their parallel share from
+    /// 1 to 2 threads (an upper bound: shared memory bandwidth is not in it; docs/performance.md).
+    ///
+    /// Example: `granbub bench threads ~/granbub-runs/fig5-paper/points/d_star=2*/run --intervals 10 --rounds 3`.
+    Threads(ThreadsArgs),
     /// Build and settle the benchmark bed of `dem` and write it as a LAMMPS data file (atom style
     /// sphere: id type diameter density x y z, then velocities; z up, SI units; types 1, 2, 3 =
     /// d_b, 0.9 d_b, 1.1 d_b), the input that LIGGGHTS, LAMMPS (`bench/peers`) and
@@ -45,6 +53,21 @@ enum BenchWhat {
     ///
     /// Example: `granbub bench bed --particles 100000 --out bench/data/bed_100k.data`.
     Bed(BedArgs),
+}
+
+#[derive(Debug, Args)]
+struct ThreadsArgs {
+    /// A run folder with a checkpoint (`granbub run` writes one every `output.checkpoint_interval`).
+    run: PathBuf,
+    /// Coupling intervals per turn.
+    #[arg(long, default_value_t = 10)]
+    intervals: u64,
+    /// Turns per thread count (1, 2, 2, 1, ...).
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -143,7 +166,66 @@ pub fn run(args: BenchArgs) -> CliResult {
         BenchWhat::Scaling(a) => scaling(a),
         BenchWhat::CfdDem(a) => crate::cmd::bench_cfd::run(a),
         BenchWhat::Bed(a) => bed(a),
+        BenchWhat::Threads(a) => threads(a),
     }
+}
+
+/// `bench threads`.
+fn threads(a: ThreadsArgs) -> CliResult {
+    use granbub_sim::error::SimError;
+    let mut log = |m: &str| eprintln!("{m}");
+    let r = granbub_sim::scaling::measure(&a.run, a.intervals, a.rounds, &mut log).map_err(
+        |e| match e {
+            SimError::Input(m) => CliError::usage(m),
+            e => CliError::failure(e.to_string()),
+        },
+    )?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&r).expect("report serialises")
+        );
+        return Ok(());
+    }
+    println!(
+        "{} particles, {} steps per turn, {} turns per thread count",
+        r.particles, r.steps_per_turn, r.rounds
+    );
+    for (m, (t, rate)) in r.measured.iter().zip(&r.particle_steps_per_second) {
+        println!(
+            "{t} thread(s): {rate:.3e} particle-steps/s; {}",
+            m.shares_line()
+        );
+    }
+    println!(
+        "force pass: {} blocks of {} rows, work per block {:.0} / {:.0} / {:.0} (min / mean / max); 1 -> 2 threads {:.2}x measured, {:.2}x by the block schedule",
+        r.blocks,
+        r.block_rows,
+        r.block_work_min_mean_max[0],
+        r.block_work_min_mean_max[1],
+        r.block_work_min_mean_max[2],
+        r.force_pass_speedup_2_measured,
+        r.force_pass_speedup_2_model
+    );
+    println!(
+        "parallel share of the other parts (1 -> 2 threads): {}",
+        r.parallel_share
+            .iter()
+            .map(|(n, f)| format!("{n} {f:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!("threads  force pass  whole step  other parts' share");
+    for e in &r.estimate {
+        println!(
+            "{:7}  {:9.2}x  {:9.2}x  {:5.1} %",
+            e.threads,
+            e.force_pass,
+            e.step,
+            100.0 * e.other_share
+        );
+    }
+    Ok(())
 }
 
 fn bed(a: BedArgs) -> CliResult {

@@ -24,6 +24,28 @@ impl DemSystem {
         2.0 * self.neighbours.n_pairs() as f64 / self.particles.len().max(1) as f64
     }
 
+    /// The work of each block of the force pass ([`crate::parallel::DataflowBlocks`] of the
+    /// current list): its rows plus its candidate pairs plus its touching pairs, the three
+    /// counts the pair pass's time grows with (per row the per-particle work, per candidate
+    /// the distance test, per contact the law). The input of the thread-scaling model
+    /// [`crate::parallel::dataflow_makespan`].
+    pub fn block_work(&self) -> Vec<f64> {
+        let nl = &self.neighbours;
+        let n = self.particles.len();
+        if nl.row_start.len() != n + 1 {
+            return Vec::new();
+        }
+        let blocks = crate::parallel::DataflowBlocks::new(n, nl.block);
+        (0..blocks.n_blocks)
+            .map(|b| {
+                let rows = blocks.rows(b);
+                let pairs = nl.row_start[rows.start] as usize..nl.row_start[rows.end] as usize;
+                let touching = (pairs.clone()).filter(|&q| nl.touching(q)).count();
+                (rows.len() + pairs.len() + touching) as f64
+            })
+            .collect()
+    }
+
     /// Bytes per particle: particle arrays, lists with history, contact sums, wall history.
     pub fn bytes_per_particle(&self) -> f64 {
         let n = self.particles.len().max(1);
