@@ -39,6 +39,7 @@ pub mod material;
 pub mod neighbour;
 pub mod parallel;
 pub mod particles;
+pub mod roofline;
 pub mod simd;
 pub mod system;
 pub mod timestep;

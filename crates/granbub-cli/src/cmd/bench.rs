@@ -45,6 +45,11 @@ enum BenchWhat {
     ///
     /// Example: `granbub bench threads ~/granbub-runs/fig5-paper/points/d_star=2*/run --intervals 10 --rounds 3`.
     Threads(ThreadsArgs),
+    /// The machine's limits for a DEM step (a roofline): the STREAM triad's memory bandwidth
+    /// and the throughput of vector multiplies and adds (in the vectors the kernels run with),
+    /// on 1 and on --threads threads, and the operations of one contact of the law, counted
+    /// (docs/performance.md, "The physical limit").
+    Machine(MachineArgs),
     /// Build and settle the benchmark bed of `dem` and write it as a LAMMPS data file (atom style
     /// sphere: id type diameter density x y z, then velocities; z up, SI units; types 1, 2, 3 =
     /// d_b, 0.9 d_b, 1.1 d_b), the input that LIGGGHTS, LAMMPS (`bench/peers`) and
@@ -53,6 +58,22 @@ enum BenchWhat {
     ///
     /// Example: `granbub bench bed --particles 100000 --out bench/data/bed_100k.data`.
     Bed(BedArgs),
+}
+
+#[derive(Debug, Args)]
+struct MachineArgs {
+    /// Threads of the second measurement (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// MiB per array of the triad (three arrays; far above the last-level cache).
+    #[arg(long, default_value_t = 256)]
+    mib: usize,
+    /// Timed passes of each measurement (the best counts).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -167,7 +188,46 @@ pub fn run(args: BenchArgs) -> CliResult {
         BenchWhat::CfdDem(a) => crate::cmd::bench_cfd::run(a),
         BenchWhat::Bed(a) => bed(a),
         BenchWhat::Threads(a) => threads(a),
+        BenchWhat::Machine(a) => machine(a),
     }
+}
+
+/// `bench machine`.
+fn machine(a: MachineArgs) -> CliResult {
+    use granbub_dem::roofline::{add_mul_throughput, pair_contact_ops, triad_bandwidth};
+    let t = resolve_threads(a.threads)?;
+    if a.mib == 0 || a.repeats == 0 {
+        return Err(CliError::usage("--mib and --repeats must be at least 1"));
+    }
+    let ops = pair_contact_ops();
+    let bw1 = triad_bandwidth(1, a.mib, a.repeats);
+    let bwt = triad_bandwidth(t, a.mib, a.repeats);
+    let f1 = add_mul_throughput(1, a.repeats);
+    let ft = add_mul_throughput(t, a.repeats);
+    let kernels = granbub_dem::simd::kernel_set();
+    if a.json {
+        let v = serde_json::json!({
+            "threads": t,
+            "kernels": kernels,
+            "triad_gb_per_s_1": bw1,
+            "triad_gb_per_s": bwt,
+            "add_mul_gflops_1": f1,
+            "add_mul_gflops": ft,
+            "pair_contact_ops": {
+                "add": ops.add, "mul": ops.mul, "div": ops.div, "sqrt": ops.sqrt,
+                "compare": ops.compare, "neg": ops.neg, "flops": ops.flops(),
+            },
+        });
+        println!("{v}");
+    } else {
+        println!("memory bandwidth (STREAM triad, 3 x {} MiB): {bw1:.1} GB/s on 1 thread, {bwt:.1} GB/s on {t}", a.mib);
+        println!("vector multiplies and adds ({kernels}): {f1:.1} GFLOP/s on 1 thread, {ft:.1} GFLOP/s on {t}");
+        println!(
+            "one contact of the law: {} flops ({} add/sub, {} mul, {} div, {} sqrt, {} compare/min/max/select; {} sign changes)",
+            ops.flops(), ops.add, ops.mul, ops.div, ops.sqrt, ops.compare, ops.neg
+        );
+    }
+    Ok(())
 }
 
 /// `bench threads`.
