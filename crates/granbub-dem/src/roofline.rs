@@ -46,6 +46,16 @@ thread_local! {
     static COUNT: Cell<OpCount> = const { Cell::new(OpCount { add: 0, mul: 0, div: 0, sqrt: 0, compare: 0, neg: 0 }) };
 }
 
+fn bump_add(c: &mut OpCount) {
+    c.add += 1;
+}
+fn bump_mul(c: &mut OpCount) {
+    c.mul += 1;
+}
+fn bump_div(c: &mut OpCount) {
+    c.div += 1;
+}
+
 fn count(f: impl FnOnce(&mut OpCount)) {
     COUNT.with(|c| {
         let mut v = c.get();
@@ -59,21 +69,21 @@ fn count(f: impl FnOnce(&mut OpCount)) {
 pub struct Counted(pub f64);
 
 macro_rules! counted_op {
-    ($tr:ident, $f:ident, $field:ident, $op:tt) => {
+    ($tr:ident, $f:ident, $bump:ident, $op:tt) => {
         impl std::ops::$tr for Counted {
             type Output = Counted;
             #[inline]
             fn $f(self, o: Counted) -> Counted {
-                count(|c| c.$field += 1);
+                count($bump);
                 Counted(self.0 $op o.0)
             }
         }
     };
 }
-counted_op!(Add, add, add, +);
-counted_op!(Sub, sub, add, -);
-counted_op!(Mul, mul, mul, *);
-counted_op!(Div, div, div, /);
+counted_op!(Add, add, bump_add, +);
+counted_op!(Sub, sub, bump_add, -);
+counted_op!(Mul, mul, bump_mul, *);
+counted_op!(Div, div, bump_div, /);
 
 impl std::ops::Neg for Counted {
     type Output = Counted;
