@@ -42,6 +42,7 @@ pub mod output;
 pub mod prepare;
 pub mod rate;
 pub mod render;
+pub mod replay;
 pub mod resources;
 pub mod restart;
 pub mod run;

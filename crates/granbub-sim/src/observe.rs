@@ -373,6 +373,12 @@ pub(crate) struct GasAroundCluster {
     pub u_c_star_line: f64,
     /// Mean ε of the cluster cells (ε_c).
     pub eps_cluster: f64,
+    /// Mean U* over the cluster cells of the leading part: those holding the centre of one of
+    /// the highest [`crate::analysis::LEAD_FRACTION`] of the cluster's particles (the part whose
+    /// width is the lead width).
+    pub u_lead_star: f64,
+    /// Mean ε of those cells.
+    pub eps_lead: f64,
     /// Mean ε of the bulk cells beside the cluster (ε_b).
     pub eps_bulk: f64,
     /// U* along x on the gas-cell row through the cluster centroid, averaged over depth.
@@ -408,6 +414,18 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
         solid[cell] += v;
         if p.phase[i] == CLUSTER {
             clus[cell] += v;
+        }
+    }
+    let cluster_y: Vec<f64> = (0..p.len())
+        .filter(|&i| p.phase[i] == CLUSTER)
+        .map(|i| p.position[i][1])
+        .collect();
+    let y_lead = crate::analysis::quantile(&cluster_y, 1.0 - crate::analysis::LEAD_FRACTION);
+    let mut lead = vec![false; n];
+    for i in 0..p.len() {
+        if p.phase[i] == CLUSTER && p.position[i][1] >= y_lead {
+            let ijk = g.locate(p.position[i]);
+            lead[g.cell(ijk[0], ijk[1], ijk[2])] = true;
         }
     }
     let u_in = c.config.inlet_velocity.max(1e-12);
@@ -447,6 +465,18 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
         u_c_star_volume: mean(cluster_cells.iter().map(|&cell| ustar[cell])),
         u_c_star_line: mean((0..g.n[0]).filter(|&i| share[i] >= 0.5).map(|i| profile[i])),
         eps_cluster: mean(cluster_cells.iter().map(|&cell| c.fields.eps[cell])),
+        u_lead_star: mean(
+            cluster_cells
+                .iter()
+                .filter(|&&c| lead[c])
+                .map(|&c| ustar[c]),
+        ),
+        eps_lead: mean(
+            cluster_cells
+                .iter()
+                .filter(|&&cell| lead[cell])
+                .map(|&cell| c.fields.eps[cell]),
+        ),
         eps_bulk,
         profile,
         share,

@@ -310,14 +310,10 @@ pub fn load_where(
 /// [`Restored::skipped`].
 pub fn load_of_case(dir: &Path, case: &Case) -> (Result<Restored, CheckpointError>, usize) {
     let mut foreign = 0;
-    let r = load_where(dir, &mut |r| {
-        let mut same = Case::from_toml_str(&r.case_text, &[])
-            .map_err(|e| format!("its case does not validate: {e}"))?;
-        same.time.end_time = case.time.end_time;
-        same.name.clone_from(&case.name);
-        if &same == case {
-            Ok(())
-        } else {
+    let r = load_where(dir, &mut |r| match of_case(r, case) {
+        Ok(()) => Ok(()),
+        Err(CaseMismatch::Invalid(why)) => Err(why),
+        Err(CaseMismatch::Foreign) => {
             foreign += 1;
             Err(format!(
                 "a foreign checkpoint: its case differs from {}",
@@ -326,6 +322,41 @@ pub fn load_of_case(dir: &Path, case: &Case) -> (Result<Restored, CheckpointErro
         }
     });
     (r, foreign)
+}
+
+/// Why a checkpoint does not belong to a case.
+enum CaseMismatch {
+    /// Its case does not validate (the message says why).
+    Invalid(String),
+    /// Its case is another.
+    Foreign,
+}
+
+/// Whether the checkpoint `r` belongs to `case` (all but the end time and the name equal).
+fn of_case(r: &Restored, case: &Case) -> Result<(), CaseMismatch> {
+    let mut same = Case::from_toml_str(&r.case_text, &[])
+        .map_err(|e| CaseMismatch::Invalid(format!("its case does not validate: {e}")))?;
+    same.time.end_time = case.time.end_time;
+    same.name.clone_from(&case.name);
+    if &same == case {
+        Ok(())
+    } else {
+        Err(CaseMismatch::Foreign)
+    }
+}
+
+/// The checkpoint file `path` if it is valid and belongs to `case` (as [`load_of_case`]
+/// checks), else why not.
+pub fn load_file_of_case(path: &Path, case: &Case) -> Result<Restored, String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let r = decode(path, &bytes).map_err(|e| e.to_string())?;
+    of_case(&r, case).map_err(|e| match e {
+        CaseMismatch::Invalid(why) => why,
+        CaseMismatch::Foreign => {
+            "a foreign checkpoint: its case differs from the run's case.toml".into()
+        }
+    })?;
+    Ok(r)
 }
 
 /// The warning lines of the checkpoints a load skipped (damaged or foreign).

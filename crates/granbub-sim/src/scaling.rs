@@ -42,7 +42,13 @@ pub struct ScalingReport {
     pub measured: Vec<StepProfile>,
     /// Particle-steps per second per thread count (total over its turns).
     pub particle_steps_per_second: Vec<(usize, f64)>,
-    /// Blocks of the force pass and rows per block.
+    /// Pairs of the half list per particle (each pair once: the candidates a row tests).
+    pub candidates_per_particle: f64,
+    /// Touching pairs per particle (each once: the contacts a row computes).
+    pub contacts_per_particle: f64,
+    /// Bytes of the DEM's state per particle (particle arrays, lists with history, sums).
+    pub bytes_per_particle: f64,
+    /// Blocks of the force pass.
     pub blocks: usize,
     /// Rows per block.
     pub block_rows: usize,
@@ -192,6 +198,9 @@ pub fn measure(
             .zip(&measured)
             .map(|(&t, m)| (t, rate(m, n)))
             .collect(),
+        candidates_per_particle: engines[0].dem().neighbours.n_pairs() as f64 / n.max(1) as f64,
+        contacts_per_particle: engines[0].dem().stats.contacts as f64 / n.max(1) as f64,
+        bytes_per_particle: engines[0].dem().bytes_per_particle(),
         blocks: work.len(),
         block_rows: engines[0].dem().neighbours.block,
         block_work_min_mean_max: [

@@ -190,6 +190,37 @@ fn short_coupled_run_writes_every_output() {
         let b = std::fs::read(f).unwrap();
         assert_eq!(&b[..4], b"\x89PNG", "{}", f.display());
     }
+    // the checkpoints measured again: the last one is the run's end, its cluster-cell U* and ε
+    // those of the run's last frame (the same state, the same measurement), the leading part's
+    // cells a subset of the cluster's
+    let (cf, warnings) = granbub_sim::replay::checkpoint_frames(&out).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let last = cf.last().unwrap();
+    assert!(
+        (last.time - s.simulated_time).abs() < 1e-9,
+        "{} {}",
+        last.time,
+        s.simulated_time
+    );
+    let lf = frames.last().unwrap();
+    // (cluster.csv holds 7 significant digits)
+    assert!(
+        (last.u_c_star - lf.u_c_star).abs() < 1e-6,
+        "{} {}",
+        last.u_c_star,
+        lf.u_c_star
+    );
+    assert!((last.eps_cluster - lf.eps_cluster).abs() < 1e-6);
+    assert!(
+        last.u_lead_star.is_finite() && last.eps_lead > 0.2 && last.eps_lead < 1.0,
+        "{last:?}"
+    );
+    let fl = last.fluidization_lead.unwrap();
+    let fc = last.fluidization_cluster.unwrap();
+    assert!(
+        fl > 0.0 && fc > 0.0 && (fl / fc - 1.0).abs() < 2.0,
+        "{last:?}"
+    );
     // bench threads continues the final checkpoint on 1 and 2 threads and writes nothing
     let listing = |d: &std::path::Path| {
         let mut v: Vec<_> = walkdir(d);

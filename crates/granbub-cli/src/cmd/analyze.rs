@@ -17,6 +17,13 @@ pub struct AnalyzeArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Measure the gas around the cluster again at each checkpoint of the run (its complete
+    /// state): per checkpoint the extent and lead width, U* and ε of the cluster cells and of
+    /// the cells of its leading part (the highest 20 % of its particles), and the fluidization
+    /// numbers u/U_mf,c of both under the case's drag law (the paper's mechanism of the finger).
+    /// Reads the checkpoints only; writes nothing.
+    #[arg(long)]
+    checkpoints: bool,
 }
 
 pub fn run(mut a: AnalyzeArgs) -> CliResult {
@@ -38,6 +45,9 @@ pub fn run(mut a: AnalyzeArgs) -> CliResult {
             "DIR {}: not a run folder (no case.toml)",
             a.dir.display()
         )));
+    }
+    if a.checkpoints {
+        return checkpoints(&a);
     }
     // a run without a summary.json (not finished, or the file damaged) is looked at so far from
     // its checkpoint
@@ -67,6 +77,44 @@ pub fn run(mut a: AnalyzeArgs) -> CliResult {
     }
     let r = granbub_sim::output::analyze_dir(&a.dir).map_err(CliError::usage)?;
     print(&r, a.json, None)
+}
+
+/// `analyze --checkpoints`: the table of the checkpoints' frames.
+fn checkpoints(a: &AnalyzeArgs) -> CliResult {
+    use granbub_sim::error::SimError;
+    let (frames, warnings) =
+        granbub_sim::replay::checkpoint_frames(&a.dir).map_err(|e| match e {
+            SimError::Input(m) => CliError::usage(m),
+            e => CliError::failure(e.to_string()),
+        })?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&frames).map_err(|e| CliError::failure(e.to_string()))?
+        );
+        return Ok(());
+    }
+    let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
+    println!("t [s]   centroid [mm]  extent/W_c  lead/W_c  U*_c   eps_c  u_c/U_mf,c  U*_lead  eps_lead  u_lead/U_mf,c");
+    for f in &frames {
+        println!(
+            "{:6.3}  {:13.1}  {:10.2}  {:8.2}  {:5.3}  {:5.3}  {:>10}  {:7.3}  {:8.3}  {:>13}",
+            f.time,
+            1e3 * f.centroid_y,
+            f.extent_over_w_c,
+            f.lead_width_over_w_c,
+            f.u_c_star,
+            f.eps_cluster,
+            opt(f.fluidization_cluster),
+            f.u_lead_star,
+            f.eps_lead,
+            opt(f.fluidization_lead)
+        );
+    }
+    Ok(())
 }
 
 /// Prints an analysis: one JSON object (with `finished`, and for a run not finished its

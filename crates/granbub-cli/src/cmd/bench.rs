@@ -248,8 +248,13 @@ fn threads(a: ThreadsArgs) -> CliResult {
         return Ok(());
     }
     println!(
-        "{} particles, {} steps per turn, {} turns per thread count",
-        r.particles, r.steps_per_turn, r.rounds
+        "{} particles, {} steps per turn, {} turns per thread count; per particle {:.2} candidates, {:.2} contacts, {:.0} bytes of state",
+        r.particles,
+        r.steps_per_turn,
+        r.rounds,
+        r.candidates_per_particle,
+        r.contacts_per_particle,
+        r.bytes_per_particle
     );
     for (m, (t, rate)) in r.measured.iter().zip(&r.particle_steps_per_second) {
         println!(
