@@ -337,3 +337,161 @@ mod tests {
         assert_eq!(common_time(&[run, other]), 0.1);
     }
 }
+
+/// The quantities the time-step rule compares, in the order of [`StepRule::ratio`].
+pub const RULE_QUANTITIES: [&str; 4] = ["rise speed", "U_c*", "ε_b", "ε_c"];
+
+/// The time-step rule at one fraction f of T_R against the reference fraction (docs/timestep.md,
+/// section 2): f holds when, for every seed, its regime and confidence are those of the
+/// reference with that seed, and for each of [`RULE_QUANTITIES`] the mean over the seeds lies
+/// within one standard deviation of the reference's seeds of the reference's mean:
+/// |x̄(f) − x̄(ref)| ≤ s(ref). With n seeds the two means' difference has a standard error of
+/// about s √(2/n) (0.71 s for n = 4), so the rule lets a difference of 1.4 standard errors pass
+/// and catches a shift as large as the seeds' own spread.
+#[derive(Debug, Clone)]
+pub struct StepRule {
+    /// The fraction f of T_R.
+    pub fraction: f64,
+    /// The seeds run at both f and the reference.
+    pub seeds: Vec<u64>,
+    /// x̄(f) per quantity.
+    pub mean: [f64; 4],
+    /// |x̄(f) − x̄(ref)| / s(ref) per quantity (the rule: ≤ 1).
+    pub ratio: [f64; 4],
+    /// Every seed's regime and confidence those of the reference.
+    pub regimes_agree: bool,
+}
+
+impl StepRule {
+    /// Whether f holds.
+    pub fn holds(&self) -> bool {
+        self.regimes_agree && self.ratio.iter().all(|r| *r <= 1.0)
+    }
+}
+
+fn rule_values(r: &ComparedRun) -> [f64; 4] {
+    let v = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    [
+        v(r.rise_speed_w_c_per_s),
+        v(r.u_c_star_line),
+        v(r.eps_bulk),
+        v(r.eps_cluster),
+    ]
+}
+
+/// Mean and sample standard deviation of `x`.
+fn mean_std(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let s = (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+    (m, s)
+}
+
+/// The rule for every fraction of `runs` ((fraction, seed, run), one point of the study each)
+/// against `reference` (at least two seeds there), smallest fraction first; the reference's own
+/// row has ratios 0. Errors name what is missing.
+pub fn time_step_rule(
+    runs: &[(f64, u64, ComparedRun)],
+    reference: f64,
+) -> Result<Vec<StepRule>, String> {
+    let same = |a: f64, b: f64| (a - b).abs() < 1e-9;
+    let at = |f: f64| -> Vec<&(f64, u64, ComparedRun)> {
+        let mut v: Vec<_> = runs.iter().filter(|r| same(r.0, f)).collect();
+        v.sort_by_key(|r| r.1);
+        v
+    };
+    let refs = at(reference);
+    if refs.len() < 2 {
+        return Err(format!(
+            "the reference fraction {reference} needs at least two seeds ({} found)",
+            refs.len()
+        ));
+    }
+    let stats: Vec<(f64, f64)> = (0..4)
+        .map(|q| {
+            mean_std(
+                &refs
+                    .iter()
+                    .map(|r| rule_values(&r.2)[q])
+                    .collect::<Vec<_>>(),
+            )
+        })
+        .collect();
+    let mut fractions: Vec<f64> = runs.iter().map(|r| r.0).collect();
+    fractions.sort_by(f64::total_cmp);
+    fractions.dedup_by(|a, b| same(*a, *b));
+    fractions
+        .into_iter()
+        .map(|f| {
+            let rows = at(f);
+            let mut regimes_agree = true;
+            for r in &rows {
+                match refs.iter().find(|x| x.1 == r.1) {
+                    Some(x) => {
+                        regimes_agree &=
+                            x.2.regime == r.2.regime && x.2.confidence == r.2.confidence
+                    }
+                    None => return Err(format!(
+                        "fraction {f}, seed {}: no run of that seed at the reference {reference}",
+                        r.1
+                    )),
+                }
+            }
+            let mut mean = [0.0; 4];
+            let mut ratio = [0.0; 4];
+            for q in 0..4 {
+                let (m, _) = mean_std(
+                    &rows
+                        .iter()
+                        .map(|r| rule_values(&r.2)[q])
+                        .collect::<Vec<_>>(),
+                );
+                mean[q] = m;
+                ratio[q] = (m - stats[q].0).abs() / stats[q].1;
+            }
+            Ok(StepRule {
+                fraction: f,
+                seeds: rows.iter().map(|r| r.1).collect(),
+                mean,
+                ratio,
+                regimes_agree,
+            })
+        })
+        .collect()
+}
+
+/// The runs of a time-step study folder as (fraction of T_R, seed, run): every run folder under
+/// `dir/points/` (a sweep folder's `points/NAME/run/` or an export's `points/NAME/`) that has a
+/// summary; the fraction is the case's `time.rayleigh_fraction`, the seed its `seed`.
+pub fn study_runs(dir: &Path) -> Result<Vec<(f64, u64, ComparedRun)>, String> {
+    let points = dir.join("points");
+    let entries = std::fs::read_dir(&points)
+        .map_err(|e| format!("{}: {e} (a sweep folder or its export)", points.display()))?;
+    let mut out = Vec::new();
+    let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    names.sort();
+    for p in names {
+        let run = if p.join("run").join(output::SUMMARY_JSON).is_file() {
+            p.join("run")
+        } else if p.join(output::SUMMARY_JSON).is_file() {
+            p
+        } else {
+            continue;
+        };
+        let case_text = std::fs::read_to_string(run.join(output::CASE_FILE))
+            .map_err(|e| format!("{}: {e}", run.display()))?;
+        let case =
+            Case::from_toml_str(&case_text, &[]).map_err(|e| format!("{}: {e}", run.display()))?;
+        let f = case.time.rayleigh_fraction.ok_or_else(|| {
+            format!(
+                "{}: the case sets time.dt, not time.rayleigh_fraction",
+                run.display()
+            )
+        })?;
+        out.push((f, case.seed, read_run(&run, None)?));
+    }
+    if out.is_empty() {
+        return Err(format!("{}: no finished run", points.display()));
+    }
+    Ok(out)
+}
