@@ -431,10 +431,12 @@ pub fn time_step_rule(
                         regimes_agree &=
                             x.2.regime == r.2.regime && x.2.confidence == r.2.confidence
                     }
-                    None => return Err(format!(
+                    None => {
+                        return Err(format!(
                         "fraction {f}, seed {}: no run of that seed at the reference {reference}",
                         r.1
-                    )),
+                    ))
+                    }
                 }
             }
             let mut mean = [0.0; 4];

@@ -379,6 +379,12 @@ pub(crate) struct GasAroundCluster {
     pub u_lead_star: f64,
     /// Mean ε of those cells.
     pub eps_lead: f64,
+    /// Mean U* over the bulk cells beneath the cluster: no cluster solid, solid ≥ 20 % of the
+    /// cell, within the cluster's x-extent (5-95 %), in the rows from one W_c below its base
+    /// (5 % height quantile) up to it (the bulk a stagnant cone rests on, the paper's section 5).
+    pub u_below_star: f64,
+    /// Mean ε of those cells.
+    pub eps_below: f64,
     /// Mean ε of the bulk cells beside the cluster (ε_b).
     pub eps_bulk: f64,
     /// U* along x on the gas-cell row through the cluster centroid, averaged over depth.
@@ -447,6 +453,18 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
             && (x - m.centroid_x).abs() <= half
     });
     let eps_bulk = mean(bulk_cells.map(|cell| c.fields.eps[cell]));
+    let below: Vec<usize> = (0..n)
+        .filter(|&cell| {
+            let (i, j) = (cell % g.n[0], (cell / g.n[0]) % g.n[1]);
+            let x = g.origin[0] + (i as f64 + 0.5) * g.h;
+            let y = g.origin[1] + (j as f64 + 0.5) * g.h;
+            clus[cell] == 0.0
+                && solid[cell] > 0.2 * vol
+                && (x - m.centroid_x).abs() <= 0.5 * m.extent_x
+                && y < m.y_bottom
+                && y >= m.y_bottom - w_c
+        })
+        .collect();
     let j = (((m.centroid_y - g.origin[1]) / g.h).floor().max(0.0) as usize).min(g.n[1] - 1);
     let mut profile = vec![0.0; g.n[0]];
     let mut share = vec![0.0; g.n[0]];
@@ -478,6 +496,8 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
                 .map(|&cell| c.fields.eps[cell]),
         ),
         eps_bulk,
+        u_below_star: mean(below.iter().map(|&cell| ustar[cell])),
+        eps_below: mean(below.iter().map(|&cell| c.fields.eps[cell])),
         profile,
         share,
     }

@@ -3,7 +3,9 @@
 //! does not hold: U* and ε in the cells of the cluster's leading part (the highest
 //! [`crate::analysis::LEAD_FRACTION`] of its particles) and the fluidization number of that part,
 //! u_lead/U_mf,c = U U*_lead / U_mf,c(ε_lead) under the case's drag law (the paper's section 5:
-//! a finger rises where the gas through its leading part fluidizes it).
+//! a finger rises where the gas through its leading part fluidizes it), and the same for the
+//! bulk beneath the cluster, U U*_below / U_mf,b(ε_below) (a stagnant cone rests on bulk that its
+//! load keeps from fluidizing).
 
 use crate::case::Case;
 use crate::engine::Engine;
@@ -37,6 +39,14 @@ pub struct CheckpointFrame {
     pub eps_lead: f64,
     /// u_lead/U_mf,c (U*_lead, ε_lead).
     pub fluidization_lead: Option<f64>,
+    /// Mean U* over the bulk cells beneath the cluster (one W_c below its base, within its
+    /// width).
+    pub u_below_star: f64,
+    /// Mean ε of those cells.
+    pub eps_below: f64,
+    /// U U*_below / U_mf,b(ε_below) under the case's drag law: whether the bulk under the
+    /// cluster is fluidized (above 1) or holds it (below).
+    pub fluidization_below: Option<f64>,
 }
 
 /// The frames of every valid checkpoint of the coupled run in `dir` that belongs to its
@@ -95,6 +105,9 @@ fn measure(engine: &Engine, case: &Case) -> CheckpointFrame {
     let w_c = case.cluster.width;
     let finite = |x: f64| x.is_finite().then_some(x);
     let (u_lead, eps_lead) = g.map_or((f64::NAN, f64::NAN), |g| (g.u_lead_star, g.eps_lead));
+    let (u_below, eps_below) = g.map_or((f64::NAN, f64::NAN), |g| (g.u_below_star, g.eps_below));
+    let fluidization_below = (u_below.is_finite() && eps_below > 0.0 && eps_below < 1.0)
+        .then(|| case.gas.inlet_velocity * u_below / case.u_mf_drag(eps_below));
     CheckpointFrame {
         time: m.time,
         centroid_y: m.centroid_y,
@@ -110,5 +123,8 @@ fn measure(engine: &Engine, case: &Case) -> CheckpointFrame {
         u_lead_star: u_lead,
         eps_lead,
         fluidization_lead: cluster_fluidization_number(case, finite(u_lead), finite(eps_lead)),
+        u_below_star: u_below,
+        eps_below,
+        fluidization_below,
     }
 }

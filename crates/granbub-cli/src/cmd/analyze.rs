@@ -20,7 +20,8 @@ pub struct AnalyzeArgs {
     /// Measure the gas around the cluster again at each checkpoint of the run (its complete
     /// state): per checkpoint the extent and lead width, U* and ε of the cluster cells and of
     /// the cells of its leading part (the highest 20 % of its particles), and the fluidization
-    /// numbers u/U_mf,c of both under the case's drag law (the paper's mechanism of the finger).
+    /// numbers u/U_mf,c of both under the case's drag law (the paper's mechanism of the finger),
+    /// and U*, ε and U/U_mf of the bulk beneath the cluster (that of the stagnant cone).
     /// Reads the checkpoints only; writes nothing.
     #[arg(long)]
     checkpoints: bool,
@@ -98,10 +99,10 @@ fn checkpoints(a: &AnalyzeArgs) -> CliResult {
         return Ok(());
     }
     let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
-    println!("t [s]   centroid [mm]  extent/W_c  lead/W_c  U*_c   eps_c  u_c/U_mf,c  U*_lead  eps_lead  u_lead/U_mf,c");
+    println!("t [s]   centroid [mm]  extent/W_c  lead/W_c  U*_c   eps_c  u_c/U_mf,c  U*_lead  eps_lead  u_lead/U_mf,c  U*_below  eps_below  U_below/U_mf,b");
     for f in &frames {
         println!(
-            "{:6.3}  {:13.1}  {:10.2}  {:8.2}  {:5.3}  {:5.3}  {:>10}  {:7.3}  {:8.3}  {:>13}",
+            "{:6.3}  {:13.1}  {:10.2}  {:8.2}  {:5.3}  {:5.3}  {:>10}  {:7.3}  {:8.3}  {:>13}  {:8.3}  {:9.3}  {:>14}",
             f.time,
             1e3 * f.centroid_y,
             f.extent_over_w_c,
@@ -111,7 +112,10 @@ fn checkpoints(a: &AnalyzeArgs) -> CliResult {
             opt(f.fluidization_cluster),
             f.u_lead_star,
             f.eps_lead,
-            opt(f.fluidization_lead)
+            opt(f.fluidization_lead),
+            f.u_below_star,
+            f.eps_below,
+            opt(f.fluidization_below)
         );
     }
     Ok(())
