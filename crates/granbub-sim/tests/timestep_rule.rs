@@ -42,8 +42,16 @@ fn the_rule_passes_noise_and_catches_a_shift() {
         for (k, n) in noise.iter().enumerate() {
             let seed = k as u64 + 1;
             let at = |sh: f64, q: usize| base[q] + 0.01 * (n * s + sh);
-            v.push((0.1, seed, run("rising_bubble", [0, 1, 2, 3].map(|q| at(0.0, q)))));
-            let r = if seed == 3 { regime_of_seed_3 } else { "rising_bubble" };
+            v.push((
+                0.1,
+                seed,
+                run("rising_bubble", [0, 1, 2, 3].map(|q| at(0.0, q))),
+            ));
+            let r = if seed == 3 {
+                regime_of_seed_3
+            } else {
+                "rising_bubble"
+            };
             v.push((0.2, seed, run(r, [0, 1, 2, 3].map(|q| at(shift[q], q)))));
         }
         v
@@ -73,8 +81,16 @@ fn the_default_time_step_holds_the_shipped_study() {
         "/../../docs/data/dt-study-seeds"
     ));
     let runs = study_runs(&dir).unwrap();
-    assert_eq!(runs.len(), 32, "two clusters x four time steps x four seeds");
-    let default = Case::builtin("demo").unwrap().time.rayleigh_fraction.unwrap();
+    assert_eq!(
+        runs.len(),
+        32,
+        "two clusters x four time steps x four seeds"
+    );
+    let default = Case::builtin("demo")
+        .unwrap()
+        .time
+        .rayleigh_fraction
+        .unwrap();
     for (d, rho) in [(1.75, 0.5), (1.25, 1.75)] {
         let these: Vec<_> = runs
             .iter()
