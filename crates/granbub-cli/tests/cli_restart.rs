@@ -198,21 +198,22 @@ fn assert_same_outputs(dir: &Path, r: &Reference) {
 /// summary.json's text without the lines that differ between equal runs: the wall time (and the
 /// rate from it), the resume count, and whether the bed came from the cache.
 fn comparable_summary(dir: &Path) -> String {
-    std::fs::read_to_string(dir.join("summary.json"))
-        .unwrap()
-        .lines()
-        .filter(|l| {
-            ![
-                "\"wall_seconds\"",
-                "\"particle_steps_per_second\"",
-                "\"resumes\"",
-                "\"cache_hit\"",
-            ]
-            .iter()
-            .any(|k| l.trim_start().starts_with(k))
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let m = v.as_object_mut().unwrap();
+    // what depends on the process (timing, how often it was resumed, the cache), not the run
+    for k in [
+        "wall_seconds",
+        "particle_steps_per_second",
+        "resumes",
+        "step_profile",
+    ] {
+        m.remove(k);
+    }
+    if let Some(p) = m.get_mut("prepare").and_then(|p| p.as_object_mut()) {
+        p.remove("cache_hit");
+    }
+    serde_json::to_string_pretty(&v).unwrap()
 }
 
 #[test]

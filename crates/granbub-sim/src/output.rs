@@ -188,6 +188,28 @@ impl StepProfile {
         ]
     }
 
+    /// Adds the seconds and steps of `b` (a later turn of the same engine) to these; the
+    /// threads are `b`'s.
+    pub fn add(&mut self, b: &StepProfile) {
+        self.threads = b.threads;
+        self.steps += b.steps;
+        self.time_loop += b.time_loop;
+        for (x, y) in [
+            (&mut self.neighbour_build, b.neighbour_build),
+            (&mut self.force_pass, b.force_pass),
+            (&mut self.drift, b.drift),
+            (&mut self.guards, b.guards),
+            (&mut self.exchange, b.exchange),
+            (&mut self.void_fraction, b.void_fraction),
+            (&mut self.gas_solve, b.gas_solve),
+            (&mut self.particle_update, b.particle_update),
+            (&mut self.observers, b.observers),
+            (&mut self.other, b.other),
+        ] {
+            *x += y;
+        }
+    }
+
     /// One line of the shares of `time_loop`, largest first, e.g. "force pass 78.1 %, ...".
     pub fn shares_line(&self) -> String {
         let mut p = self.parts();

@@ -53,20 +53,11 @@ pub struct CheckpointFrame {
 /// case.toml, oldest first (a damaged or foreign checkpoint is skipped and named in the
 /// returned warnings).
 pub fn checkpoint_frames(dir: &Path) -> Result<(Vec<CheckpointFrame>, Vec<String>), SimError> {
-    let case_path = dir.join(output::CASE_FILE);
-    let text = std::fs::read_to_string(&case_path).map_err(|e| {
-        SimError::Input(format!(
-            "{}: {e} (is {} a run folder?)",
-            case_path.display(),
-            dir.display()
-        ))
-    })?;
-    let case = Case::from_toml_str(&text, &[])
-        .map_err(|e| SimError::Input(format!("{}: {e}", case_path.display())))?;
+    let case = crate::run::read_run_case(dir)?;
     if !case.gas.enabled {
         return Err(SimError::Input(format!(
             "{}: gas.enabled = false: a run without gas has no gas to measure",
-            case_path.display()
+            dir.join(output::CASE_FILE).display()
         )));
     }
     let cdir = dir.join(restart::CHECKPOINT_DIR);

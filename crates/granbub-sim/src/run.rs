@@ -340,6 +340,20 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     drive(case, engine, LoopState::new(), prep, pvd, opts, wall0, None)
 }
 
+/// The case of the run folder `dir` (its case.toml), or a one-line error naming the file.
+pub fn read_run_case(dir: &Path) -> Result<Case, SimError> {
+    let case_path = dir.join(output::CASE_FILE);
+    let text = std::fs::read_to_string(&case_path).map_err(|e| {
+        SimError::Input(format!(
+            "{}: {e} (is {} a run folder?)",
+            case_path.display(),
+            dir.display()
+        ))
+    })?;
+    Case::from_toml_str(&text, &[])
+        .map_err(|e| SimError::Input(format!("{}: {e}", case_path.display())))
+}
+
 /// The engine of the checkpoint `r` of a run of `case`, on `threads` threads.
 pub fn engine_from_checkpoint(
     case: &Case,
@@ -383,15 +397,7 @@ pub fn resume_case(end_time: Option<f64>, opts: &mut RunOptions) -> Result<Summa
     } else {
         None
     };
-    let text = std::fs::read_to_string(&case_path).map_err(|e| {
-        SimError::Input(format!(
-            "{}: {e} (is {} a run folder?)",
-            case_path.display(),
-            dir.display()
-        ))
-    })?;
-    let mut case = Case::from_toml_str(&text, &[])
-        .map_err(|e| SimError::Input(format!("{}: {e}", case_path.display())))?;
+    let mut case = read_run_case(&dir)?;
     report_stale_temps(&dir, opts.log);
     // A checkpoint of another case (copied in from another run, or case.toml edited after it)
     // is foreign: skipped like a damaged one, the older checkpoints are tried.

@@ -18,7 +18,7 @@
 use crate::case::Case;
 use crate::engine::Engine;
 use crate::error::SimError;
-use crate::output::{self, StepProfile};
+use crate::output::StepProfile;
 use crate::restart;
 use crate::run::engine_from_checkpoint;
 use granbub_dem::parallel::dataflow_makespan;
@@ -95,16 +95,7 @@ pub fn measure(
             "--intervals and --rounds must be at least 1".into(),
         ));
     }
-    let case_path = dir.join(output::CASE_FILE);
-    let text = std::fs::read_to_string(&case_path).map_err(|e| {
-        SimError::Input(format!(
-            "{}: {e} (is {} a run folder?)",
-            case_path.display(),
-            dir.display()
-        ))
-    })?;
-    let case = Case::from_toml_str(&text, &[])
-        .map_err(|e| SimError::Input(format!("{}: {e}", case_path.display())))?;
+    let case = crate::run::read_run_case(dir)?;
     let (r, _) = restart::load_of_case(dir, &case);
     let r = r.map_err(|e| {
         SimError::Input(format!(
@@ -135,7 +126,7 @@ pub fn measure(
             };
             let e = &mut engines[k];
             let p = turn(e, &case, intervals)?;
-            add(&mut measured[k], &p);
+            measured[k].add(&p);
         }
         log(&format!(
             "round {}: {}",
@@ -235,21 +226,4 @@ fn turn(e: &mut Engine, case: &Case, intervals: u64) -> Result<StepProfile, SimE
     }
     let time_loop = t0.elapsed().as_secs_f64();
     Ok(e.profile(time_loop, checks, 0.0, steps))
-}
-
-/// Adds the parts of `b` to `a` (threads and steps: `b`'s threads, steps summed).
-fn add(a: &mut StepProfile, b: &StepProfile) {
-    a.threads = b.threads;
-    a.steps += b.steps;
-    a.time_loop += b.time_loop;
-    a.neighbour_build += b.neighbour_build;
-    a.force_pass += b.force_pass;
-    a.drift += b.drift;
-    a.guards += b.guards;
-    a.exchange += b.exchange;
-    a.void_fraction += b.void_fraction;
-    a.gas_solve += b.gas_solve;
-    a.particle_update += b.particle_update;
-    a.observers += b.observers;
-    a.other += b.other;
 }
