@@ -195,8 +195,8 @@ fn assert_same_outputs(dir: &Path, r: &Reference) {
     );
 }
 
-/// summary.json's text without the lines that differ between equal runs: the wall time (and the
-/// rate from it), the resume count, and whether the bed came from the cache.
+/// summary.json without the keys that differ between equal runs: the wall time (and the rate and
+/// the step profile from it), the resume count, and whether the bed came from the cache.
 fn comparable_summary(dir: &Path) -> String {
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
