@@ -200,7 +200,7 @@ impl NeighbourList {
     /// [`search_radius`] R_s look for each other in cells of edge 2 R_s + skin (27 cells each),
     /// and each larger particle looks for all its partners in as many of those cells as its reach
     /// R_i + R_max + skin spans. One grid sized for the largest particles would make every bulk
-    /// particle test (2 R_max + skin)³ / (2 R_s + skin)³ times as many candidates (5.8x in the
+    /// particle test (2 R_max + skin)³ / (2 R_s + skin)³ times as many candidates (5.9x in the
     /// paper's d* = 2 case). The rows hold the same pairs either way (each row is sorted), so the
     /// list, and every bit of a run, do not depend on the split.
     pub fn build(
