@@ -523,8 +523,17 @@ impl CfdDem {
         }
     }
 
-    /// One coupling interval: N DEM steps, then one gas step.
+    /// One coupling interval: N DEM steps, then one gas step, all on the DEM's threads (its
+    /// pool, so that `--threads N` holds for the coupling's tasks too; they give the same bits on
+    /// any number of threads).
     pub fn step(&mut self) -> Result<CouplingReport, CfdError> {
+        match self.dem.thread_pool() {
+            Some(p) => p.install(|| self.step_on_this_pool()),
+            None => self.step_on_this_pool(),
+        }
+    }
+
+    fn step_on_this_pool(&mut self) -> Result<CouplingReport, CfdError> {
         let dt = self.gas_dt();
         for imp in self.dem.particles.drag_impulse.iter_mut() {
             *imp = [0.0; 3];
@@ -565,8 +574,16 @@ impl CfdDem {
     }
 
     /// One gas step with the particles held fixed (not moved, their velocities kept): the drag
-    /// impulse is C_d (u_f − v) Δt exactly as the DEM would apply it to a particle at rest.
+    /// impulse is C_d (u_f − v) Δt exactly as the DEM would apply it to a particle at rest. On
+    /// the DEM's threads, as [`CfdDem::step`].
     pub fn step_fixed(&mut self) -> Result<CouplingReport, CfdError> {
+        match self.dem.thread_pool() {
+            Some(p) => p.install(|| self.step_fixed_on_this_pool()),
+            None => self.step_fixed_on_this_pool(),
+        }
+    }
+
+    fn step_fixed_on_this_pool(&mut self) -> Result<CouplingReport, CfdError> {
         let dt = self.gas_dt();
         let t0 = self.time;
         self.time += dt;

@@ -240,6 +240,12 @@ impl DemSystem {
         self.step as f64 * self.dt
     }
 
+    /// The system's own thread pool (None: rayon's global pool), for work beside the DEM's
+    /// steps that should run on the same threads (the coupling's tasks).
+    pub fn thread_pool(&self) -> Option<Arc<rayon::ThreadPool>> {
+        self.pool.clone()
+    }
+
     /// Runs `f` inside this system's thread pool (a system of one chunk runs inline).
     fn with_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
         match self.pool.clone() {
