@@ -142,6 +142,8 @@ pub struct CouplingPhaseSeconds {
     pub gas_solve: f64,
     /// Each particle's drag coefficient, gas velocity and pressure-gradient force.
     pub particle_update: f64,
+    /// Threads the last interval's coupling tasks ran on (the DEM's pool).
+    pub threads: usize,
 }
 
 /// A coupled CFD-DEM system.
@@ -534,6 +536,7 @@ impl CfdDem {
     }
 
     fn step_on_this_pool(&mut self) -> Result<CouplingReport, CfdError> {
+        self.phase_seconds.threads = rayon::current_num_threads();
         let dt = self.gas_dt();
         for imp in self.dem.particles.drag_impulse.iter_mut() {
             *imp = [0.0; 3];
@@ -584,6 +587,7 @@ impl CfdDem {
     }
 
     fn step_fixed_on_this_pool(&mut self) -> Result<CouplingReport, CfdError> {
+        self.phase_seconds.threads = rayon::current_num_threads();
         let dt = self.gas_dt();
         let t0 = self.time;
         self.time += dt;

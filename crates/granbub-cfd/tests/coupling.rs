@@ -170,6 +170,9 @@ fn coupled_state_restores_bit_for_bit() {
     let mut b = CfdDem::new(dem, cfg).unwrap();
     b.load_state(&gas_bytes, &dem_bytes).unwrap();
     b.run(15).unwrap();
+    // the coupling's tasks run on the DEM's threads: its one, or the global pool's
+    assert_eq!(b.phase_seconds.threads, 1);
+    assert_eq!(a.phase_seconds.threads, rayon::current_num_threads());
     assert_eq!(b.dem.step, a.dem.step);
     assert_eq!(b.dem.state_hash(), a.dem.state_hash());
     assert_eq!(b.gas_state_hash(), a.gas_state_hash());
