@@ -529,14 +529,23 @@ impl CfdDem {
     /// pool, so that `--threads N` holds for the coupling's tasks too; they give the same bits on
     /// any number of threads).
     pub fn step(&mut self) -> Result<CouplingReport, CfdError> {
+        self.on_dem_threads(Self::step_on_this_pool)
+    }
+
+    /// Runs `f` in the DEM's thread pool (rayon's global one if it has none), recording the
+    /// pool's size in [`CouplingPhaseSeconds::threads`].
+    fn on_dem_threads<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        let run = |s: &mut Self| {
+            s.phase_seconds.threads = rayon::current_num_threads();
+            f(s)
+        };
         match self.dem.thread_pool() {
-            Some(p) => p.install(|| self.step_on_this_pool()),
-            None => self.step_on_this_pool(),
+            Some(p) => p.install(|| run(self)),
+            None => run(self),
         }
     }
 
     fn step_on_this_pool(&mut self) -> Result<CouplingReport, CfdError> {
-        self.phase_seconds.threads = rayon::current_num_threads();
         let dt = self.gas_dt();
         for imp in self.dem.particles.drag_impulse.iter_mut() {
             *imp = [0.0; 3];
@@ -580,14 +589,10 @@ impl CfdDem {
     /// impulse is C_d (u_f − v) Δt exactly as the DEM would apply it to a particle at rest. On
     /// the DEM's threads, as [`CfdDem::step`].
     pub fn step_fixed(&mut self) -> Result<CouplingReport, CfdError> {
-        match self.dem.thread_pool() {
-            Some(p) => p.install(|| self.step_fixed_on_this_pool()),
-            None => self.step_fixed_on_this_pool(),
-        }
+        self.on_dem_threads(Self::step_fixed_on_this_pool)
     }
 
     fn step_fixed_on_this_pool(&mut self) -> Result<CouplingReport, CfdError> {
-        self.phase_seconds.threads = rayon::current_num_threads();
         let dt = self.gas_dt();
         let t0 = self.time;
         self.time += dt;

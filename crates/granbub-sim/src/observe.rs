@@ -63,7 +63,7 @@ pub(crate) struct Cx<'a> {
     /// Set by an observer that stops the run early with an error (a signal).
     pub interrupted: Option<SimError>,
     /// Wall seconds of this segment in the observers (frames, strips, VTK, checkpoints,
-    /// progress) and in the guards after each interval, for the step profile.
+    /// progress), for the step profile.
     pub observer_seconds: f64,
     /// Wall seconds of this segment in the guards after each interval (finite, inside the box,
     /// gas mass).
@@ -411,8 +411,14 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
     let g = &c.grid;
     let p = &c.dem.particles;
     let n = g.n_cells();
+    let cluster_y: Vec<f64> = (0..p.len())
+        .filter(|&i| p.phase[i] == CLUSTER)
+        .map(|i| p.position[i][1])
+        .collect();
+    let y_lead = crate::analysis::quantile(&cluster_y, 1.0 - crate::analysis::LEAD_FRACTION);
     let mut solid = vec![0.0; n];
     let mut clus = vec![0.0; n];
+    let mut lead = vec![false; n];
     for i in 0..p.len() {
         let ijk = g.locate(p.position[i]);
         let cell = g.cell(ijk[0], ijk[1], ijk[2]);
@@ -420,18 +426,7 @@ fn gas_around_cluster(c: &CfdDem, m: &FrameMetrics, w_c: f64) -> GasAroundCluste
         solid[cell] += v;
         if p.phase[i] == CLUSTER {
             clus[cell] += v;
-        }
-    }
-    let cluster_y: Vec<f64> = (0..p.len())
-        .filter(|&i| p.phase[i] == CLUSTER)
-        .map(|i| p.position[i][1])
-        .collect();
-    let y_lead = crate::analysis::quantile(&cluster_y, 1.0 - crate::analysis::LEAD_FRACTION);
-    let mut lead = vec![false; n];
-    for i in 0..p.len() {
-        if p.phase[i] == CLUSTER && p.position[i][1] >= y_lead {
-            let ijk = g.locate(p.position[i]);
-            lead[g.cell(ijk[0], ijk[1], ijk[2])] = true;
+            lead[cell] |= p.position[i][1] >= y_lead;
         }
     }
     let u_in = c.config.inlet_velocity.max(1e-12);
