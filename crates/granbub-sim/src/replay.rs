@@ -61,12 +61,9 @@ pub fn checkpoint_frames(dir: &Path) -> Result<(Vec<CheckpointFrame>, Vec<String
         )));
     }
     let cdir = dir.join(restart::CHECKPOINT_DIR);
-    let paths = granbub_dem::checkpoint::list(&cdir).map_err(|e| {
-        SimError::Input(format!(
-            "{}: {e} (the run wrote no checkpoint)",
-            cdir.display()
-        ))
-    })?;
+    // the error names the folder
+    let paths = granbub_dem::checkpoint::list(&cdir)
+        .map_err(|e| SimError::Input(format!("{e} (the run wrote no checkpoint)")))?;
     let mut frames = Vec::new();
     let mut warnings = Vec::new();
     for path in paths {
