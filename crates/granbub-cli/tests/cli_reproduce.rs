@@ -595,6 +595,22 @@ fn fig4_stopped_by_sigterm_resumes_then_draws_the_map_and_the_agreement_table() 
     );
     // the fig5 folder is only read
     assert!(!f5.join("results.csv").exists());
+    // its case is compared as resolved, not as text: another comment is the same case, another
+    // time step is not (the case a fig5 folder of an older version would mean now)
+    let case = f5.join("case.toml");
+    let text = read(&case);
+    std::fs::write(&case, format!("# a comment of another version\n{text}")).unwrap();
+    ok(&with(&f5, "fig4"));
+    assert!(text.contains("rayleigh_fraction = 0.15"), "{text}");
+    std::fs::write(
+        &case,
+        text.replace("rayleigh_fraction = 0.15", "rayleigh_fraction = 0.2"),
+    )
+    .unwrap();
+    let o = with(&f5, "fig4");
+    usage_error(&o, "--with-fig5");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--plan-only"));
+    std::fs::write(&case, &text).unwrap();
     // not a fig5 folder, or not for fig4: exit 2
     for o in [
         with(&dir, "fig4"),

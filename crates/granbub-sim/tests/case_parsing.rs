@@ -38,7 +38,9 @@ fn paper_defaults_are_the_papers() {
         "{}",
         d.particles
     );
-    assert!((d.dt_over_rayleigh - 0.15).abs() < 1e-12);
+    // the paper gives no time step; 0.2 T_R is the largest that holds the four-seed rule
+    // (docs/timestep.md, section 2)
+    assert!((d.dt_over_rayleigh - 0.2).abs() < 1e-12);
     assert_eq!(d.cells_xyz, [40, 60, 2]);
 }
 

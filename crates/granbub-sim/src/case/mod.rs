@@ -157,7 +157,7 @@ impl Case {
                 frequency: paper::FREQUENCY,
             },
             time: TimeSpec {
-                rayleigh_fraction: Some(0.15),
+                rayleigh_fraction: Some(DEFAULT_RUN_RAYLEIGH_FRACTION),
                 dt: None,
                 end_time: 8.0,
                 settle_rayleigh_fraction: None,

@@ -201,6 +201,14 @@ pub struct TimeSpec {
     pub settle_rayleigh_fraction: Option<f64>,
 }
 
+/// dt of a cluster run as a fraction of the smallest Rayleigh time, the built-in cases' value of
+/// `time.rayleigh_fraction` (since 2026-12-24; 0.15 before). The largest step that keeps the
+/// physics of the vibrated, aerated bed by the four-seed rule of docs/timestep.md, section 2: at
+/// 0.2 T_R every seed's regime is that at 0.1 T_R and every mean lies within 0.64 seed deviations
+/// of the 0.1 T_R mean (0.25 T_R: 1.11 on the droplet's sinking speed). It takes 0.75 of the
+/// steps of 0.15 T_R. `crates/granbub-sim/tests/timestep_rule.rs` holds it to the shipped study.
+pub const DEFAULT_RUN_RAYLEIGH_FRACTION: f64 = 0.2;
+
 /// dt of the bulk bed's settling when `time.settle_rayleigh_fraction` is absent, as a fraction of
 /// the bulk's smallest Rayleigh time.
 pub const DEFAULT_SETTLE_RAYLEIGH_FRACTION: f64 = 0.15;

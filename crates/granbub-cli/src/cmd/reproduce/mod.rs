@@ -145,11 +145,14 @@ fn fig5_folder_of_scale(w: &Path, scale: Scale) -> CliResult<PathBuf> {
     let case = w.join("case.toml");
     let text = std::fs::read_to_string(&case)
         .map_err(|e| CliError::usage(format!("--with-fig5: {}: {e}", case.display())))?;
-    if text != scale.case_text() {
+    // the case it resolves to, not its text: comments may differ between versions
+    if Case::from_toml_str(&text, &[]).ok() != Some(scale.case()) {
         return Err(CliError::usage(format!(
-            "--with-fig5 {}: its case.toml differs from this version's {} case; rerun its points or leave --with-fig5 out",
+            "--with-fig5 {}: its case.toml is not this version's {} case; run `granbub reproduce fig5 --scale {} --out {} --plan-only` to plan it anew (its points keep their runs where their case stays the same), or leave --with-fig5 out",
             w.display(),
-            scale.name()
+            scale.name(),
+            scale.name(),
+            w.display()
         )));
     }
     Ok(w.to_path_buf())

@@ -8,6 +8,14 @@ pub const REDUCED_TOML: &str = include_str!("../../../../../cases/reduced.toml")
 /// The tiny scale's case file (a test of the command, seconds per point).
 pub const TINY_TOML: &str = include_str!("../../../../../cases/tiny.toml");
 
+/// dt of every reproduction's runs as a fraction of the smallest Rayleigh time, at every scale.
+/// Every shipped point (docs/reproduction) ran at 0.15 T_R, and `--seed-from` takes over only
+/// points whose case is the planned one; so the figures' plans keep 0.15 T_R while a user's case
+/// runs at the built-in 0.2 ([`granbub_sim::case::DEFAULT_RUN_RAYLEIGH_FRACTION`];
+/// docs/timestep.md, section 2: both hold the physics by the four-seed rule). cases/reduced.toml
+/// and cases/tiny.toml set it; a test holds every scale's case to it.
+pub const REPRODUCTION_RAYLEIGH_FRACTION: f64 = 0.15;
+
 /// Marker of a reproduction folder: which figure and scale it holds.
 pub const MARKER: &str = "reproduce.json";
 
@@ -85,7 +93,11 @@ impl Scale {
         match self {
             Scale::Paper => format!(
                 "# The paper scale of `granbub reproduce`: the built-in `paper` case (Metzger et al.,\n# JFM 2022, section 2: W = 200 mm, T = 10 mm, H = 250 mm, W_c = 30 mm, W* = 0.15), written\n# out in full.\n{}",
-                Case::paper().to_toml()
+                {
+                    let mut paper = Case::paper();
+                    paper.time.rayleigh_fraction = Some(REPRODUCTION_RAYLEIGH_FRACTION);
+                    paper.to_toml()
+                }
             ),
             Scale::Reduced => REDUCED_TOML.to_string(),
             Scale::Tiny => TINY_TOML.to_string(),
@@ -362,6 +374,58 @@ mod tests {
         assert!((1.2e5..1.45e5).contains(&n), "{n}");
         let tiny = Scale::Tiny.case();
         assert!(tiny.derived().particles < 6000);
+    }
+
+    #[test]
+    fn every_scale_runs_at_the_reproductions_time_step_as_its_shipped_points_did() {
+        for s in [Scale::Paper, Scale::Reduced, Scale::Tiny] {
+            let c = s.case();
+            assert_eq!(
+                c.time.rayleigh_fraction,
+                Some(REPRODUCTION_RAYLEIGH_FRACTION),
+                "{}",
+                s.name()
+            );
+            assert_eq!(c.time.dt, None, "{}", s.name());
+        }
+        // the built-in case runs at its own step: without the pin a plan would change
+        assert_ne!(
+            Case::paper().time.rayleigh_fraction,
+            Some(REPRODUCTION_RAYLEIGH_FRACTION)
+        );
+        // each shipped export's case file is its scale's case, and so is every shipped point's
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/reproduction");
+        let mut points = 0;
+        for s in [Scale::Paper, Scale::Reduced] {
+            for f in [FigureName::Fig3a, FigureName::Fig4, FigureName::Fig5] {
+                let root = docs.join(format!("{}-{}", f.name(), s.name()));
+                let Ok(text) = std::fs::read_to_string(root.join("case.toml")) else {
+                    continue;
+                };
+                assert_eq!(
+                    Case::from_toml_str(&text, &[]).unwrap(),
+                    s.case(),
+                    "{}",
+                    root.display()
+                );
+                for p in std::fs::read_dir(root.join("points")).unwrap() {
+                    let case = p.unwrap().path().join("case.toml");
+                    // fig3a-reduced's points were exported before points carried their case
+                    let Ok(text) = std::fs::read_to_string(&case) else {
+                        continue;
+                    };
+                    let c = Case::from_toml_str(&text, &[]).unwrap();
+                    assert_eq!(
+                        c.time.rayleigh_fraction,
+                        Some(REPRODUCTION_RAYLEIGH_FRACTION),
+                        "{}",
+                        case.display()
+                    );
+                    points += 1;
+                }
+            }
+        }
+        assert!(points >= 21, "{points} shipped points with their case");
     }
 
     #[test]
