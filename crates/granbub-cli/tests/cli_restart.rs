@@ -105,6 +105,7 @@ struct Reference {
     dir: PathBuf,
     hash: String,
     cluster_csv: String,
+    parts_csv: String,
     pvd: String,
     strips: usize,
 }
@@ -117,6 +118,7 @@ fn reference() -> &'static Reference {
         Reference {
             hash: hash(&dir),
             cluster_csv: std::fs::read_to_string(dir.join("cluster.csv")).unwrap(),
+            parts_csv: std::fs::read_to_string(dir.join("gas_parts.csv")).unwrap(),
             pvd: std::fs::read_to_string(dir.join("vtk/series.pvd")).unwrap(),
             strips: std::fs::read_dir(dir.join("strip")).unwrap().count(),
             dir,
@@ -171,13 +173,19 @@ fn spawn(mut c: Command) -> Child {
         .unwrap()
 }
 
-/// The VTK series, the strips and cluster.csv of a resumed run equal the reference's.
+/// The VTK series, the strips, cluster.csv and gas_parts.csv of a resumed run equal the
+/// reference's.
 fn assert_same_outputs(dir: &Path, r: &Reference) {
     assert_eq!(hash(dir), r.hash, "state hash");
     assert_eq!(
         std::fs::read_to_string(dir.join("cluster.csv")).unwrap(),
         r.cluster_csv,
         "cluster.csv"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("gas_parts.csv")).unwrap(),
+        r.parts_csv,
+        "gas_parts.csv"
     );
     assert_eq!(
         std::fs::read_to_string(dir.join("vtk/series.pvd")).unwrap(),

@@ -88,6 +88,53 @@ pub struct FrameMetrics {
     pub rise_speed: f64,
 }
 
+/// The gas in two parts of the bed at one frame of a coupled run (`gas_parts.csv`): in the
+/// cells of the cluster's leading part (those holding the centre of one of its highest
+/// [`LEAD_FRACTION`] of particles) and in the bulk cells beneath the cluster (one W_c below its
+/// base, within its 5-95 % x-extent). The paper's section 5 explains a rising finger by the gas
+/// that fluidizes its leading part and a stagnant cone by the bulk beneath it that its load keeps
+/// from fluidizing; these are the two measurements, frame by frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PartsFrame {
+    /// Simulated time \[s\].
+    pub time: f64,
+    /// Mean U* = |ε u|/U over the cluster cells of the leading part.
+    pub u_lead_star: f64,
+    /// Mean ε of those cells.
+    pub eps_lead: f64,
+    /// Mean U* over the bulk cells beneath the cluster.
+    pub u_below_star: f64,
+    /// Mean ε of those cells.
+    pub eps_below: f64,
+}
+
+impl PartsFrame {
+    /// Numbers per frame in a checkpoint's table.
+    pub const WIDTH: usize = 5;
+
+    /// The numbers in table order.
+    pub fn values(&self) -> [f64; Self::WIDTH] {
+        [
+            self.time,
+            self.u_lead_star,
+            self.eps_lead,
+            self.u_below_star,
+            self.eps_below,
+        ]
+    }
+
+    /// From [`Self::values`] (`v` holds [`Self::WIDTH`] numbers).
+    pub fn from_values(v: &[f64]) -> Self {
+        PartsFrame {
+            time: v[0],
+            u_lead_star: v[1],
+            eps_lead: v[2],
+            u_below_star: v[3],
+            eps_below: v[4],
+        }
+    }
+}
+
 /// q-quantile (0..1) of `v` by linear interpolation (sorts a copy).
 pub fn quantile(v: &[f64], q: f64) -> f64 {
     if v.is_empty() {

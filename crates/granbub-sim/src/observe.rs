@@ -126,8 +126,9 @@ impl Frame {
     }
 }
 
-/// The metric frames: records each frame, reports the progress after it, writes `cluster.csv`
-/// at the end (also after a blow-up or a signal).
+/// The metric frames: records each frame (and, with gas, the gas of the cluster's parts),
+/// reports the progress after it, writes `cluster.csv` and `gas_parts.csv` at the end (also
+/// after a blow-up or a signal).
 pub(crate) struct ClusterMetrics<'a> {
     /// Particles of the run.
     pub particles: usize,
@@ -139,6 +140,15 @@ impl Observer for ClusterMetrics<'_> {
     fn at_frame(&mut self, cx: &mut Cx, engine: &Engine, frame: &Frame) -> Result<(), SimError> {
         let m = frame.metrics;
         cx.st.frames.push(m);
+        if let Some(g) = &frame.gas {
+            cx.st.parts.push(crate::analysis::PartsFrame {
+                time: m.time,
+                u_lead_star: g.u_lead_star,
+                eps_lead: g.eps_lead,
+                u_below_star: g.u_below_star,
+                eps_below: g.eps_below,
+            });
+        }
         cx.st.next_metrics += cx.case.output.metrics_interval;
         let n = self.particles as f64;
         let wall = cx.run0.elapsed().as_secs_f64().max(1e-9);
@@ -159,9 +169,15 @@ impl Observer for ClusterMetrics<'_> {
         Ok(())
     }
 
-    fn finish(&mut self, cx: &mut Cx, _engine: &Engine, _ok: bool) -> Result<(), SimError> {
+    fn finish(&mut self, cx: &mut Cx, engine: &Engine, _ok: bool) -> Result<(), SimError> {
         output::write_text(&cx.out.join(output::CLUSTER_CSV), &to_csv(&cx.st.frames))
-            .map_err(|e| io_err(cx.out, e))
+            .map_err(|e| io_err(cx.out, e))?;
+        if let Engine::Coupled(..) = engine {
+            let csv = output::parts_csv(&cx.st.parts, cx.case);
+            output::write_text(&cx.out.join(output::PARTS_CSV), &csv)
+                .map_err(|e| io_err(cx.out, e))?;
+        }
+        Ok(())
     }
 }
 

@@ -25,6 +25,9 @@ pub const CLUSTER_CSV: &str = "cluster.csv";
 pub const SUMMARY_JSON: &str = "summary.json";
 /// U* along the line through the cluster centre (Fig. 2d).
 pub const PROFILE_CSV: &str = "gas_profile.csv";
+/// The gas in the cluster's leading part and in the bulk beneath it, per frame
+/// ([`crate::analysis::PartsFrame`], [`parts_csv`]).
+pub const PARTS_CSV: &str = "gas_parts.csv";
 /// Superficial gas velocity per cell (Fig. 2a-b).
 pub const GAS_MAP_CSV: &str = "gas_map.csv";
 /// Folder of the strip snapshots.
@@ -581,6 +584,42 @@ pub fn cluster_fluidization_number(
     let (u, eps) = (u_c_star_line?, eps_cluster?);
     (u.is_finite() && eps > 0.0 && eps < 1.0)
         .then(|| case.gas.inlet_velocity * u / case.u_mf_cluster_drag(eps))
+}
+
+/// U U*/U_mf,b(ε) of gas cells of the bulk under the case's drag law: above 1 the bulk there is
+/// fluidized, below 1 it holds what rests on it (None without a finite U* or with ε outside
+/// (0, 1)).
+pub fn bulk_fluidization_number(case: &Case, u_star: f64, eps: f64) -> Option<f64> {
+    (u_star.is_finite() && eps > 0.0 && eps < 1.0)
+        .then(|| case.gas.inlet_velocity * u_star / case.u_mf_drag(eps))
+}
+
+/// `gas_parts.csv`: per frame the time, U* and ε of the leading part's cells with their
+/// fluidization number u/U_mf,c ([`cluster_fluidization_number`]), and U* and ε of the bulk
+/// cells beneath the cluster with theirs ([`bulk_fluidization_number`]); NaN where a part has no
+/// cells (pandas reads it as missing).
+pub fn parts_csv(parts: &[crate::analysis::PartsFrame], case: &Case) -> String {
+    let mut s = String::from(
+        "time,u_star_lead,eps_lead,u_over_umf_lead,u_star_below,eps_below,u_over_umf_below\n",
+    );
+    let finite = |x: f64| x.is_finite().then_some(x);
+    for p in parts {
+        let lead = cluster_fluidization_number(case, finite(p.u_lead_star), finite(p.eps_lead));
+        let below = bulk_fluidization_number(case, p.u_below_star, p.eps_below);
+        let row = [
+            p.time,
+            p.u_lead_star,
+            p.eps_lead,
+            lead.unwrap_or(f64::NAN),
+            p.u_below_star,
+            p.eps_below,
+            below.unwrap_or(f64::NAN),
+        ];
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.6e}")).collect();
+        s.push_str(&cells.join(","));
+        s.push('\n');
+    }
+    s
 }
 
 fn yes() -> bool {

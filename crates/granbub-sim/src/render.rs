@@ -6,6 +6,8 @@
 //!   averaged over the first part of the run, with the model's U_c* and U_b* levels (Fig. 2d);
 //! - `gas_map.png`: |U*| per gas cell (depth-averaged, first part of the run) with streamlines of
 //!   the superficial gas velocity (Fig. 2a-b);
+//! - `gas_parts.png`: the fluidization numbers u/U_mf of the cluster's leading part and of the
+//!   bulk beneath it vs t (`gas_parts.csv`; the paper's section 5), with the line u/U_mf = 1;
 //! - `regime_map.png`: the analytic regime map (Fig. 4) with this run's point
 //!   (granbub-plot's `regime_map`; no point when the classifier said "ambiguous").
 
@@ -75,6 +77,21 @@ pub fn render_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
     )
     .map_err(msg)?;
     written.push(path);
+    if let Some(rows) = output::read_table::<7>(&dir.join(output::PARTS_CSV)) {
+        let rows: Vec<(f64, f64, f64)> = rows.iter().map(|r| (r[0], r[3], r[6])).collect();
+        if !rows.is_empty() {
+            let path = dir.join("gas_parts.png");
+            render(
+                &path,
+                &PartsFigure {
+                    rows: &rows,
+                    case: &case,
+                },
+            )
+            .map_err(msg)?;
+            written.push(path);
+        }
+    }
     if let Some(rows) = output::read_table::<3>(&dir.join(output::PROFILE_CSV)) {
         let path = dir.join("u_star_profile.png");
         let model = case
@@ -218,6 +235,65 @@ fn time_strip(path: &Path, case: &Case, snaps: &[&Snapshot]) -> Result<(), Strin
 
 /// (label, colour, value of a frame).
 type Series = (&'static str, RGBColor, fn(&FrameMetrics) -> f64);
+
+/// `gas_parts.png`: u/U_mf of the leading part (vs U_mf,c) and of the bulk beneath (vs U_mf,b).
+struct PartsFigure<'a> {
+    /// (t, u/U_mf of the leading part, u/U_mf of the bulk beneath), NaN where a part had no cells.
+    rows: &'a [(f64, f64, f64)],
+    case: &'a Case,
+}
+
+impl Figure for PartsFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(msg)?;
+        let t1 = self.rows.last().map_or(1.0, |r| r.0).max(1e-3);
+        let top = self
+            .rows
+            .iter()
+            .flat_map(|r| [r.1, r.2])
+            .filter(|v| v.is_finite())
+            .fold(1.2f64, f64::max)
+            * 1.05;
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "{}: gas through the leading part and the bulk beneath",
+                    self.case.name
+                ),
+                (FAMILY, 32),
+            )
+            .margin(30)
+            .x_label_area_size(80)
+            .y_label_area_size(100)
+            .build_cartesian_2d(0.0..t1, 0.0..top)
+            .map_err(msg)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("t [s]")
+            .y_desc("u / U_mf")
+            .label_style((FAMILY, 24))
+            .axis_desc_style((FAMILY, 28))
+            .draw()
+            .map_err(msg)?;
+        labelled_line(
+            &mut chart,
+            vec![(0.0, 1.0), (t1, 1.0)],
+            RGBColor(150, 150, 150),
+            "u = U_mf",
+        )?;
+        let lead: Vec<(f64, f64)> = self.rows.iter().map(|r| (r.0, r.1)).collect();
+        let below: Vec<(f64, f64)> = self.rows.iter().map(|r| (r.0, r.2)).collect();
+        for (name, colour, pts) in [
+            ("leading part (U_mf,c)", RGBColor(200, 30, 30), lead),
+            ("bulk beneath (U_mf,b)", RGBColor(30, 90, 200), below),
+        ] {
+            let pts = pts.into_iter().filter(|p| p.1.is_finite()).collect();
+            labelled_line(&mut chart, pts, colour, name)?;
+        }
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 24)
+    }
+}
 
 struct HeightFigure<'a> {
     frames: &'a [FrameMetrics],

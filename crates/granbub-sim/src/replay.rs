@@ -94,8 +94,7 @@ fn measure(engine: &Engine, case: &Case) -> CheckpointFrame {
     let finite = |x: f64| x.is_finite().then_some(x);
     let (u_lead, eps_lead) = g.map_or((f64::NAN, f64::NAN), |g| (g.u_lead_star, g.eps_lead));
     let (u_below, eps_below) = g.map_or((f64::NAN, f64::NAN), |g| (g.u_below_star, g.eps_below));
-    let fluidization_below = (u_below.is_finite() && eps_below > 0.0 && eps_below < 1.0)
-        .then(|| case.gas.inlet_velocity * u_below / case.u_mf_drag(eps_below));
+    let fluidization_below = output::bulk_fluidization_number(case, u_below, eps_below);
     CheckpointFrame {
         time: m.time,
         centroid_y: m.centroid_y,

@@ -12,7 +12,7 @@
 //! after the preparation (whose seed is in the case), so this is the complete state: a resumed run
 //! continues bit for bit.
 
-use crate::analysis::{FrameMetrics, N_COLUMNS};
+use crate::analysis::{FrameMetrics, PartsFrame, N_COLUMNS};
 use crate::case::Case;
 use crate::engine::Engine;
 use crate::prepare::PrepareReport;
@@ -59,6 +59,10 @@ pub struct LoopState {
     pub resumes: u64,
     /// 0: running (or ended at time.end_time), 1: stopped at the bed surface, 2: at the bottom.
     pub stopped_early: u64,
+    /// The gas of the cluster's parts per frame (coupled runs), in the checkpoint's `parts`
+    /// section; empty after a resume from a checkpoint without it (made before 2026-12-24),
+    /// which then holds the frames from the resume on.
+    pub parts: Vec<PartsFrame>,
 }
 
 impl LoopState {
@@ -81,7 +85,35 @@ impl LoopState {
             run_wall_before: 0.0,
             resumes: 0,
             stopped_early: 0,
+            parts: Vec::new(),
         }
+    }
+
+    /// The `parts` section: the per-frame table of [`PartsFrame`]s.
+    pub fn encode_parts(&self) -> Vec<u8> {
+        let mut e = Encoder::default();
+        e.u64(PartsFrame::WIDTH as u64);
+        let v: Vec<f64> = self.parts.iter().flat_map(PartsFrame::values).collect();
+        e.f64s(&v);
+        e.0
+    }
+
+    /// Reads the `parts` section.
+    pub fn decode_parts(data: &[u8]) -> Result<Vec<PartsFrame>, CheckpointError> {
+        let mut d = Decoder::new("parts", data);
+        let width = d.u64()? as usize;
+        let v = d.f64s()?;
+        if width != PartsFrame::WIDTH || v.len() % width != 0 {
+            return Err(CheckpointError::Mismatch {
+                section: "parts".into(),
+                what: format!(
+                    "a table of {width} numbers per frame, this granbub records {}",
+                    PartsFrame::WIDTH
+                ),
+            });
+        }
+        d.finish()?;
+        Ok(v.chunks_exact(width).map(PartsFrame::from_values).collect())
     }
 
     /// The `run` section.
@@ -164,6 +196,7 @@ impl LoopState {
             steps_done,
             resumes,
             stopped_early,
+            parts: Vec::new(),
             next_metrics: d.f64()?,
             next_vtk: d.f64()?,
             next_strip: d.f64()?,
@@ -192,6 +225,7 @@ pub fn save(
 ) -> Result<PathBuf, CheckpointError> {
     let case_text = case.to_toml();
     let run = state.encode();
+    let parts = state.encode_parts();
     let prep = serde_json::to_vec(prep).expect("the preparation report serialises");
     let dem = engine.dem().save_state();
     let gas = match engine {
@@ -203,6 +237,7 @@ pub fn save(
         ("run", &run),
         ("prepare", &prep),
         ("dem", &dem),
+        ("parts", &parts),
     ];
     if let Some(g) = &gas {
         sections.push(("gas", g));
@@ -246,7 +281,11 @@ fn decode(path: &Path, bytes: &[u8]) -> Result<Restored, CheckpointError> {
         section: "case".into(),
         what: "not UTF-8".into(),
     })?;
-    let state = LoopState::decode(&get("run")?)?;
+    let mut state = LoopState::decode(&get("run")?)?;
+    // a checkpoint made before the parts were recorded has no such section
+    if let Ok(parts) = get("parts") {
+        state.parts = LoopState::decode_parts(&parts)?;
+    }
     let prepare =
         serde_json::from_slice(&get("prepare")?).map_err(|e| CheckpointError::Mismatch {
             section: "prepare".into(),
@@ -479,5 +518,59 @@ mod tests {
         // a truncated section is refused, not misread
         let b = s.encode();
         assert!(LoopState::decode(&b[..b.len() - 3]).is_err());
+    }
+
+    #[test]
+    fn the_parts_table_round_trips_and_a_checkpoint_without_it_reads_with_none() {
+        let mut s = LoopState::new();
+        s.frames.push(FrameMetrics {
+            time: 0.1,
+            ..Default::default()
+        });
+        s.parts = vec![
+            PartsFrame {
+                time: 0.1,
+                u_lead_star: 1.0 / 3.0,
+                eps_lead: 0.41,
+                u_below_star: f64::NAN,
+                eps_below: -0.0,
+            },
+            PartsFrame {
+                time: 0.2,
+                u_lead_star: 1.5,
+                eps_lead: 0.45,
+                u_below_star: 0.9,
+                eps_below: 0.39,
+            },
+        ];
+        let back = LoopState::decode_parts(&s.encode_parts()).unwrap();
+        assert_eq!(back.len(), 2);
+        for (a, b) in back.iter().zip(&s.parts) {
+            let bits = |p: &PartsFrame| p.values().map(f64::to_bits);
+            assert_eq!(bits(a), bits(b));
+        }
+        let b = s.encode_parts();
+        assert!(LoopState::decode_parts(&b[..b.len() - 3]).is_err());
+        // a whole checkpoint with the section, and one written before it existed
+        let prep = serde_json::to_vec(&PrepareReport::default()).unwrap();
+        let (run, parts) = (s.encode(), s.encode_parts());
+        let with = checkpoint::seal(&[
+            ("case", b"x"),
+            ("run", &run),
+            ("prepare", &prep),
+            ("dem", b""),
+            ("parts", &parts),
+        ]);
+        let without = checkpoint::seal(&[
+            ("case", b"x"),
+            ("run", &run),
+            ("prepare", &prep),
+            ("dem", b""),
+        ]);
+        let p = Path::new("c.ckpt");
+        assert_eq!(decode(p, &with).unwrap().state.parts.len(), 2);
+        let old = decode(p, &without).unwrap().state;
+        assert!(old.parts.is_empty());
+        assert_eq!(old.frames.len(), 1);
     }
 }

@@ -65,10 +65,11 @@ pub struct RunOptions<'a> {
 
 /// The names granbub writes at the top of a run folder (besides the temporary files of its
 /// atomic writes, `.NAME.tmp-PID`).
-const RUN_FOLDER_NAMES: [&str; 14] = [
+const RUN_FOLDER_NAMES: [&str; 16] = [
     output::CASE_FILE,
     output::SUMMARY_JSON,
     output::CLUSTER_CSV,
+    output::PARTS_CSV,
     output::PROFILE_CSV,
     output::GAS_MAP_CSV,
     output::VTK_DIR,
@@ -79,6 +80,7 @@ const RUN_FOLDER_NAMES: [&str; 14] = [
     "centroid_height.png",
     "u_star_profile.png",
     "gas_map.png",
+    "gas_parts.png",
     "regime_map.png",
 ];
 
@@ -302,6 +304,7 @@ pub fn run_case(case: &Case, opts: &mut RunOptions) -> Result<Summary, SimError>
     for stale in [
         output::SUMMARY_JSON,
         output::CLUSTER_CSV,
+        output::PARTS_CSV,
         output::PROFILE_CSV,
         output::GAS_MAP_CSV,
     ] {

@@ -183,7 +183,7 @@ fn short_coupled_run_writes_every_output() {
     // figures
     let figs = granbub_sim::render::render_dir(&out).unwrap();
     assert!(figs.len() >= 5, "{figs:?}");
-    for name in ["u_star_profile.png", "gas_map.png"] {
+    for name in ["u_star_profile.png", "gas_map.png", "gas_parts.png"] {
         assert!(figs.contains(&out.join(name)), "{name} not drawn: {figs:?}");
     }
     for f in &figs {
@@ -215,6 +215,38 @@ fn short_coupled_run_writes_every_output() {
         last.u_lead_star.is_finite() && last.eps_lead > 0.2 && last.eps_lead < 1.0,
         "{last:?}"
     );
+    // gas_parts.csv holds the leading part and the bulk beneath per frame: a row per frame of
+    // cluster.csv, the last one the last checkpoint's measurement
+    let parts = std::fs::read_to_string(out.join("gas_parts.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = parts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(parts.starts_with(
+        "time,u_star_lead,eps_lead,u_over_umf_lead,u_star_below,eps_below,u_over_umf_below\n"
+    ));
+    assert_eq!(rows.len(), frames.len());
+    for (r, f) in rows.iter().zip(&frames) {
+        assert!((r[0] - f.time).abs() < 1e-9 * f.time.max(1.0), "{r:?}");
+    }
+    let lr = rows.last().unwrap();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-12);
+    assert!(
+        close(lr[1], last.u_lead_star) && close(lr[2], last.eps_lead),
+        "{lr:?} {last:?}"
+    );
+    assert!(
+        close(lr[3], last.fluidization_lead.unwrap()),
+        "{lr:?} {last:?}"
+    );
+    match last.fluidization_below {
+        Some(fb) => assert!(
+            close(lr[4], last.u_below_star) && close(lr[6], fb),
+            "{lr:?} {last:?}"
+        ),
+        None => assert!(lr[6].is_nan(), "{lr:?}"),
+    }
     let fl = last.fluidization_lead.unwrap();
     let fc = last.fluidization_cluster.unwrap();
     assert!(

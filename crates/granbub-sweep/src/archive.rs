@@ -22,10 +22,11 @@ use std::path::Path;
 pub const POINT_CASE: &str = "case.toml";
 
 /// The files of a finished run that an export holds (those that exist).
-pub const RUN_FILES: [&str; 4] = [
+pub const RUN_FILES: [&str; 5] = [
     SUMMARY_JSON,
     granbub_sim::output::CLUSTER_CSV,
     granbub_sim::output::PROFILE_CSV,
+    granbub_sim::output::PARTS_CSV,
     "time_strip.png",
 ];
 
