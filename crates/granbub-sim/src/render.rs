@@ -254,28 +254,11 @@ impl Figure for PartsFigure<'_> {
             .filter(|v| v.is_finite())
             .fold(1.2f64, f64::max)
             * 1.05;
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                format!(
-                    "{}: gas through the leading part and the bulk beneath",
-                    self.case.name
-                ),
-                (FAMILY, 32),
-            )
-            .margin(30)
-            .x_label_area_size(80)
-            .y_label_area_size(100)
-            .build_cartesian_2d(0.0..t1, 0.0..top)
-            .map_err(msg)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("t [s]")
-            .y_desc("u / U_mf")
-            .label_style((FAMILY, 24))
-            .axis_desc_style((FAMILY, 28))
-            .draw()
-            .map_err(msg)?;
+        let caption = format!(
+            "{}: gas through the leading part and the bulk beneath",
+            self.case.name
+        );
+        let mut chart = time_chart(root, caption, t1, top, "u / U_mf")?;
         labelled_line(
             &mut chart,
             vec![(0.0, 1.0), (t1, 1.0)],
@@ -305,31 +288,14 @@ impl Figure for HeightFigure<'_> {
         root.fill(&WHITE).map_err(msg)?;
         let t1 = self.frames.last().map_or(1.0, |f| f.time).max(1e-3);
         let ymax = 1e3 * (self.case.geometry.fill_height + self.case.geometry.freeboard);
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                format!(
-                    "{}: d* = {:.2}, Δρ* = {:.2}, W* = {:.2}",
-                    self.case.name,
-                    self.case.d_star(),
-                    self.case.drho_star(),
-                    self.case.w_star()
-                ),
-                (FAMILY, 32),
-            )
-            .margin(30)
-            .x_label_area_size(80)
-            .y_label_area_size(100)
-            .build_cartesian_2d(0.0..t1, 0.0..ymax)
-            .map_err(msg)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("t [s]")
-            .y_desc("height [mm]")
-            .label_style((FAMILY, 24))
-            .axis_desc_style((FAMILY, 28))
-            .draw()
-            .map_err(msg)?;
+        let caption = format!(
+            "{}: d* = {:.2}, Δρ* = {:.2}, W* = {:.2}",
+            self.case.name,
+            self.case.d_star(),
+            self.case.drho_star(),
+            self.case.w_star()
+        );
+        let mut chart = time_chart(root, caption, t1, ymax, "height [mm]")?;
         let series: [Series; 4] = [
             ("centroid", RGBColor(200, 30, 30), |f| f.centroid_y),
             ("95 % height", RGBColor(30, 90, 200), |f| f.y_top),
@@ -363,6 +329,33 @@ impl Figure for HeightFigure<'_> {
 /// A chart of two f64 axes.
 pub(crate) type LineChart<'a, DB> =
     ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The axes of a quantity against time, 0..`t1` s by 0..`y_max`, with the run's caption.
+fn time_chart<'a, DB: DrawingBackend + 'a>(
+    root: &'a DrawingArea<DB, Shift>,
+    caption: String,
+    t1: f64,
+    y_max: f64,
+    y_desc: &str,
+) -> Result<LineChart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, (FAMILY, 32))
+        .margin(30)
+        .x_label_area_size(80)
+        .y_label_area_size(100)
+        .build_cartesian_2d(0.0..t1, 0.0..y_max)
+        .map_err(msg)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("t [s]")
+        .y_desc(y_desc)
+        .label_style((FAMILY, 24))
+        .axis_desc_style((FAMILY, 28))
+        .draw()
+        .map_err(msg)?;
+    Ok(chart)
+}
 
 /// One line of a line figure, 3 px wide, with its legend entry.
 pub(crate) fn labelled_line<'a, DB: DrawingBackend + 'a>(
