@@ -664,6 +664,7 @@ fn plan_only_at_the_reduced_scale_lists_the_map_points_at_w_star_0_15() {
         "EXPECTED COST",
         "run the same command again",
         "granbub sweep slurm DIR",
+        "dt = 0.15 T_R",
     ] {
         assert!(help.contains(s), "{s} not in\n{help}");
     }

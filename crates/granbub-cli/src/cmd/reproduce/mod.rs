@@ -49,7 +49,7 @@ pub struct ReproduceArgs {
     /// The figure: fig5, fig3a, fig2d or fig4.
     #[arg(value_enum)]
     figure: FigureName,
-    /// paper (the paper's bed), reduced (W* = 0.15, lengths × 0.6) or tiny (a test of the command).
+    /// paper (the paper's bed), reduced (W* = 0.15, lengths × 0.6) or tiny (a test of the command); every scale runs at dt = 0.15 T_R, the step of the shipped points (a case of one's own: 0.2).
     #[arg(long, value_enum)]
     scale: Scale,
     /// The folder of the reproduction (created; the same folder again resumes it).

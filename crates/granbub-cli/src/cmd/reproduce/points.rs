@@ -46,7 +46,8 @@ impl FigureName {
 /// Which scale.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Scale {
-    /// The paper's bed (built-in `paper` case): W = 200 mm, W_c = 30 mm, H = 250 mm.
+    /// The paper's bed (built-in `paper` case, at the reproductions' dt = 0.15 T_R): W = 200 mm,
+    /// W_c = 30 mm, H = 250 mm.
     Paper,
     /// cases/reduced.toml: W* = 0.15 kept, lengths × 0.6 (W = 120 mm, W_c = 18 mm, H = 150 mm).
     Reduced,
